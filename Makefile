@@ -1,0 +1,26 @@
+# The two entry points of the README. Both create .venv inside the repo on first use.
+PY ?= python3
+VENV := .venv
+STAMP := $(VENV)/.installed
+export VTK_DEFAULT_OPENGL_WINDOW := vtkEGLRenderWindow
+export NUMBA_CACHE_DIR := $(CURDIR)/.numba_cache
+export MPLBACKEND := Agg
+
+.PHONY: run test setup clean
+
+$(STAMP): pyproject.toml
+	test -x $(VENV)/bin/python || $(PY) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install -q --upgrade pip
+	$(VENV)/bin/python -m pip install -q -e '.[test]'
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+run: $(STAMP)
+	bash scripts/run.sh
+
+test: $(STAMP)
+	$(VENV)/bin/python -m pytest -q $(PYTEST_ARGS)
+
+clean:
+	rm -rf data/synth reports/default logs .snakemake

@@ -1,0 +1,27 @@
+"""volpipe: a scientific volume-rendering pipeline.
+
+The public API is re-exported here lazily so that ``import volpipe`` stays cheap
+(numba and VTK load only when a renderer or reference is used).
+"""
+from __future__ import annotations
+
+import importlib
+
+__version__ = "0.1.0"
+
+from .volume import FieldStats, Grid, Timestep, Volume, VolumeError  # noqa: E402
+
+_LAZY = {
+    "read": ("volpipe.io", "read"),
+    "Scene": ("volpipe.scene", "Scene"),
+    "render": ("volpipe.render", "render"),
+}
+
+__all__ = ["__version__", "Grid", "FieldStats", "Volume", "Timestep", "VolumeError", *_LAZY]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        mod, attr = _LAZY[name]
+        return getattr(importlib.import_module(mod), attr)
+    raise AttributeError(f"module 'volpipe' has no attribute {name!r}")

@@ -1,0 +1,1 @@
+"""Subcommands of the ``volpipe`` CLI, one module each (see :mod:`volpipe.cli`)."""

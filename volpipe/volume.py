@@ -1,0 +1,273 @@
+"""The data model: a regular grid, a scalar field on it (:class:`Volume`) and a
+set of fields of one simulation output step (:class:`Timestep`).
+
+Conventions (see DESIGN.md): arrays are indexed ``[z, y, x]`` with x fastest;
+``dims``, ``origin`` and ``spacing`` are given in ``(x, y, z)`` order in world
+units. Non-finite values are counted and reported, never silently used.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+__all__ = ["Grid", "FieldStats", "Volume", "Timestep", "VolumeError"]
+
+
+class VolumeError(ValueError):
+    """Raised for data that does not fit the data model (shape, dtype, grid)."""
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A regular (uniform, axis-aligned) grid of points.
+
+    Parameters
+    ----------
+    dims : tuple of int, (nx, ny, nz)
+        Number of points per axis, each >= 1.
+    origin : tuple of float, (x, y, z)
+        World position of point ``[0, 0, 0]``.
+    spacing : tuple of float, (dx, dy, dz)
+        Distance between neighbouring points per axis, each > 0 and finite.
+    """
+
+    dims: tuple[int, int, int]
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    spacing: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+    def __post_init__(self) -> None:
+        dims = tuple(int(d) for d in self.dims)
+        origin = tuple(float(o) for o in self.origin)
+        spacing = tuple(float(s) for s in self.spacing)
+        if len(dims) != 3 or any(d < 1 for d in dims):
+            raise VolumeError(f"grid dims must be three integers >= 1 (x, y, z), got {self.dims!r}")
+        if len(origin) != 3 or not all(np.isfinite(origin)):
+            raise VolumeError(f"grid origin must be three finite numbers (x, y, z), got {self.origin!r}")
+        if len(spacing) != 3 or not all(np.isfinite(spacing)) or any(s <= 0 for s in spacing):
+            raise VolumeError(f"grid spacing must be three finite numbers > 0 (x, y, z), got {self.spacing!r}")
+        object.__setattr__(self, "dims", dims)
+        object.__setattr__(self, "origin", origin)
+        object.__setattr__(self, "spacing", spacing)
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """Array shape ``(nz, ny, nx)`` of a field on this grid."""
+        nx, ny, nz = self.dims
+        return (nz, ny, nx)
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float, float, float]:
+        """``(xmin, xmax, ymin, ymax, zmin, zmax)`` in world units (point positions)."""
+        lo = np.asarray(self.origin)
+        hi = lo + (np.asarray(self.dims) - 1) * np.asarray(self.spacing)
+        return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]), float(lo[2]), float(hi[2]))
+
+    @property
+    def extent(self) -> tuple[float, float, float]:
+        """Edge lengths ``(Lx, Ly, Lz)`` of the bounding box in world units."""
+        b = self.bounds
+        return (b[1] - b[0], b[3] - b[2], b[5] - b[4])
+
+    @property
+    def center(self) -> tuple[float, float, float]:
+        """Centre of the bounding box ``(x, y, z)``."""
+        b = self.bounds
+        return ((b[0] + b[1]) / 2, (b[2] + b[3]) / 2, (b[4] + b[5]) / 2)
+
+    @property
+    def min_spacing(self) -> float:
+        """The smallest spacing: the unit of step sizes and default opacity unit."""
+        return float(min(self.spacing))
+
+    @property
+    def n_points(self) -> int:
+        nx, ny, nz = self.dims
+        return nx * ny * nz
+
+    def to_dict(self) -> dict:
+        """JSON-ready description (lists in x, y, z order)."""
+        return {"dims": list(self.dims), "origin": list(self.origin),
+                "spacing": list(self.spacing), "bounds": list(self.bounds)}
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "Grid":
+        return cls(tuple(d["dims"]), tuple(d["origin"]), tuple(d["spacing"]))
+
+    def allclose(self, other: "Grid", *, rtol: float = 1e-6) -> bool:
+        """Same dims and (to ``rtol`` of the extent) the same origin and spacing."""
+        if self.dims != other.dims:
+            return False
+        scale = max(max(self.extent), max(self.spacing))
+        return bool(np.allclose(self.origin, other.origin, rtol=0, atol=rtol * scale)
+                    and np.allclose(self.spacing, other.spacing, rtol=rtol, atol=0))
+
+
+@dataclass(frozen=True)
+class FieldStats:
+    """Statistics of the finite values of a field.
+
+    ``min``/``max``/``mean`` are NaN when no value is finite. ``nan`` and ``inf``
+    count the non-finite values (``inf`` counts both signs).
+    """
+
+    min: float
+    max: float
+    mean: float
+    finite: int
+    nan: int
+    inf: int
+
+    @property
+    def nonfinite(self) -> int:
+        return self.nan + self.inf
+
+    def to_dict(self) -> dict:
+        return {"min": self.min, "max": self.max, "mean": self.mean,
+                "finite": self.finite, "nan": self.nan, "inf": self.inf}
+
+    @classmethod
+    def of(cls, data: np.ndarray, *, chunk: int = 1 << 22) -> "FieldStats":
+        """Compute the statistics of ``data`` in chunks (no full-size temporaries)."""
+        flat = data.reshape(-1)
+        lo, hi, total, nfin, nnan, ninf = np.inf, -np.inf, 0.0, 0, 0, 0
+        for start in range(0, flat.size, chunk):
+            part = np.asarray(flat[start:start + chunk])
+            fin = np.isfinite(part)
+            nf = int(fin.sum())
+            if nf == part.size:
+                vals = part
+            else:
+                isn = np.isnan(part)
+                nnan += int(isn.sum())
+                ninf += part.size - nf - int(isn.sum())
+                vals = part[fin]
+            if nf:
+                lo = min(lo, float(vals.min()))
+                hi = max(hi, float(vals.max()))
+                total += float(vals.sum(dtype=np.float64))
+            nfin += nf
+        if nfin == 0:
+            return cls(float("nan"), float("nan"), float("nan"), 0, nnan, ninf)
+        return cls(lo, hi, total / nfin, nfin, nnan, ninf)
+
+
+class Volume:
+    """One scalar field on a regular grid.
+
+    Parameters
+    ----------
+    data : array_like, shape (nz, ny, nx)
+        Field values, indexed ``[z, y, x]``. Stored as float32, C-contiguous; an
+        array that already is (a memory map, say) is kept without a copy.
+    grid : Grid, optional
+        The grid; by default unit spacing at the origin with dims from ``data``.
+    name : str
+        Field name (e.g. ``"v02"``).
+    units : str
+        Units of the values (e.g. ``"ubar"``), ``""`` when unknown.
+    source : str, optional
+        Where the data came from (a file path), for error messages and provenance.
+    """
+
+    __slots__ = ("data", "grid", "name", "units", "source", "_stats")
+
+    def __init__(self, data, grid: Grid | None = None, *, name: str = "scalar",
+                 units: str = "", source: str | None = None) -> None:
+        arr = data if isinstance(data, np.ndarray) else np.asarray(data)
+        if arr.ndim != 3:
+            raise VolumeError(f"field {name!r}: data must be 3-D [z, y, x], got shape {arr.shape}")
+        if arr.dtype != np.float32 or not arr.flags.c_contiguous:
+            if arr.dtype.kind not in "fiub":
+                raise VolumeError(f"field {name!r}: data must be numeric, got dtype {arr.dtype}")
+            arr = np.ascontiguousarray(arr, dtype=np.float32)
+        if grid is None:
+            grid = Grid((arr.shape[2], arr.shape[1], arr.shape[0]))
+        if tuple(arr.shape) != grid.shape:
+            raise VolumeError(f"field {name!r}: data shape {arr.shape} (z, y, x) does not match "
+                              f"grid dims {grid.dims} (x, y, z); expected shape {grid.shape}")
+        self.data = arr
+        self.grid = grid
+        self.name = str(name)
+        self.units = str(units)
+        self.source = source
+        self._stats: FieldStats | None = None
+
+    @property
+    def stats(self) -> FieldStats:
+        """Finite-value statistics, computed once."""
+        if self._stats is None:
+            self._stats = FieldStats.of(self.data)
+        return self._stats
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return self.grid.shape
+
+    def __repr__(self) -> str:
+        return (f"Volume(name={self.name!r}, dims={self.grid.dims}, spacing={self.grid.spacing}, "
+                f"units={self.units!r})")
+
+
+class Timestep:
+    """Several named fields on one grid: one output step of a simulation run.
+
+    Parameters
+    ----------
+    fields : mapping of str to Volume
+        The fields; all must share one grid.
+    timestep : int, optional
+        The timestep id (e.g. 4566 for ``..._04566.vti``).
+    run : str, optional
+        The run name (e.g. ``"yA31"``).
+    source : str, optional
+        The file it was read from.
+    """
+
+    def __init__(self, fields: Mapping[str, Volume], *, timestep: int | None = None,
+                 run: str | None = None, source: str | None = None) -> None:
+        if not fields:
+            raise VolumeError(f"a timestep needs at least one field (source: {source})")
+        vols = dict(fields)
+        grid = next(iter(vols.values())).grid
+        for key, vol in vols.items():
+            if not isinstance(vol, Volume):
+                raise VolumeError(f"field {key!r} is a {type(vol).__name__}, expected a Volume")
+            if not vol.grid.allclose(grid):
+                raise VolumeError(f"field {key!r} has grid {vol.grid}, expected {grid} like the others")
+        self.fields: dict[str, Volume] = vols
+        self.grid = grid
+        self.timestep = timestep
+        self.run = run
+        self.source = source
+
+    def __getitem__(self, name: str) -> Volume:
+        try:
+            return self.fields[name]
+        except KeyError:
+            raise KeyError(f"field {name!r} not in timestep (source: {self.source}); "
+                           f"it has {sorted(self.fields)}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.fields
+
+    def __iter__(self):
+        return iter(self.fields)
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.fields)
+
+    def select(self, names) -> "Timestep":
+        """A timestep with only ``names`` (raises naming the missing ones)."""
+        missing = [n for n in names if n not in self.fields]
+        if missing:
+            raise KeyError(f"fields {missing} not in timestep (source: {self.source}); "
+                           f"it has {sorted(self.fields)}")
+        return Timestep({n: self.fields[n] for n in names}, timestep=self.timestep,
+                        run=self.run, source=self.source)
+
+    def __repr__(self) -> str:
+        return (f"Timestep(run={self.run!r}, timestep={self.timestep!r}, dims={self.grid.dims}, "
+                f"fields={self.names})")
