@@ -175,3 +175,16 @@ def test_positive_count(tmp_path):
     d[3, 0, 0] = np.nan
     side = field_stats(write_store(Timestep({"v03": Volume(d, GRID, name="v03")}), tmp_path / "e"), "v03")
     assert side["positive"] == 6
+
+
+def test_atomic_writes_get_the_umask_mode_not_mkstemps_0600(tmp_path):
+    import os
+    import stat
+
+    from volpipe.io._common import atomic_write_bytes
+
+    out = tmp_path / "x.bin"
+    atomic_write_bytes(out, b"abc")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o666 & ~umask
