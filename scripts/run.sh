@@ -1,7 +1,16 @@
 #!/usr/bin/env bash
-# The main job on the built-in synthetic data (README's first command).
+# The main job (README's first command): the Snakemake workflow on the built-in synthetic
+# data, configs/default.yaml -> reports/default/ (frames, MP4/GIF animations, contact sheets).
+#   CONFIG=configs/other.yaml CORES=4 bash scripts/run.sh [extra snakemake arguments]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-VP=.venv/bin/volpipe
-$VP synth --resolution 64 --timesteps 3 --out data/synth
-$VP info "$(ls data/synth/pv_insitu_*.vti | head -n 1)"
+export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$PWD/.numba_cache}"
+export VTK_DEFAULT_OPENGL_WINDOW="${VTK_DEFAULT_OPENGL_WINDOW:-vtkEGLRenderWindow}"
+export MPLBACKEND="${MPLBACKEND:-Agg}"
+CONFIG="${CONFIG:-configs/default.yaml}"
+CORES="${CORES:-2}"
+start=$(date +%s)
+.venv/bin/python -m snakemake --profile workflow/profiles/local --cores "$CORES" \
+    --configfile "$CONFIG" "$@"
+name=$(.venv/bin/python -c "import sys; from volpipe.workflow.config import load_config; print(load_config(sys.argv[1])['name'])" "$CONFIG")
+echo "volpipe: workflow on $CONFIG finished in $(( $(date +%s) - start )) s; outputs in reports/$name/"

@@ -1,0 +1,81 @@
+"""Reading finished 8-bit frames and burning text into them (shared by animate and
+contact_sheet).
+
+Frames are the sRGB PNGs the renderer writes (already composited over the scene
+background). Text is drawn with Pillow's bundled scalable font, white with a dark
+outline so it reads on any background.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["read_frame", "draw_label", "png_text"]
+
+
+def read_frame(path: str | os.PathLike, *, background=(0, 0, 0)) -> np.ndarray:
+    """An image file as a uint8 RGB array, shape (height, width, 3).
+
+    An alpha channel is composited over ``background`` (sRGB 8-bit), which is
+    what a viewer shows for a PNG with transparency.
+    """
+    from PIL import Image, UnidentifiedImageError
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"frame {str(path)!r} not found")
+    try:
+        with Image.open(path) as im:
+            im.load()
+            if im.mode in ("RGBA", "LA", "PA") or (im.mode == "P" and "transparency" in im.info):
+                rgba = np.asarray(im.convert("RGBA"), dtype=np.float32)
+                a = rgba[..., 3:4] / 255.0
+                bg = np.asarray(background, dtype=np.float32).reshape(1, 1, 3)
+                return np.clip(rgba[..., :3] * a + bg * (1 - a) + 0.5, 0, 255).astype(np.uint8)
+            return np.asarray(im.convert("RGB"), dtype=np.uint8).copy()
+    except UnidentifiedImageError:
+        raise ValueError(f"frame {str(path)!r} is not a readable image") from None
+
+
+def _font(size: int):
+    from PIL import ImageFont
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1: fixed-size bitmap font
+        return ImageFont.load_default()
+
+
+def draw_label(rgb: np.ndarray, text: str, *, position: str = "top-left",
+               size: int | None = None) -> np.ndarray:
+    """A copy of ``rgb`` (uint8, (h, w, 3)) with ``text`` burnt in.
+
+    ``size`` is the font height in pixels (default about 1/18 of the image height,
+    at least 10).
+    """
+    from PIL import Image, ImageDraw
+    h, w = rgb.shape[:2]
+    size = size or max(10, h // 18)
+    im = Image.fromarray(np.ascontiguousarray(rgb))
+    draw = ImageDraw.Draw(im)
+    font = _font(size)
+    pad = max(2, size // 3)
+    stroke = max(1, size // 12)
+    left, top, right, bottom = draw.textbbox((0, 0), text, font=font, stroke_width=stroke)
+    if position == "top-left":
+        xy = (pad - left, pad - top)
+    elif position == "bottom-left":
+        xy = (pad - left, h - pad - bottom)
+    else:
+        raise ValueError(f"label position {position!r}; expected 'top-left' or 'bottom-left'")
+    draw.text(xy, text, font=font, fill=(255, 255, 255), stroke_width=stroke, stroke_fill=(0, 0, 0))
+    return np.asarray(im, dtype=np.uint8).copy()
+
+
+def png_text(metadata: dict | None):
+    """Pillow ``PngInfo`` with one tEXt chunk per metadata item."""
+    from PIL.PngImagePlugin import PngInfo
+    info = PngInfo()
+    for k, v in (metadata or {}).items():
+        info.add_text(str(k), str(v))
+    return info

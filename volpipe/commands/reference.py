@@ -1,0 +1,77 @@
+"""``volpipe reference SCENE INPUT --out ref.png``: the same scene through pyvista/VTK."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+
+def register(subparsers) -> None:
+    from volpipe.reference import MAPPERS
+
+    p = subparsers.add_parser(
+        "reference", help="render a scene with pyvista/VTK (off-screen) for comparison",
+        description="Render INPUT with the scene SCENE.yaml through pyvista/VTK, with the same "
+                    "camera, image size, transfer-function LUTs, opacity unit and sample "
+                    "distance as volpipe render (see docs/compare.md). Writes an sRGB PNG "
+                    "composited over the scene background, optionally a linear premultiplied "
+                    "EXR, and a JSON sidecar (OUT with suffix .json) with the VTK timings.")
+    p.add_argument("scene", metavar="SCENE.yaml", help="scene file")
+    p.add_argument("input", metavar="INPUT", help="volume file or volume-store entry")
+    p.add_argument("--out", metavar="REF.png", required=True, help="sRGB 8-bit PNG")
+    p.add_argument("--exr", metavar="REF.exr", nargs="?", const="", default=None,
+                   help="also write a float32 EXR (linear premultiplied RGBA); without a path: "
+                        "OUT with suffix .exr")
+    p.add_argument("--mapper", choices=MAPPERS, default="gpu",
+                   help="VTK volume mapper (default gpu)")
+    p.add_argument("--repeats", type=int, default=5,
+                   help="timed renders after the first; the median is reported (default 5)")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
+                   help="override a scene key, value parsed as YAML (repeatable)")
+    p.add_argument("--json", action="store_true", help="print the metadata as JSON to stdout")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from volpipe.commands.render import parse_overrides
+    from volpipe.io import read
+    from volpipe.io._common import atomic_path
+    from volpipe.io.images import write_exr, write_png
+    from volpipe.reference import reference_render
+    from volpipe.scene import Scene
+
+    if args.repeats < 1:
+        raise ValueError(f"--repeats: got {args.repeats}, expected an integer >= 1")
+    out = Path(args.out)
+    if out.suffix.lower() != ".png":
+        raise ValueError(f"--out {args.out!r}: expected a .png file name")
+    scene = Scene.from_yaml(args.scene)
+    if args.overrides:
+        scene = scene.with_overrides(parse_overrides(args.overrides))
+    ts = read(args.input, fields=scene.fields)
+    res = reference_render(scene, ts, mapper=args.mapper, repeats=args.repeats)
+    meta = dict(res.metadata, scene=scene.source, input=str(args.input))
+    attrs = {"volpipe:reference_mapper": args.mapper,
+             "volpipe:vtk_version": meta["vtk_version"],
+             "volpipe:scene_hash": meta["scene_hash"],
+             "volpipe:vtk_render_ms_median": f"{meta['render_ms_median']:.4f}",
+             "volpipe:input": str(args.input)}
+    if args.exr is not None:
+        exr = Path(args.exr) if args.exr else out.with_suffix(".exr")
+        write_exr(res.rgba, exr, metadata=attrs)
+        meta["exr"] = str(exr)
+    write_png(res.rgba, out, background=scene.image["background"], metadata=attrs)
+    meta["png"] = str(out)
+    sidecar = out.with_suffix(".json")
+    with atomic_path(sidecar) as tmp:
+        tmp.write_text(json.dumps(meta, indent=2, allow_nan=False) + "\n")
+    if args.json:
+        json.dump(meta, sys.stdout, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        print(f"{args.mapper} ({meta['mapper_class']}, VTK {meta['vtk_version']}): "
+              f"median {meta['render_ms_median']:.2f} ms over {args.repeats} renders "
+              f"(first {meta['first_render_ms']:.1f} ms) -> {out}", file=sys.stderr)
+        for note in meta["notes"]:
+            print(f"note: {note}", file=sys.stderr)
+    return 0

@@ -1,0 +1,135 @@
+"""Image files through OpenImageIO: linear EXR (RGBA premultiplied + Z) and sRGB PNG.
+
+* :func:`write_exr` keeps the renderer's raw float32 linear premultiplied RGBA
+  (no background) and the depth as channel ``Z`` (``inf`` where no depth).
+* :func:`write_png` composites over the background (linear), encodes sRGB and
+  rounds to 8 bits (3 channels, RGB).
+* Both carry string metadata ``volpipe:version``, ``volpipe:scene_hash``,
+  ``volpipe:render_s``, ``volpipe:samples`` (and whatever else is passed), and are
+  written to a temporary name and renamed when complete.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["write_png", "write_exr", "read_image", "to_srgb8", "ImageError"]
+
+
+class ImageError(OSError):
+    """An image that cannot be written or read (the message names the file)."""
+
+
+def _linear_to_srgb(v: np.ndarray) -> np.ndarray:
+    try:
+        from volpipe.colormaps._srgb import linear_to_srgb
+        return linear_to_srgb(v)
+    except ImportError:  # pragma: no cover
+        v = np.clip(v, 0, 1)
+        return np.where(v <= 0.0031308, 12.92 * v, 1.055 * np.power(v, 1 / 2.4) - 0.055)
+
+
+def _parts(result):
+    """(rgba, depth, metadata) of a RenderResult or a bare (H, W, 4) array."""
+    if hasattr(result, "rgba"):
+        return result.rgba, getattr(result, "depth", None), dict(getattr(result, "metadata", {}) or {})
+    arr = np.asarray(result)
+    if arr.ndim != 3 or arr.shape[2] != 4:
+        raise ImageError(f"image must be (height, width, 4) RGBA, got shape {arr.shape}")
+    return arr, None, {}
+
+
+def to_srgb8(rgba: np.ndarray, background=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Premultiplied linear RGBA over a linear background → sRGB uint8 (H, W, 3)."""
+    bg = np.asarray(background, dtype=np.float64)
+    if bg.shape != (3,) or not np.all((bg >= 0) & (bg <= 1)):
+        raise ImageError(f"background must be linear [r, g, b] in [0, 1], got {background!r}")
+    rgba = np.asarray(rgba, dtype=np.float64)
+    lin = rgba[..., :3] + (1.0 - rgba[..., 3:4]) * bg
+    enc = _linear_to_srgb(np.clip(np.nan_to_num(lin, nan=0.0), 0.0, 1.0))
+    return np.clip(np.round(enc * 255.0), 0, 255).astype(np.uint8)
+
+
+def _write(path, pixels: np.ndarray, channels, fmt: str, metadata: dict) -> Path:
+    import OpenImageIO as oiio
+    path = Path(path)
+    if path.parent and not path.parent.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+    h, w, c = pixels.shape
+    spec = oiio.ImageSpec(w, h, c, fmt)
+    spec.channelnames = tuple(channels)
+    for k, v in metadata.items():
+        spec.attribute(str(k), str(v))
+    buf = oiio.ImageBuf(spec)
+    buf.set_pixels(oiio.ROI(), np.ascontiguousarray(pixels))
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+    ok = buf.write(str(tmp))
+    if not ok:
+        err = buf.geterror() or oiio.geterror()
+        tmp.unlink(missing_ok=True)
+        raise ImageError(f"cannot write image {str(path)!r}: {err}")
+    os.replace(tmp, path)
+    return path
+
+
+def write_png(result, path, *, background=None, metadata=None, overlay=None) -> Path:
+    """Write an sRGB 8-bit PNG composited over ``background``.
+
+    Parameters
+    ----------
+    result : RenderResult or ndarray (H, W, 4)
+        Linear premultiplied RGBA.
+    path : path-like
+    background : (r, g, b), optional
+        Linear RGB in [0, 1]; default the scene's ``image.background`` (or black).
+    metadata : dict, optional
+        Extra string attributes (added to the result's own).
+    overlay : callable, optional
+        ``overlay(srgb_uint8) -> srgb_uint8`` applied before writing (bounding box).
+    """
+    rgba, _, meta = _parts(result)
+    if background is None:
+        scene = getattr(result, "scene", None)
+        background = scene.image["background"] if scene is not None else (0.0, 0.0, 0.0)
+    meta.update(metadata or {})
+    px = to_srgb8(rgba, background)
+    if overlay is not None:
+        px = overlay(px)
+    return _write(path, px, ("R", "G", "B"), "uint8", meta)
+
+
+def write_exr(result, path, *, metadata=None) -> Path:
+    """Write a float32 EXR: R, G, B, A (linear, premultiplied) and Z (depth) if known."""
+    rgba, depth, meta = _parts(result)
+    meta.update(metadata or {})
+    px = np.asarray(rgba, dtype=np.float32)
+    chans = ["R", "G", "B", "A"]
+    if depth is not None:
+        px = np.concatenate([px, np.asarray(depth, dtype=np.float32)[..., None]], axis=2)
+        chans.append("Z")
+    return _write(path, px, chans, "float", meta)
+
+
+def read_image(path) -> tuple[np.ndarray, dict]:
+    """Read an image: ``(pixels float32 (H, W, C), metadata)``.
+
+    Pixels are as stored: PNG values are the sRGB-encoded codes / 255; EXR values
+    are linear (premultiplied RGBA, then Z when present). ``metadata`` holds the
+    file's attributes plus ``channels`` (the channel names).
+    """
+    import OpenImageIO as oiio
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"image {str(p)!r} not found")
+    buf = oiio.ImageBuf(str(p))
+    if buf.has_error:
+        raise ImageError(f"cannot read image {str(p)!r}: {buf.geterror()}")
+    spec = buf.spec()
+    px = np.asarray(buf.get_pixels(oiio.FLOAT), dtype=np.float32)
+    if px.ndim == 2:
+        px = px[..., None]
+    meta = {a.name: a.value for a in spec.extra_attribs}
+    meta["channels"] = list(spec.channelnames)
+    return px, meta

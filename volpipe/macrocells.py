@@ -1,0 +1,438 @@
+"""Min/max macrocells for empty-space skipping.
+
+Cell layout: with ``B`` voxels per cell (default 8), cell ``c`` along an axis of
+``n`` points covers the point indices ``c·B … min((c+1)·B, n−1)`` — ``B + 1``
+points, sharing its last plane with the next cell. A sample at continuous index
+coordinate ``i`` belongs to cell ``min(floor(i) // B, ncell − 1)``; its trilinear
+(or nearest) interpolation uses points ``floor(i)`` and ``floor(i) + 1`` (or
+``round(i)``), all inside that range, so the cell's min/max bounds every sample
+value it holds. ``ncell = max(1, ceil((n − 1) / B))``.
+
+A cell with a non-finite value gets the range ``[−inf, +inf]`` (it is empty only
+if the whole transfer function is).
+
+Emptiness: :func:`empty_cells` marks a cell empty when *every* field's transfer
+function is zero over the cell's value range (1-D opacity tables through a
+range-max "sparse table", O(1) per query; the range is widened by a relative
+1e-5 and 1e-3 entries so that float32 rounding in the kernel cannot reach a
+nonzero entry the test missed) and, for 2-D transfer functions, over the
+(value, |∇f|) box ``[min, max] × [0, max |∇f| of the cell]`` (exact for Levoy
+wedges and triangles). The ``|∇f|`` bound holds because the renderer samples the
+gradient *vector* trilinearly and ``|Σ w_k g_k| ≤ max_k |g_k|``.
+
+Skipping (:func:`cell_exit_t`, :func:`steps_to_skip`): a ray at sample ``k``
+(``t_k = t0 + k·Δs``) in an empty cell jumps to sample ``k + steps_to_skip(...)``,
+an integer number of steps, so the samples it does take are exactly the ones it
+takes without skipping, and the image does not change. The skip stops ``1e-3``
+index units short of the cell's exit plane so that rounding in ``o + t·d`` never
+lets a skipped sample belong to the next cell. The renderer must compute sample
+positions as ``o + t_k·d`` (not by accumulating), clamp the jump to its last
+sample (the partial last step is always evaluated) and, in isosurface mode,
+re-evaluate the sample before the landing point (a crossing test needs it).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+__all__ = ["n_cells", "build_minmax", "build_gradient_max", "range_max_table", "range_max",
+           "lut_empty", "tf2d_box_empty", "FieldCells", "empty_cells", "cell_of", "cell_exit_t",
+           "steps_to_skip", "SKIP_MARGIN", "VALUE_SLACK", "INDEX_SLACK", "SCALE_LINEAR", "SCALE_LOG10"]
+
+SKIP_MARGIN = 1e-3  # index units kept between a skipped sample and the cell's exit plane
+VALUE_SLACK = 1e-5  # relative widening of a cell's value / |grad| range before the emptiness test
+INDEX_SLACK = 1e-3  # LUT entries added on each side of the mapped range
+SCALE_LINEAR, SCALE_LOG10 = 0, 1
+
+
+def n_cells(n: int, block: int) -> int:
+    """Cells along an axis of ``n`` points."""
+    return max(1, -(-(n - 1) // block))
+
+
+# --------------------------------------------------------------------------- building
+
+@njit(cache=True, parallel=True)
+def _minmax_kernel(f, block, mn, mx):
+    nz, ny, nx = f.shape
+    ncz, ncy, ncx = mn.shape
+    for cz in prange(ncz):
+        for cy in range(ncy):
+            for cx in range(ncx):
+                lo = math.inf
+                hi = -math.inf
+                bad = False
+                for k in range(cz * block, min((cz + 1) * block, nz - 1) + 1):
+                    for j in range(cy * block, min((cy + 1) * block, ny - 1) + 1):
+                        for i in range(cx * block, min((cx + 1) * block, nx - 1) + 1):
+                            v = f[k, j, i]
+                            if not math.isfinite(v):
+                                bad = True
+                            else:
+                                if v < lo:
+                                    lo = v
+                                if v > hi:
+                                    hi = v
+                if bad:
+                    lo = -math.inf
+                    hi = math.inf
+                mn[cz, cy, cx] = lo
+                mx[cz, cy, cx] = hi
+
+
+@njit(cache=True, parallel=True)
+def _gmax_kernel(g, block, mx):
+    _, nz, ny, nx = g.shape
+    ncz, ncy, ncx = mx.shape
+    for cz in prange(ncz):
+        for cy in range(ncy):
+            for cx in range(ncx):
+                hi = 0.0
+                for k in range(cz * block, min((cz + 1) * block, nz - 1) + 1):
+                    for j in range(cy * block, min((cy + 1) * block, ny - 1) + 1):
+                        for i in range(cx * block, min((cx + 1) * block, nx - 1) + 1):
+                            a = np.float64(g[0, k, j, i])
+                            b = np.float64(g[1, k, j, i])
+                            c = np.float64(g[2, k, j, i])
+                            m = math.sqrt(a * a + b * b + c * c)
+                            if not (m <= hi):  # NaN → inf (never empty by gradient)
+                                hi = m if math.isfinite(m) else math.inf
+                mx[cz, cy, cx] = hi
+
+
+def _check_block(block):
+    if isinstance(block, bool) or not isinstance(block, (int, np.integer)) or block < 1:
+        raise ValueError(f"macrocell block: expected an integer >= 1 (voxels per cell), got {block!r}")
+    return int(block)
+
+
+def build_minmax(data, *, block: int = 8):
+    """Per-cell min and max of a field.
+
+    Parameters
+    ----------
+    data : array, shape (nz, ny, nx)
+    block : int — voxels per cell edge
+
+    Returns
+    -------
+    (mn, mx) : float64 arrays, shape (ncz, ncy, ncx) (see the module docstring)
+    """
+    block = _check_block(block)
+    f = np.asarray(data)
+    if f.ndim != 3:
+        raise ValueError(f"build_minmax: data must be 3-D [z, y, x], got shape {f.shape}")
+    shape = tuple(n_cells(n, block) for n in f.shape)
+    mn = np.empty(shape)
+    mx = np.empty(shape)
+    _minmax_kernel(np.ascontiguousarray(f), block, mn, mx)
+    return mn, mx
+
+
+def build_gradient_max(g, *, block: int = 8) -> np.ndarray:
+    """Per-cell max of |g| of a (3, nz, ny, nx) gradient (float64, shape (ncz, ncy, ncx))."""
+    block = _check_block(block)
+    g = np.asarray(g)
+    if g.ndim != 4 or g.shape[0] != 3:
+        raise ValueError(f"build_gradient_max: expected shape (3, nz, ny, nx), got {g.shape}")
+    mx = np.empty(tuple(n_cells(n, block) for n in g.shape[1:]))
+    _gmax_kernel(np.ascontiguousarray(g), block, mx)
+    return mx
+
+
+# --------------------------------------------------------------------------- queries
+
+def range_max_table(values) -> np.ndarray:
+    """Sparse table for O(1) range maxima: row ``p`` holds max over ``[i, i + 2^p)``.
+
+    Returns float64 (levels, n) with ``levels = floor(log2 n) + 1``.
+    """
+    v = np.asarray(values, dtype=np.float64).ravel()
+    if v.size == 0:
+        raise ValueError("range_max_table: empty table")
+    levels = int(np.floor(np.log2(v.size))) + 1
+    t = np.full((levels, v.size), -np.inf)
+    t[0] = v
+    for p in range(1, levels):
+        h = 1 << (p - 1)
+        t[p, : v.size - (1 << p) + 1] = np.maximum(t[p - 1, : v.size - (1 << p) + 1],
+                                                    t[p - 1, h: h + v.size - (1 << p) + 1])
+    return t
+
+
+@njit(cache=True, inline="always")
+def range_max(table, i0, i1):
+    """max(values[i0 .. i1]) inclusive (0 ≤ i0 ≤ i1 < n)."""
+    span = i1 - i0 + 1
+    p = 0
+    while (2 << p) <= span:
+        p += 1
+    a = table[p, i0]
+    b = table[p, i1 - (1 << p) + 1]
+    return a if a > b else b
+
+
+@njit(cache=True, inline="always")
+def _lut_coord(v, lo, hi, n, scale):
+    # continuous LUT coordinate of value v; the same map as a 1-D LUT over [lo, hi]
+    # (log10 of v for scale log10; v ≤ 0 maps below the table, i.e. to entry 0)
+    if scale == SCALE_LOG10:
+        if not (v > 0.0):
+            return -math.inf
+        v = math.log10(v)
+        lo = math.log10(lo)
+        hi = math.log10(hi)
+    return (v - lo) / (hi - lo) * (n - 1)
+
+
+@njit(cache=True, inline="always")
+def _widen(lo, hi):
+    # A float32 trilinear sample can exceed its corners' range by a few ulps, and the
+    # kernel maps values to LUT positions in its own precision: widen before testing.
+    # A constant cell needs no widening: c + f·(c − c) is exactly c.
+    if not (hi > lo):
+        return lo, hi
+    e = VALUE_SLACK * max(abs(lo), abs(hi))
+    return lo - e, hi + e
+
+
+@njit(cache=True, inline="always")
+def lut_empty(table, vmin, vmax, lo, hi, scale):
+    """Whether a 1-D opacity table (sparse table of its n entries over [lo, hi],
+    clamped outside, linear between entries) is 0 for every value in [vmin, vmax].
+
+    Conservative against rounding: a non-constant cell's value range is widened by
+    VALUE_SLACK (relative) and its entry range by INDEX_SLACK entries on each side.
+    Values at or beyond an end of the range read exactly the end entry (the kernel
+    clamps the position), so those need no slack.
+    """
+    n = table.shape[1]
+    if math.isnan(vmin) or math.isnan(vmax):
+        return False
+    vmin, vmax = _widen(vmin, vmax)
+    x0 = _lut_coord(vmin, lo, hi, n, scale)
+    x1 = _lut_coord(vmax, lo, hi, n, scale)
+    if math.isnan(x0) or math.isnan(x1):
+        return False
+    if x1 <= 0.0:
+        i0 = 0
+        i1 = 0
+    elif x0 >= n - 1:
+        i0 = n - 1
+        i1 = n - 1
+    else:
+        x0 -= INDEX_SLACK
+        x1 += INDEX_SLACK
+        i0 = 0 if not (x0 > 0.0) else int(math.floor(x0))
+        i1 = n - 1 if x1 >= n - 1 else int(math.ceil(x1))
+    return not (range_max(table, i0, i1) > 0.0)
+
+
+@njit(cache=True, inline="always")
+def _interval_dist(x, lo, hi):
+    if x < lo:
+        return lo - x
+    if x > hi:
+        return x - hi
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def tf2d_box_empty(levoy, tris, vmin, vmax, gmax):
+    """Whether the exact 2-D TF is 0 on [vmin, vmax] × [0, gmax] (conservative)."""
+    if math.isnan(vmin) or math.isnan(vmax) or math.isnan(gmax):
+        return False
+    vmin, vmax = _widen(vmin, vmax)
+    gmax = gmax * (1.0 + VALUE_SLACK)
+    for i in range(levoy.shape[0]):
+        if levoy[i, 2] > 0.0:
+            d = _interval_dist(levoy[i, 0], vmin, vmax)
+            if d <= levoy[i, 1] * gmax:
+                return False
+    for i in range(tris.shape[0]):
+        if tris[i, 5] > 0.0:
+            ghi = min(tris[i, 4], gmax)
+            if ghi >= tris[i, 3]:
+                d = _interval_dist(tris[i, 0], vmin, vmax)
+                if d <= tris[i, 1] * ghi / tris[i, 2]:
+                    return False
+    return True
+
+
+@njit(cache=True, parallel=True)
+def _classify_field(mn, mx, gmx, table, lo, hi, scale, has1d, levoy, tris, empty):
+    ncz, ncy, ncx = mn.shape
+    for cz in prange(ncz):
+        for cy in range(ncy):
+            for cx in range(ncx):
+                if not empty[cz, cy, cx]:
+                    continue
+                a = mn[cz, cy, cx]
+                b = mx[cz, cy, cx]
+                e = True
+                if has1d:
+                    e = lut_empty(table, a, b, lo, hi, scale)
+                if e and (levoy.shape[0] + tris.shape[0]) > 0:
+                    e = tf2d_box_empty(levoy, tris, a, b, gmx[cz, cy, cx])
+                if not e:
+                    empty[cz, cy, cx] = False
+
+
+@dataclass(frozen=True)
+class FieldCells:
+    """What :func:`empty_cells` needs of one field that contributes opacity.
+
+    Parameters
+    ----------
+    mn, mx : float arrays (ncz, ncy, ncx)
+        Per-cell value range from :func:`build_minmax`.
+    opacity : 1-D array, optional
+        The field's 1-D opacity table (``a`` per entry, any length ≥ 1), entries
+        at equal steps of the scaled value over ``range``, clamped outside,
+        linear in between (as :meth:`volpipe.transfer.TransferFunction.bake`).
+        ``None``: the field has no 1-D opacity.
+    range : (lo, hi)
+        Data values of the first and last table entry.
+    scale : {"linear", "log10"}
+        log10: values ≤ 0 read the first entry.
+    tf2d : TransferFunction2D, optional
+        The field's 2-D primitives.
+    gmax : float array (ncz, ncy, ncx), optional
+        Per-cell max |∇f| from :func:`build_gradient_max` (required with ``tf2d``).
+    """
+
+    mn: np.ndarray
+    mx: np.ndarray
+    opacity: np.ndarray | None = None
+    range: tuple = (0.0, 1.0)
+    scale: str = "linear"
+    tf2d: object = None
+    gmax: np.ndarray | None = None
+
+    @classmethod
+    def build(cls, data, *, block: int = 8, opacity=None, range=(0.0, 1.0), scale="linear",
+              tf2d=None, gradient=None) -> "FieldCells":
+        """Build the cells of one field (and of its gradient when ``tf2d`` has primitives).
+
+        ``gradient`` is the (3, nz, ny, nx) array the renderer samples; required with
+        a non-empty ``tf2d``.
+        """
+        mn, mx = build_minmax(data, block=block)
+        gmax = None
+        if tf2d:
+            if gradient is None:
+                raise ValueError("FieldCells.build: a 2-D transfer function needs the gradient")
+            gmax = build_gradient_max(gradient, block=block)
+        return cls(mn, mx, opacity=opacity, range=tuple(range), scale=scale, tf2d=tf2d, gmax=gmax)
+
+
+def empty_cells(fields) -> np.ndarray:
+    """Cells in which every field is transparent.
+
+    Parameters
+    ----------
+    fields : sequence of FieldCells
+        One per field that contributes opacity (leave out fields of weight 0 and
+        colour-only fields). A cell is empty only if it is empty in all of them.
+
+    Returns
+    -------
+    bool array (ncz, ncy, ncx): True where the cell can be skipped.
+    """
+    from .transfer2d import LEVOY_COLS, TRIANGLE_COLS, TransferFunction2D
+    fields = list(fields)
+    if not fields:
+        raise ValueError("empty_cells: no fields given")
+    empty = None
+    for k, fd in enumerate(fields):
+        if not isinstance(fd, FieldCells):
+            raise ValueError(f"empty_cells: item {k} is a {type(fd).__name__}, expected FieldCells")
+        mn = np.ascontiguousarray(fd.mn, dtype=np.float64)
+        mx = np.ascontiguousarray(fd.mx, dtype=np.float64)
+        if empty is None:
+            empty = np.ones(mn.shape, dtype=np.bool_)
+        if mn.ndim != 3 or mn.shape != empty.shape or mx.shape != empty.shape:
+            raise ValueError(f"empty_cells: field {k} has cell shapes {mn.shape}/{mx.shape}, "
+                             f"expected {empty.shape}")
+        has1d = fd.opacity is not None
+        if fd.scale not in ("linear", "log10"):
+            raise ValueError(f"empty_cells: field {k} scale {fd.scale!r}, expected 'linear' or 'log10'")
+        scale = SCALE_LINEAR if fd.scale == "linear" else SCALE_LOG10
+        if has1d:
+            op = np.asarray(fd.opacity, dtype=np.float64).ravel()
+            if op.size == 0 or np.any(np.isnan(op)):
+                raise ValueError(f"empty_cells: field {k} opacity table is empty or has NaN")
+            table = range_max_table(op)
+            lo, hi = (float(x) for x in fd.range)
+            if not hi > lo or (scale == SCALE_LOG10 and not lo > 0):
+                raise ValueError(f"empty_cells: field {k} range {fd.range!r} is not valid for "
+                                 f"scale {fd.scale!r}")
+        else:
+            table, lo, hi = np.zeros((1, 1)), 0.0, 1.0
+        tf2d = fd.tf2d if fd.tf2d is not None else TransferFunction2D()
+        if not isinstance(tf2d, TransferFunction2D):
+            raise ValueError(f"empty_cells: field {k} tf2d must be a TransferFunction2D, got {tf2d!r}")
+        if tf2d:
+            if fd.gmax is None:
+                raise ValueError(f"empty_cells: field {k} has a 2-D transfer function but no gmax cells")
+            gmx = np.ascontiguousarray(fd.gmax, dtype=np.float64)
+            if gmx.shape != empty.shape:
+                raise ValueError(f"empty_cells: field {k} gmax shape {gmx.shape}, expected {empty.shape}")
+        else:
+            gmx = np.zeros(empty.shape)
+        levoy = tf2d.levoy_array() if tf2d else np.zeros((0, LEVOY_COLS))
+        tris = tf2d.triangle_array() if tf2d else np.zeros((0, TRIANGLE_COLS))
+        _classify_field(mn, mx, gmx, table, lo, hi, scale, has1d, levoy, tris, empty)
+    return empty
+
+
+# --------------------------------------------------------------------------- marching
+
+@njit(cache=True, inline="always")
+def cell_of(ix, iy, iz, block, ncx, ncy, ncz):
+    """Cell (cx, cy, cz) of a sample at continuous index coordinates (x, y, z order)."""
+    cx = min(max(int(math.floor(ix)), 0) // block, ncx - 1)
+    cy = min(max(int(math.floor(iy)), 0) // block, ncy - 1)
+    cz = min(max(int(math.floor(iz)), 0) // block, ncz - 1)
+    return cx, cy, cz
+
+
+@njit(cache=True, inline="always")
+def _axis_exit(p, d, c, block, nc, n):
+    # parameter distance along one axis to the cell's (margin-shrunk) exit plane
+    if d > 0.0:
+        hi = (c + 1) * block if c < nc - 1 else n - 1
+        return (hi - SKIP_MARGIN - p) / d
+    if d < 0.0:
+        lo = c * block
+        return (lo + SKIP_MARGIN - p) / d
+    return math.inf
+
+
+@njit(cache=True, inline="always")
+def cell_exit_t(ix, iy, iz, dix, diy, diz, cx, cy, cz, block, ncx, ncy, ncz, nx, ny, nz):
+    """Ray-parameter distance from the sample at index coordinates (ix, iy, iz) to
+    the exit of cell (cx, cy, cz), shrunk by SKIP_MARGIN index units.
+
+    (dix, diy, diz) is the ray direction in index units per unit of the ray
+    parameter (world direction divided by spacing), so the returned distance is in
+    the same parameter as the renderer's t. Can be ≤ 0 near the exit plane. The
+    last cell along an axis ends at the last grid point.
+    """
+    tx = _axis_exit(ix, dix, cx, block, ncx, nx)
+    ty = _axis_exit(iy, diy, cy, block, ncy, ny)
+    tz = _axis_exit(iz, diz, cz, block, ncz, nz)
+    return min(tx, min(ty, tz))
+
+
+@njit(cache=True, inline="always")
+def steps_to_skip(dist, ds):
+    """Whole steps from the current sample to the first one not guaranteed inside
+    the cell (≥ 1): samples ``k+1 … k+n−1`` are skipped, ``k+n`` is evaluated."""
+    if not (dist > 0.0):
+        return 1
+    n = math.ceil(dist / ds)
+    return max(1, int(n))

@@ -1,0 +1,661 @@
+"""Numba ray-casting kernels: arrays and scalars in, image arrays out.
+
+Everything here is prepared and validated by :mod:`volpipe.render.api`; nothing
+here raises for user input. One source serves float32 and float64: every
+floating scalar and array except the volume data (always float32) arrives in the
+working precision, and constants are made with :func:`_ft` so arithmetic never
+silently widens float32 to float64.
+
+The sample model (the same in ``tests/naive.py``)
+--------------------------------------------------
+A ray ``o + t d`` (``|d| = 1``, ``t >= 0``) meets the box of grid points in the
+chord ``[t0, t1]``. Its samples are at ``s_0 = t0`` and ``s_k = t0 + (j + k - 1) Δs``
+for ``k >= 1`` while ``s_k < t1``, with ``j = 1`` (no jitter) or ``j = 1 - u``
+with ``u`` in [0, 1) a seeded hash of (pixel, sub-sample, seed). Sample ``k``
+stands for the segment ``[s_k, min(s_{k+1}, t1)]`` of length ``Δs_k`` — the last
+one is the true partial length — so the segments tile the chord exactly.
+
+Classification: each of ``K`` channels reads one field's value for opacity and
+one (possibly another) field's value for colour, maps them to LUT positions
+(linear or log10 scale; log10 of values <= 0 clamps to the bottom of the range;
+non-finite samples are empty), and linearly interpolates its LUT
+``[r, g, b, a, sigma]`` (linear RGB, opacity per unit length ``a`` and its
+extinction ``sigma = -ln(1 - a) / unit`` per world length). Channels mix as
+separate media: ``sigma = sum w_k sigma_k`` and colour
+``c = sum w_k sigma_k c_k / sigma``; the segment's opacity is
+``alpha = 1 - exp(-sigma Δs) = -expm1(-sigma Δs)`` — for one channel exactly
+``1 - (1 - a)^(Δs / unit)``. For a full step (Δs = step) the LUT's baked
+``alpha_step`` column is interpolated instead (``1 - prod(1 - alpha_step,k)``
+over the channels, accumulated as ``a += (1 - a) alpha_k``), so no exp is
+taken per sample; only the first (jittered) and last (partial) segments use
+``expm1``. Compositing keeps both the transmittance ``T`` and the opacity
+``A = sum T_k alpha_k`` (accurate near opaque and for opacities far below the
+resolution of numbers near 1, respectively).
+
+Issue-4 features ride on the same loop: per channel, the gradient of its field
+is sampled trilinearly where shading or a 2-D transfer function needs it; the
+exact 2-D primitives (``volpipe.transfer2d.tf2d_eval`` over (value, |∇f|)) add
+one more medium to the channel (extinction added, colour extinction-weighted);
+shading (``volpipe.shading.lighting_terms``) turns the channel's straight colour
+``c`` into ``c·m + s``; and in composite mode a macrocell grid
+(``volpipe.macrocells``) lets a ray jump a whole number of steps over cells that
+are transparent in every channel, which leaves the image unchanged.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange, types
+from numba.extending import overload
+
+from ..macrocells import cell_exit_t, cell_of, steps_to_skip
+from ..shading import P_MODEL, MODEL_NONE, lighting_terms
+from ..transfer import SIGMA_MAX
+from ..transfer2d import tf2d_eval
+
+# Mode and option codes shared with api.py and tests/naive.py.
+MODE_COMPOSITE, MODE_MIP, MODE_MINIP, MODE_AVERAGE, MODE_ISO = 0, 1, 2, 3, 4
+MODES = {"composite": MODE_COMPOSITE, "mip": MODE_MIP, "minip": MODE_MINIP,
+         "average": MODE_AVERAGE, "isosurface": MODE_ISO}
+INTERP_TRILINEAR, INTERP_NEAREST = 0, 1
+INTERPS = {"trilinear": INTERP_TRILINEAR, "nearest": INTERP_NEAREST}
+PROJ_PERSPECTIVE, PROJ_ORTHO = 0, 1
+# LUT columns
+L_R, L_G, L_B, L_A, L_SIGMA, L_ASTEP = 0, 1, 2, 3, 4, 5
+LUT_COLUMNS = 6
+ISO_BISECTIONS = 40
+TILE = 16  # pixel tile edge
+# LLVM fast-math flags that keep NaN/inf semantics (isfinite tests stay valid)
+FASTMATH = {"contract", "arcp", "nsz", "afn"}
+
+
+def _ft(x, ref):  # pragma: no cover - replaced by the overload inside jitted code
+    """``x`` converted to the float type of ``ref`` (a float scalar or array)."""
+    return x
+
+
+@overload(_ft)
+def _ft_overload(x, ref):
+    dt = ref.dtype if isinstance(ref, types.Array) else ref
+    if dt == types.float32:
+        return lambda x, ref: np.float32(x)
+    return lambda x, ref: np.float64(x)
+
+
+@njit(cache=True, inline="always")
+def _hash32(x):
+    """lowbias32 integer hash on the low 32 bits (wrapping int64 arithmetic)."""
+    m = 0xFFFFFFFF
+    x = x & m
+    x ^= x >> 16
+    x = (x * 0x7FEB352D) & m
+    x ^= x >> 15
+    x = (x * 0x846CA68B) & m
+    x ^= x >> 16
+    return x
+
+
+@njit(cache=True)
+def jitter_u(pixel, sub, seed):
+    """Seeded per-ray offset in [0, 1): hash of (pixel index, sub-sample, seed)."""
+    h = _hash32(_hash32(seed) ^ _hash32(pixel * 64 + sub))
+    return h / 4294967296.0
+
+
+@njit(cache=True, inline="always")
+def _slab(o, d, lo, hi, tmin, tmax):
+    """Clip [tmin, tmax] by one slab; axis-parallel rays (d == 0) handled exactly."""
+    if d == 0:
+        if o < lo or o > hi:
+            return tmin, tmin - _ft(1.0, tmin)  # empty, and stays empty through later slabs
+        return tmin, tmax
+    a = (lo - o) / d
+    b = (hi - o) / d
+    if a > b:
+        a, b = b, a
+    if a > tmin:
+        tmin = a
+    if b < tmax:
+        tmax = b
+    return tmin, tmax
+
+
+@njit(cache=True, inline="always")
+def _chord(ox, oy, oz, dx, dy, dz, box_lo, box_hi):
+    """Ray-box chord [t0, t1] with t0 >= 0; t1 <= t0 means no chord."""
+    t0 = ox - ox  # zero in the working type
+    t1 = _ft(np.inf, ox)
+    t0, t1 = _slab(ox, dx, box_lo[0], box_hi[0], t0, t1)
+    t0, t1 = _slab(oy, dy, box_lo[1], box_hi[1], t0, t1)
+    t0, t1 = _slab(oz, dz, box_lo[2], box_hi[2], t0, t1)
+    return t0, t1
+
+
+@njit(cache=True, inline="always")
+def _axis(g, n):
+    """Lower cell index and fraction of continuous index g on an axis of n points.
+
+    ``int()`` truncates, which equals floor for g >= 0; a g slightly below 0
+    (rounding at the entry face) gives cell 0 with the fraction clamped to 0.
+    """
+    i = int(g)
+    if i > n - 2:
+        i = n - 2
+    f = g - _ft(i, g)
+    if f < 0:
+        f = g - g
+    elif f > 1:
+        f = g - g + 1
+    return i, f
+
+
+@njit(cache=True, inline="always")
+def _nearest(g, n):
+    i = int(g + _ft(0.5, g))  # g >= -0.5 inside the box: truncation is floor
+    if i < 0:
+        i = 0
+    elif i > n - 1:
+        i = n - 1
+    return i
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def sample_field(flat, nx, ny, nz, f, gx, gy, gz, interp):
+    """Field ``f`` of the flat C-order buffer of ``data[f, z, y, x]`` at continuous
+    index (gx, gy, gz).
+
+    One base offset serves the 8 corners (base + {0, 1, nx, nx+1}, the same +
+    nx·ny). The flat view is made once per thread by the caller: creating array
+    views per sample costs reference-count atomics that threads fight over.
+    """
+    if interp == INTERP_NEAREST:
+        return _ft(flat[((f * nz + _nearest(gz, nz)) * ny + _nearest(gy, ny)) * nx
+                        + _nearest(gx, nx)], gx)
+    x0, fx = _axis(gx, nx)
+    y0, fy = _axis(gy, ny)
+    z0, fz = _axis(gz, nz)
+    b = ((f * nz + z0) * ny + y0) * nx + x0
+    sz = nx * ny
+    c000 = _ft(flat[b], gx)
+    c001 = _ft(flat[b + 1], gx)
+    c010 = _ft(flat[b + nx], gx)
+    c011 = _ft(flat[b + nx + 1], gx)
+    c100 = _ft(flat[b + sz], gx)
+    c101 = _ft(flat[b + sz + 1], gx)
+    c110 = _ft(flat[b + sz + nx], gx)
+    c111 = _ft(flat[b + sz + nx + 1], gx)
+    c00 = c000 + fx * (c001 - c000)
+    c01 = c010 + fx * (c011 - c010)
+    c10 = c100 + fx * (c101 - c100)
+    c11 = c110 + fx * (c111 - c110)
+    c0 = c00 + fy * (c01 - c00)
+    c1 = c10 + fy * (c11 - c10)
+    return c0 + fz * (c1 - c0)
+
+
+@njit(cache=True, inline="always")
+def _lut_pos(v, lo, inv, uselog, n):
+    """Continuous LUT position in [0, n-1] of value v (clamped); -1 if v is not finite."""
+    if not math.isfinite(v):
+        return _ft(-1.0, lo)
+    x = v
+    if uselog:
+        if v > 0:
+            x = math.log10(v)
+        else:
+            return lo - lo  # log10 of values <= 0: bottom of the range
+    p = (x - lo) * inv
+    if not p > 0:
+        return lo - lo
+    top = _ft(n - 1, lo)
+    if p > top:
+        return top
+    return p
+
+
+@njit(cache=True, inline="always")
+def _lut_pos64(v, lo, inv, uselog, n):
+    """``_lut_pos`` in float64 (``lo``/``inv`` are float64: a range of [0, 1e-39] makes
+    ``inv`` overflow float32), returned in the working type of ``v``."""
+    return _ft(_lut_pos(np.float64(v), lo, inv, uselog, n), v)
+
+
+@njit(cache=True, inline="always")
+def _lut_idx(p, n):
+    """Entry and fraction of LUT position p in [0, n-1]."""
+    i = int(p)
+    if i > n - 2:
+        i = n - 2
+    return i, p - _ft(i, p)
+
+
+@njit(cache=True, inline="always")
+def _lerp(lut, k, i, f, col):
+    a = lut[k, i, col]
+    return a + f * (lut[k, i + 1, col] - a)
+
+
+@njit(cache=True, inline="always")
+def _lut_at(lut, k, p, col):
+    """Linear interpolation of LUT column ``col`` of channel k at position p >= 0."""
+    i, f = _lut_idx(p, lut.shape[1])
+    return _lerp(lut, k, i, f, col)
+
+
+@njit(cache=True, inline="always")
+def _bad(p):
+    return p < 0
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, box_hi, inv_sp,
+         ch_field, ch_cfield, ch_norm, ch_log, ch_diffnorm, lut,
+         step, et, iso, empty, cellval, block, gflat, ch_grad, shade, levoy, lspan, tris, tspan,
+         ch_wu, vals, out):
+    """March one ray; writes (r, g, b, a, depth, skipped) into ``out``; returns samples taken."""
+    zero = step - step
+    one = zero + 1
+    t0, t1 = _chord(ox, oy, oz, dx, dy, dz, box_lo, box_hi)
+    for c in range(4):
+        out[c] = zero
+    out[4] = _ft(np.inf, step)
+    out[5] = zero
+    if not t1 > t0:
+        return 0
+    if mode == MODE_COMPOSITE:
+        ncz, ncy, ncx = empty.shape[0], empty.shape[1], empty.shape[2]
+    else:
+        ncz, ncy, ncx = cellval.shape[0], cellval.shape[1], cellval.shape[2]
+    # composite: skip cells transparent in every channel; MIP / MinIP: skip cells whose
+    # (widened) max / -min, in `cellval`, cannot beat the extreme found so far
+    skipping = (mode == MODE_COMPOSITE and empty.size > 1) or \
+        ((mode == MODE_MIP or mode == MODE_MINIP) and cellval.size > 1)
+    recheck = -_ft(np.inf, step)  # ray parameter from which the macrocell must be looked up
+    shaded = shade[P_MODEL] != MODEL_NONE
+    gxv = zero
+    gyv = zero
+    gzv = zero
+    nskipped = 0
+    nk = ch_field.shape[0]
+    n = lut.shape[1]
+    j = one - u
+    # continuous grid index along the ray: g(s) = g0 + s * gd
+    gx0 = (ox - box_lo[0]) * inv_sp[0]
+    gy0 = (oy - box_lo[1]) * inv_sp[1]
+    gz0 = (oz - box_lo[2]) * inv_sp[2]
+    gdx = dx * inv_sp[0]
+    gdy = dy * inv_sp[1]
+    gdz = dz * inv_sp[2]
+    # running state per mode
+    T = one  # transmittance (composite)
+    A = zero  # accumulated opacity (composite)
+    cr = zero
+    cg = zero
+    cb = zero
+    best = -_ft(np.inf, step) if mode == MODE_MIP else _ft(np.inf, step)
+    best_t = _ft(np.inf, step)
+    vsum = zero
+    lsum = zero
+    prev_v = zero
+    prev_t = zero
+    have_prev = False
+    depth = _ft(np.inf, step)
+    nsamp = 0
+    k = 0
+    s = t0
+    while s < t1:
+        gx = gx0 + s * gdx
+        gy = gy0 + s * gdy
+        gz = gz0 + s * gdz
+        if skipping and s >= recheck:
+            # Empty-space skipping (volpipe.macrocells): a sample in a cell whose value
+            # range is transparent in every channel jumps a whole number of steps to the
+            # first sample not guaranteed inside the cell, never past the last sample.
+            # In a visible cell, the next look-up waits until the ray may have left it.
+            cx, cy, cz = cell_of(gx, gy, gz, block, ncx, ncy, ncz)
+            dist = cell_exit_t(gx, gy, gz, gdx, gdy, gdz, cx, cy, cz, block,
+                               ncx, ncy, ncz, nx, ny, nz)
+            if mode == MODE_COMPOSITE:
+                skip = empty[cz, cy, cx] != 0
+            elif mode == MODE_MIP:
+                skip = cellval[cz, cy, cx] < best
+            else:
+                skip = cellval[cz, cy, cx] < -best
+            if not skip:
+                recheck = s + dist
+            else:
+                kn = k + steps_to_skip(dist, step)
+                sn = t0 + (j + _ft(kn - 1, step)) * step
+                while sn >= t1 and kn > k + 1:
+                    kn -= 1
+                    sn = t0 + (j + _ft(kn - 1, step)) * step
+                if sn < t1:
+                    nskipped += kn - k
+                    k = kn
+                    s = sn
+                    gx = gx0 + s * gdx
+                    gy = gy0 + s * gdy
+                    gz = gz0 + s * gdz
+        if k == 0:
+            s_next = t0 + j * step
+        else:
+            s_next = t0 + (j + _ft(k, step)) * step
+        seg = (s_next if s_next < t1 else t1) - s
+        nsamp += 1
+        if mode == MODE_COMPOSITE:
+            # one field: keep the value in a register (a store to `vals` that may alias the
+            # LUT loads costs as much again as the sample)
+            if nf == 1:
+                v0 = sample_field(flat, nx, ny, nz, 0, gx, gy, gz, interp)
+            else:
+                v0 = zero
+                for f in range(nf):
+                    vals[f] = sample_field(flat, nx, ny, nz, f, gx, gy, gz, interp)
+            # Full steps use the LUT's per-step opacity (no exp per sample); the first
+            # (jittered) and last segments use their true length through sigma.
+            full = (k > 0 or j == one) and s_next < t1
+            sig = zero
+            astep = zero  # full-step opacity of the mix, 1 - prod(1 - alpha_k), kept directly
+            sr = zero
+            sg = zero
+            sb = zero
+            for c in range(nk):
+                v = v0 if nf == 1 else vals[ch_field[c]]
+                p = _lut_pos64(v, ch_norm[c, 0], ch_norm[c, 1], ch_log[c, 0], n)
+                if _bad(p):
+                    continue
+                has2d = lspan[c, 1] > lspan[c, 0] or tspan[c, 1] > tspan[c, 0]
+                li, lf = _lut_idx(p, n)
+                sc = _lerp(lut, c, li, lf, L_SIGMA)
+                if not sc > 0:
+                    if not has2d:
+                        continue
+                    sc = zero
+                elif full:
+                    astep += (one - astep) * _lerp(lut, c, li, lf, L_ASTEP)
+                if ch_cfield[c] != ch_field[c] or ch_diffnorm[c]:
+                    cv = v0 if nf == 1 else vals[ch_cfield[c]]
+                    pc = _lut_pos64(cv, ch_norm[c, 2], ch_norm[c, 3], ch_log[c, 1], n)
+                    if _bad(pc):
+                        pc = zero
+                    li, lf = _lut_idx(pc, n)
+                qr = _lerp(lut, c, li, lf, L_R)
+                qg = _lerp(lut, c, li, lf, L_G)
+                qb = _lerp(lut, c, li, lf, L_B)
+                gi = ch_grad[c]
+                if gi >= 0:  # gradient of this entry's field, sampled trilinearly (world units)
+                    gxv = sample_field(gflat, nx, ny, nz, 3 * gi, gx, gy, gz, interp)
+                    gyv = sample_field(gflat, nx, ny, nz, 3 * gi + 1, gx, gy, gz, interp)
+                    gzv = sample_field(gflat, nx, ny, nz, 3 * gi + 2, gx, gy, gz, interp)
+                if has2d:
+                    # exact 2-D primitives over (value, |grad f|): one more medium
+                    gm = math.sqrt(gxv * gxv + gyv * gyv + gzv * gzv)
+                    r2, g2, b2, a2 = tf2d_eval(levoy[lspan[c, 0]:lspan[c, 1]],
+                                               tris[tspan[c, 0]:tspan[c, 1]], v, gm)
+                    if a2 > 0:
+                        s2 = SIGMA_MAX
+                        if a2 < 1:
+                            s2 = min(-math.log1p(-a2) * ch_wu[c, 1], SIGMA_MAX)
+                        s2 = _ft(ch_wu[c, 0] * s2, step)
+                        if s2 > 0:
+                            inv = one / (sc + s2)
+                            qr = (sc * qr + s2 * _ft(r2, step)) * inv
+                            qg = (sc * qg + s2 * _ft(g2, step)) * inv
+                            qb = (sc * qb + s2 * _ft(b2, step)) * inv
+                            sc += s2
+                            if full:
+                                astep += (one - astep) * _ft(-math.expm1(-s2 * step), step)
+                    if not sc > 0:
+                        continue
+                if shaded:
+                    m, sp = lighting_terms(shade, gxv, gyv, gzv, dx, dy, dz)
+                    qr = _ft(qr * m + sp, step)
+                    qg = _ft(qg * m + sp, step)
+                    qb = _ft(qb * m + sp, step)
+                sig += sc
+                sr += sc * qr
+                sg += sc * qg
+                sb += sc * qb
+            if sig > 0:
+                # Both the transmittance T and the opacity A = sum T_k alpha_k are kept:
+                # T stays accurate near opaque, A for opacities far below the resolution
+                # of numbers near 1 (1e-17 per step), which 1 - T would round away.
+                if full:
+                    alpha = astep
+                else:
+                    alpha = -math.expm1(-sig * seg)
+                ta = T * alpha
+                w = ta / sig
+                cr += w * sr
+                cg += w * sg
+                cb += w * sb
+                A += ta
+                T = T * (one - alpha)
+                if depth == _ft(np.inf, step) and A >= _ft(0.5, step):
+                    depth = s
+                if et < one and A >= et:
+                    break
+        else:  # one field: the first transfer entry's
+            v = sample_field(flat, nx, ny, nz, ch_field[0], gx, gy, gz, interp)
+            if math.isfinite(v):
+                if mode == MODE_MIP:
+                    if v > best:
+                        best = v
+                        best_t = s
+                elif mode == MODE_MINIP:
+                    if v < best:
+                        best = v
+                        best_t = s
+                elif mode == MODE_AVERAGE:
+                    vsum += v * seg
+                    lsum += seg
+                else:  # MODE_ISO: first sign change of v - iso between samples
+                    if have_prev and ((prev_v < iso) != (v < iso)):
+                        a_t = prev_t
+                        b_t = s
+                        a_low = prev_v < iso
+                        for _ in range(ISO_BISECTIONS):
+                            m_t = (a_t + b_t) * _ft(0.5, step)
+                            mv = sample_field(flat, nx, ny, nz, ch_field[0], gx0 + m_t * gdx,
+                                              gy0 + m_t * gdy, gz0 + m_t * gdz, interp)
+                            if (mv < iso) == a_low:
+                                a_t = m_t
+                            else:
+                                b_t = m_t
+                        best_t = (a_t + b_t) * _ft(0.5, step)
+                        best = iso
+                        break
+                    prev_v = v
+                    prev_t = s
+                    have_prev = True
+            else:
+                have_prev = False
+        k += 1
+        s = s_next
+    out[5] = _ft(nskipped, step)
+    if mode == MODE_COMPOSITE:
+        out[0] = cr
+        out[1] = cg
+        out[2] = cb
+        out[3] = A
+        out[4] = depth
+        return nsamp
+    if mode == MODE_AVERAGE:
+        if lsum > 0:
+            best = vsum / lsum
+            best_t = t0
+        else:
+            return nsamp
+    if not math.isfinite(best):
+        return nsamp
+    p = _lut_pos64(best, ch_norm[0, 0], ch_norm[0, 1], ch_log[0, 0], n)
+    if _bad(p):
+        return nsamp
+    pc = _lut_pos64(best, ch_norm[0, 2], ch_norm[0, 3], ch_log[0, 1], n)
+    if _bad(pc):
+        pc = zero
+    a = one if mode == MODE_ISO else _lut_at(lut, 0, p, L_A)
+    qr = _lut_at(lut, 0, pc, L_R)
+    qg = _lut_at(lut, 0, pc, L_G)
+    qb = _lut_at(lut, 0, pc, L_B)
+    if mode == MODE_ISO and shaded and ch_grad[0] >= 0:
+        gx = gx0 + best_t * gdx
+        gy = gy0 + best_t * gdy
+        gz = gz0 + best_t * gdz
+        gi = ch_grad[0]
+        m, sp = lighting_terms(shade, sample_field(gflat, nx, ny, nz, 3 * gi, gx, gy, gz, interp),
+                               sample_field(gflat, nx, ny, nz, 3 * gi + 1, gx, gy, gz, interp),
+                               sample_field(gflat, nx, ny, nz, 3 * gi + 2, gx, gy, gz, interp),
+                               dx, dy, dz)
+        qr = _ft(qr * m + sp, step)
+        qg = _ft(qg * m + sp, step)
+        qb = _ft(qb * m + sp, step)
+    out[0] = a * qr
+    out[1] = a * qg
+    out[2] = a * qb
+    out[3] = a
+    out[4] = best_t
+    return nsamp
+
+
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
+def render_image(mode, interp, projection, cam, width, height, ss,
+                 data, box_lo, box_hi, inv_sp,
+                 ch_field, ch_cfield, ch_norm, ch_log, ch_diffnorm, lut,
+                 step, et, jitter, seed, iso, empty, cellval, block,
+                 grads, ch_grad, shade, levoy, lspan, tris, tspan, ch_wu,
+                 out_rgba, out_depth, out_samples, out_skipped):
+    """Render all pixels (parallel over rows).
+
+    Parameters
+    ----------
+    mode, interp, projection : int
+        Codes ``MODE_*``, ``INTERP_*``, ``PROJ_*``.
+    cam : ndarray (13,)
+        position(3), forward(3), right(3), up(3), scale: tan(view_angle/2) for
+        perspective or parallel_scale for orthographic.
+    width, height, ss : int
+        Image size and supersampling (ss × ss strata per pixel).
+    data : float32 ndarray (F, nz, ny, nx)
+    box_lo, box_hi, inv_sp : ndarray (3,)
+        Box of grid points (x, y, z) and reciprocal spacing.
+    ch_field, ch_cfield : int64 ndarray (K,)
+        Per channel: field index for opacity and for colour.
+    ch_norm : float64 ndarray (K, 4)
+        ``lo, (n-1)/(hi-lo)`` in scale space for opacity, then for colour (float64
+        in both precisions: the factor can exceed float32's range).
+    ch_log : int64 ndarray (K, 2)
+        1 where the opacity / colour scale is log10.
+    ch_diffnorm : int64 ndarray (K,)
+        1 where the colour LUT position differs from the opacity one (other range/scale).
+    lut : ndarray (K, n, 6)
+        ``r, g, b, a, sigma, alpha_step`` per entry: linear RGB, opacity per unit,
+        weighted extinction per world length and the opacity of one full step.
+    step : float
+        Step length in world units.
+    et : float
+        Early-termination opacity (1 disables).
+    jitter, seed : int
+    iso : float
+        Isovalue (isosurface mode).
+    out_rgba : ndarray (height, width, 4); out_depth : (height, width);
+    empty : uint8 ndarray (ncz, ncy, ncx)
+        Macrocells transparent in every channel (composite only); shape (1, 1, 1)
+        with 0 disables skipping.
+    cellval : float64 ndarray (ncz, ncy, ncx)
+        MIP: per-cell max widened up; MinIP: minus the per-cell min widened down;
+        shape (1, 1, 1) disables. A cell whose value cannot beat the ray's extreme so
+        far is skipped like an empty one (the result is unchanged).
+    block : int
+        Voxels per macrocell edge.
+    grads : float32 ndarray (G, 3, nz, ny, nx)
+        Gradients (x, y, z components, world units) of the fields that need them.
+    ch_grad : int64 ndarray (K,)
+        Index into ``grads`` per channel, -1 for none.
+    shade : float64 ndarray (volpipe.shading.N_PARAMS,)
+        ``Shading.to_array()``; model none disables shading.
+    levoy, lspan, tris, tspan : float64 (L, 6), int64 (K, 2), float64 (M, 10), int64 (K, 2)
+        2-D transfer-function primitives and each channel's rows of them
+        (``volpipe.transfer2d.pack``).
+    ch_wu : float64 ndarray (K, 2)
+        Weight and 1 / opacity_unit per channel (for the 2-D primitives' extinction).
+    out_samples, out_skipped : int64 ndarray (nb,)
+        Samples taken and skipped per band of tiles; ``nb`` (>= 1) sets how
+        many interleaved bands the tiles are dealt into (the parallel grain).
+    """
+    aspect = _ft(width, step) / _ft(height, step)
+    scale = cam[12]
+    nss = ss * ss
+    inv_n = _ft(1.0, step) / _ft(nss, step)
+    # TILE x TILE pixel tiles (neighbouring rays reuse cached voxels), dealt out
+    # interleaved (tile t to band t % nb) so the static schedule of prange gives
+    # every thread a share of the busy middle of the image.
+    ntx = (width + TILE - 1) // TILE
+    nty = (height + TILE - 1) // TILE
+    ntiles = ntx * nty
+    nb = out_samples.shape[0]
+    nf, nz, ny, nx = data.shape[0], data.shape[1], data.shape[2], data.shape[3]
+    for band in prange(nb):
+        flat = data.reshape(nf * nz * ny * nx)  # one view per thread (see sample_field)
+        gflat = grads.reshape(grads.size)
+        vals = np.empty(nf, dtype=box_lo.dtype)
+        out = np.empty(6, dtype=box_lo.dtype)
+        nsamp = 0
+        nskip = 0
+        for tile in range(band, ntiles, nb):
+            ty = tile // ntx
+            tx = tile - ty * ntx
+            for i in range(ty * TILE, min(height, ty * TILE + TILE)):
+                for jcol in range(tx * TILE, min(width, tx * TILE + TILE)):
+                    r = step - step
+                    g = r
+                    b = r
+                    a = r
+                    dep = _ft(np.inf, step)
+                    for sy in range(ss):
+                        for sx in range(ss):
+                            uu = ((_ft(jcol, step) + (_ft(sx, step) + _ft(0.5, step)) / _ft(ss, step))
+                                  * _ft(2.0, step) / _ft(width, step) - _ft(1.0, step)) * aspect
+                            vv = _ft(1.0, step) - (_ft(i, step) + (_ft(sy, step) + _ft(0.5, step)) / _ft(ss, step)) \
+                                * _ft(2.0, step) / _ft(height, step)
+                            if projection == PROJ_PERSPECTIVE:
+                                dx = cam[3] + scale * (uu * cam[6] + vv * cam[9])
+                                dy = cam[4] + scale * (uu * cam[7] + vv * cam[10])
+                                dz = cam[5] + scale * (uu * cam[8] + vv * cam[11])
+                                nrm = math.sqrt(dx * dx + dy * dy + dz * dz)
+                                dx /= nrm
+                                dy /= nrm
+                                dz /= nrm
+                                ox = cam[0]
+                                oy = cam[1]
+                                oz = cam[2]
+                            else:
+                                dx = cam[3]
+                                dy = cam[4]
+                                dz = cam[5]
+                                ox = cam[0] + scale * (uu * cam[6] + vv * cam[9])
+                                oy = cam[1] + scale * (uu * cam[7] + vv * cam[10])
+                                oz = cam[2] + scale * (uu * cam[8] + vv * cam[11])
+                            u = step - step
+                            if jitter:
+                                u = _ft(jitter_u(i * width + jcol, sy * ss + sx, seed), step)
+                            nsamp += _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz,
+                                          box_lo, box_hi,
+                                          inv_sp, ch_field, ch_cfield, ch_norm, ch_log, ch_diffnorm, lut,
+                                          step, et, iso, empty, cellval, block, gflat, ch_grad, shade,
+                                          levoy, lspan, tris, tspan, ch_wu, vals, out)
+                            nskip += int(out[5])
+                            r += out[0]
+                            g += out[1]
+                            b += out[2]
+                            a += out[3]
+                            if out[4] < dep:
+                                dep = out[4]
+                    out_rgba[i, jcol, 0] = r * inv_n
+                    out_rgba[i, jcol, 1] = g * inv_n
+                    out_rgba[i, jcol, 2] = b * inv_n
+                    out_rgba[i, jcol, 3] = a * inv_n
+                    out_depth[i, jcol] = dep
+        out_samples[band] = nsamp
+        out_skipped[band] = nskip

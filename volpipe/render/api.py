@@ -1,0 +1,354 @@
+"""The validating Python API around the Numba kernels: ``render(scene, timestep)``.
+
+Everything the kernel needs is prepared here as plain arrays and scalars in the
+working precision: the stacked fields, one LUT per transfer entry (a
+"channel"), the camera frame and the box. See :mod:`volpipe.render._kernels`
+for the exact sample model.
+"""
+from __future__ import annotations
+
+import time
+import weakref
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import get_num_threads
+
+from ..camera import Camera
+from ..scene import Scene, SceneError
+from ..transfer import LUT_SIZE, SIGMA_MAX, TransferFunction
+from ..volume import Grid, Timestep
+from . import _kernels as K
+
+__all__ = ["render", "RenderResult", "prepare", "channel_luts"]
+
+_WARM: set = set()  # kernel signatures already compiled/loaded in this process
+
+
+@dataclass
+class RenderResult:
+    """One rendered image.
+
+    Attributes
+    ----------
+    rgba : ndarray, shape (height, width, 4), float32 (or float64 with precision float64)
+        Linear RGB premultiplied by alpha, and alpha; no background.
+    depth : ndarray, shape (height, width), dtype as rgba
+        Distance along the ray (from the camera position, or the image plane for
+        orthographic) to the first sample with accumulated opacity >= 0.5, to
+        the MIP/MinIP extreme, or to the isosurface; ``inf`` where there is none.
+    stats : dict
+        ``samples`` (volume samples taken), ``rays``, ``render_s`` (kernel wall
+        time), ``compile_s`` (kernel compile or cache load in this process, 0
+        when already warm), ``samples_per_s``, ``step_world``, ``mode``,
+        ``precision``, ``width``, ``height``, ``supersample``, ``samples_skipped``
+        (samples empty-space skipping did not take), ``effective_samples_per_s``
+        ((taken + skipped) / render_s), ``empty_cells`` (fraction of macrocells
+        skipped), ``skip_build_s`` (min/max grid and classification time),
+        ``shading`` (model), ``gradient_fields`` (fields whose gradient was
+        needed), ``gradient_s`` (gradient computation, 0 when cached).
+    scene : Scene
+    camera : Camera
+    grid : Grid
+    """
+
+    rgba: np.ndarray
+    depth: np.ndarray
+    stats: dict
+    scene: Scene
+    camera: Camera
+    grid: Grid
+    metadata: dict = field(default_factory=dict)
+
+
+@dataclass
+class Prepared:
+    """Kernel arguments for one scene and grid (see ``_kernels.render_image``)."""
+
+    args: tuple
+    width: int
+    height: int
+    dtype: type
+    camera: Camera
+    grid: Grid
+    transfer: dict
+    skip_build_s: float = 0.0
+    empty_fraction: float = 0.0
+    shading: str = "none"
+    gradient_fields: list = field(default_factory=list)
+    gradient_s: float = 0.0
+
+
+def _camera_array(cam: Camera, dtype) -> tuple[int, np.ndarray]:
+    if cam.projection == "perspective":
+        scale, proj = np.tan(np.radians(cam.view_angle) / 2.0), K.PROJ_PERSPECTIVE
+    else:
+        scale, proj = cam.parallel_scale, K.PROJ_ORTHO
+    arr = np.concatenate([cam.position, cam.forward, cam.right, cam.up, [scale]]).astype(dtype)
+    return proj, arr
+
+
+def _field_data(timestep: Timestep, names: list[str]) -> np.ndarray:
+    """``(F, nz, ny, nx)`` float32; a view (no copy) for one field."""
+    arrays = []
+    for n in names:
+        try:
+            arrays.append(timestep[n].data)
+        except KeyError as exc:
+            raise SceneError(f"fields: {exc.args[0]}") from None
+    if len(arrays) == 1:
+        return arrays[0][None]
+    return np.stack(arrays)
+
+
+def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None) -> Prepared:
+    """Validate ``scene`` against ``timestep`` and build the kernel arguments."""
+    if not isinstance(scene, Scene):
+        raise TypeError(f"render: scene must be a volpipe.Scene, got {type(scene).__name__}")
+    if not isinstance(timestep, Timestep):
+        raise TypeError(f"render: timestep must be a volpipe.Timestep, got {type(timestep).__name__}")
+    grid = timestep.grid
+    if min(grid.dims) < 2:
+        raise ValueError(f"render: grid dims {grid.dims} (x, y, z) need at least 2 points per axis "
+                         f"(source: {timestep.source})")
+    r, img = scene.render, scene.image
+    dtype = np.float32 if r["precision"] == "float32" else np.float64
+    tfs = scene.transfer_functions(grid)
+    used = [n for n in scene.fields if n in tfs or any(
+        scene.transfer[t].get("color_field") == n for t in tfs)]
+    index = {n: i for i, n in enumerate(used)}
+    data = _field_data(timestep, used)
+    step = r["step"] * grid.min_spacing
+    lut, ch_norm, ch_log, ch_diffnorm = channel_luts(scene, tfs, step)
+    ch_field = np.array([index[n] for n in tfs], dtype=np.int64)
+    ch_cfield = np.array([index[scene.transfer[n].get("color_field") or n] for n in tfs],
+                         dtype=np.int64)
+    cam = camera if camera is not None else scene.camera_for(grid)
+    proj, cam_arr = _camera_array(cam, dtype)
+    lo = np.asarray(grid.origin, dtype=np.float64)
+    hi = lo + (np.asarray(grid.dims) - 1) * np.asarray(grid.spacing)
+    iso = r["isovalue"] if r["isovalue"] is not None else 0.0
+    from ..shading import Shading
+    from ..transfer2d import pack, scene_tf2d
+    sh = scene.shading
+    shading = Shading.from_config(sh if sh["model"] != "none" else None)
+    t2 = scene_tf2d(scene, grid)
+    t = time.perf_counter()
+    gnames = [n for n in tfs if shading.enabled or t2[n]]  # only what needs a gradient
+    grads = (np.stack([_gradient(timestep[n]) for n in gnames]) if gnames
+             else np.zeros((0, 3, 1, 1, 1), dtype=np.float32))
+    gradient_s = time.perf_counter() - t
+    ch_grad = np.array([gnames.index(n) if n in gnames else -1 for n in tfs], dtype=np.int64)
+    levoy, lspan, tris, tspan = pack([t2[n] for n in tfs])
+    ch_wu = np.array([[scene.transfer[n].get("weight", 1.0), 1.0 / tf.opacity_unit]
+                      for n, tf in tfs.items()], dtype=np.float64)
+    t = time.perf_counter()
+    empty, block = _empty_cells(scene, timestep, tfs, lut, t2, grads, gnames)
+    cellval, vblock = _extreme_cells(scene, timestep, next(iter(tfs)))
+    if cellval.size > 1:
+        block = vblock
+    skip_build_s = time.perf_counter() - t
+    skip_fraction = float(empty.mean()) if empty.size > 1 else 0.0
+    ft = dtype
+    args = (K.MODES[r["mode"]], K.INTERPS[r["interpolation"]], proj, cam_arr,
+            int(img["width"]), int(img["height"]), int(img["supersample"]), data,
+            lo.astype(ft), hi.astype(ft), (1.0 / np.asarray(grid.spacing)).astype(ft),
+            ch_field, ch_cfield, ch_norm, ch_log, ch_diffnorm, lut.astype(ft),
+            ft(step), ft(r["early_termination"]), int(bool(r["jitter"])), int(r["seed"]), ft(iso),
+            empty, cellval, int(block), grads, ch_grad, shading.to_array(), levoy, lspan, tris, tspan, ch_wu)
+    return Prepared(args, int(img["width"]), int(img["height"]), dtype, cam, grid, tfs,
+                    skip_build_s, skip_fraction,
+                    shading.model, gnames, gradient_s)
+
+
+_GRAD_CACHE: dict = {}  # id(array) -> (weakref, gradient): once per field and timestep
+
+
+def _gradient(vol) -> np.ndarray:
+    """(3, nz, ny, nx) float32 world-unit gradient of a Volume (volpipe.gradient), cached."""
+    from ..gradient import gradient
+    key = id(vol.data)
+    hit = _GRAD_CACHE.get(key)
+    if hit is not None and hit[0]() is vol.data and hit[2] == vol.grid.spacing:
+        return hit[1]
+    g = gradient(vol)
+    if len(_GRAD_CACHE) > 4:
+        _GRAD_CACHE.clear()
+    _GRAD_CACHE[key] = (weakref.ref(vol.data), g, vol.grid.spacing)
+    return g
+
+
+_MINMAX_CACHE: dict = {}  # id(array) -> (weakref, block, mn, mx): built once per field and step
+
+
+def _minmax(data: np.ndarray, block: int):
+    from ..macrocells import build_minmax
+    key = (id(data), block)
+    hit = _MINMAX_CACHE.get(key)
+    if hit is not None and hit[0]() is data:
+        return hit[1], hit[2]
+    mn, mx = build_minmax(data, block=block)
+    if len(_MINMAX_CACHE) > 16:
+        _MINMAX_CACHE.clear()
+    try:
+        _MINMAX_CACHE[key] = (weakref.ref(data), mn, mx)
+    except TypeError:  # pragma: no cover - arrays support weak references
+        pass
+    return mn, mx
+
+
+def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
+    """MIP/MinIP skip grid: per-cell max (or −min) widened so that no interpolated
+    sample of the cell can exceed it; (1, 1, 1) when off."""
+    r = scene.render
+    off = np.zeros((1, 1, 1))
+    if r["mode"] not in ("mip", "minip") or not r["empty_space_skipping"]:
+        return off, 1
+    block = int(r["macrocell"])
+    mn, mx = _minmax(timestep[name].data, block)
+    if mn.size <= 1:
+        return off, 1
+    # float32 trilinear rounding can leave [mn, mx] by a few ulps: widen by 1e-5 relative
+    # (VALUE_SLACK of volpipe.macrocells) plus float32's smallest normal
+    with np.errstate(invalid="ignore"):
+        e = 1e-5 * np.maximum(np.abs(mn), np.abs(mx)) + 1.2e-38
+        v = mx + e if r["mode"] == "mip" else -(mn - e)
+    v = np.where(np.isnan(v), np.inf, v)  # cells with NaN are never skipped
+    return np.ascontiguousarray(v, dtype=np.float64), block
+
+
+def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t2: dict,
+                 grads: np.ndarray, gnames: list):
+    """uint8 (ncz, ncy, ncx) macrocells transparent in every channel; (1, 1, 1) zeros if off."""
+    r = scene.render
+    off = np.zeros((1, 1, 1), dtype=np.uint8)
+    if r["mode"] != "composite" or not r["empty_space_skipping"]:
+        return off, 1
+    from ..macrocells import FieldCells, build_gradient_max, empty_cells
+    block = int(r["macrocell"])
+    cells = []
+    for c, (name, tf) in enumerate(tfs.items()):
+        has1d = bool(np.any(lut[c, :, K.L_SIGMA] > 0))
+        has2d = bool(t2[name]) and scene.transfer[name].get("weight", 1.0) > 0
+        if not (has1d or has2d):
+            continue  # a channel with no opacity (or weight 0) never stops a skip
+        mn, mx = _minmax(timestep[name].data, block)
+        gmax = build_gradient_max(grads[gnames.index(name)], block=block) if has2d else None
+        cells.append(FieldCells(mn=mn, mx=mx, opacity=lut[c, :, K.L_SIGMA] if has1d else None,
+                                range=tf.range, scale=tf.scale, tf2d=t2[name] if has2d else None,
+                                gmax=gmax))
+    if not cells:
+        return off, 1  # nothing is visible anywhere; the rays find that out cheaply
+    empty = empty_cells(cells).astype(np.uint8)
+    if empty.size <= 1:
+        return off, 1
+    return empty, block
+
+
+def channel_luts(scene: Scene, tfs: dict, step: float):
+    """Per channel (entry of ``scene.transfer``): the LUT and its normalisations.
+
+    Returns
+    -------
+    lut : float64 ndarray (K, LUT_SIZE, 6)
+        ``r, g, b`` (the colour transfer function's), ``a`` (opacity per unit),
+        ``sigma = weight · −ln(1 − a) / unit`` and ``alpha_step = −expm1(−sigma · step)``,
+        the opacity of one full step (so full steps need no exp per sample).
+    ch_norm : (K, 4) ``lo, inv`` of the opacity then the colour coordinate.
+    ch_log : int64 (K, 2); ch_diffnorm : int64 (K,)
+    """
+    nk = len(tfs)
+    lut = np.empty((nk, LUT_SIZE, K.LUT_COLUMNS), dtype=np.float64)
+    ch_norm = np.empty((nk, 4), dtype=np.float64)
+    ch_log = np.zeros((nk, 2), dtype=np.int64)
+    ch_diffnorm = np.zeros(nk, dtype=np.int64)
+    for c, (name, tf) in enumerate(tfs.items()):
+        spec = scene.transfer[name]
+        ctf = _color_tf(tf, spec, name)
+        base = tf.bake(LUT_SIZE)
+        lut[c, :, :5] = base
+        lut[c, :, :3] = ctf.bake(LUT_SIZE)[:, :3]
+        lut[c, :, K.L_SIGMA] = np.minimum(base[:, 4] * spec.get("weight", 1.0), SIGMA_MAX)
+        lut[c, :, K.L_ASTEP] = -np.expm1(-lut[c, :, K.L_SIGMA] * step)
+        lo, inv, lg = tf.normalisation(LUT_SIZE)
+        clo, cinv, clg = ctf.normalisation(LUT_SIZE)
+        ch_norm[c] = (lo, inv, clo, cinv)
+        ch_log[c] = (lg, clg)
+        ch_diffnorm[c] = int((lo, inv, lg) != (clo, cinv, clg))
+    return lut, ch_norm, ch_log, ch_diffnorm
+
+
+def _color_tf(tf: TransferFunction, spec: dict, name: str) -> TransferFunction:
+    """The transfer function whose colour column is used (colour from another field)."""
+    if spec.get("color_field") is None and spec.get("color_range") is None \
+            and spec.get("color_scale") is None:
+        return tf
+    return TransferFunction(range=tuple(spec.get("color_range") or spec["range"]),
+                            scale=spec.get("color_scale") or spec.get("scale", "linear"),
+                            colormap=spec.get("colormap", "viridis"), color=spec.get("color"),
+                            opacity=((tf.range[0], 0.0),), key=f"transfer.{name}.color_range")
+
+
+def run_kernel(prep: Prepared) -> tuple[np.ndarray, np.ndarray, int, int, float, float]:
+    """Run the kernel; returns rgba, depth, samples, skipped, render_s, compile_s."""
+    h, w, ft = prep.height, prep.width, prep.dtype
+    sig = (ft, prep.args[7].dtype)  # one compiled specialisation per precision
+    compile_s = 0.0
+    if sig not in _WARM:
+        # Compile (or load from the on-disk cache) on a 1x1 image so the timing of the
+        # real render below is the ray casting alone.
+        t = time.perf_counter()
+        a = list(prep.args)
+        a[4] = a[5] = 1
+        K.render_image(*a, np.zeros((1, 1, 4), ft), np.zeros((1, 1), ft), np.zeros(1, np.int64),
+                       np.zeros(1, np.int64))
+        compile_s = time.perf_counter() - t
+        _WARM.add(sig)
+    rgba = np.zeros((h, w, 4), dtype=ft)
+    depth = np.zeros((h, w), dtype=ft)
+    nb = 4 * max(1, get_num_threads())  # interleaved bands of tiles (parallel grain)
+    samples = np.zeros(nb, dtype=np.int64)
+    skipped = np.zeros(nb, dtype=np.int64)
+    t = time.perf_counter()
+    K.render_image(*prep.args, rgba, depth, samples, skipped)
+    render_s = time.perf_counter() - t
+    return rgba, depth, int(samples.sum()), int(skipped.sum()), render_s, compile_s
+
+
+def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None) -> RenderResult:
+    """Render one timestep with a scene.
+
+    Parameters
+    ----------
+    scene : Scene
+    timestep : Timestep
+        Must hold every field the scene's transfer functions use.
+    camera : Camera, optional
+        Overrides the scene's camera (e.g. for an orbit animation).
+
+    Returns
+    -------
+    RenderResult
+        ``rgba`` float32 (height, width, 4) linear premultiplied, ``depth`` float32
+        (height, width), ``stats``.
+    """
+    prep = prepare(scene, timestep, camera=camera)
+    rgba, depth, samples, skipped, render_s, compile_s = run_kernel(prep)
+    ss = scene.image["supersample"]
+    rays = prep.width * prep.height * ss * ss
+    stats = {"samples": samples, "rays": rays, "render_s": render_s, "compile_s": compile_s,
+             "samples_per_s": samples / render_s if render_s > 0 else float("nan"),
+             "step_world": float(prep.args[17]), "mode": scene.render["mode"],
+             "precision": scene.render["precision"], "width": prep.width, "height": prep.height,
+             "supersample": ss, "samples_skipped": skipped,
+             "effective_samples_per_s": (samples + skipped) / render_s if render_s > 0 else float("nan"),
+             "empty_cells": prep.empty_fraction, "skip_build_s": prep.skip_build_s,
+             "shading": prep.shading, "gradient_fields": list(prep.gradient_fields),
+             "gradient_s": prep.gradient_s}
+    from .. import __version__
+    meta = {"volpipe:version": __version__, "volpipe:scene_hash": scene.hash(),
+            "volpipe:render_s": f"{render_s:.6f}", "volpipe:samples": str(samples),
+            "volpipe:rays": str(rays), "volpipe:timestep": str(timestep.timestep),
+            "volpipe:source": str(timestep.source)}
+    # rgba/depth keep the working precision: float32 by default, float64 when asked for
+    return RenderResult(rgba, depth, stats, scene, prep.camera, prep.grid, meta)

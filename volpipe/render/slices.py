@@ -1,0 +1,127 @@
+"""Slice views coloured by a transfer function, and a bounding-box overlay.
+
+A slice is a plane through ``point`` (default the volume centre): axis-aligned
+(``axis="x" | "y" | "z"``, normal along that axis, the image looking down the
+axis with the other two axes to the right and up) or view-aligned
+(``axis="view"``: perpendicular to a camera's view direction, with the camera's
+right/up as the image axes). Values are sampled trilinearly (or nearest) in
+world coordinates and mapped through the transfer function's colour; alpha is
+1 inside the volume (or the transfer function's opacity with
+``opacity=True``) and 0 outside. Output is premultiplied linear RGBA like
+:func:`volpipe.render`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..camera import Camera
+from ..transfer import TransferFunction
+from ..volume import Grid, Volume
+
+__all__ = ["slice_image", "slice_plane", "bbox_overlay", "sample_world"]
+
+# image (right, up) axes per slice normal: right × up is the normal (looking down it)
+_AXES = {"x": (np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0])),
+         "y": (np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, -1.0])),
+         "z": (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))}
+
+
+def sample_world(volume: Volume, points: np.ndarray, *, interpolation: str = "trilinear") -> np.ndarray:
+    """Field values at world points ``(..., 3)``; NaN outside the box of grid points."""
+    g = volume.grid
+    p = (np.asarray(points, dtype=np.float64) - np.asarray(g.origin)) / np.asarray(g.spacing)
+    dims = np.asarray(g.dims)
+    inside = np.all((p >= -1e-9) & (p <= dims - 1 + 1e-9), axis=-1)
+    data = volume.data
+    if interpolation == "nearest":
+        idx = np.clip(np.floor(p + 0.5).astype(np.int64), 0, dims - 1)
+        v = data[idx[..., 2], idx[..., 1], idx[..., 0]].astype(np.float64)
+    elif interpolation == "trilinear":
+        i0 = np.clip(np.floor(p).astype(np.int64), 0, np.maximum(dims - 2, 0))
+        f = np.clip(p - i0, 0.0, 1.0)
+        i1 = np.minimum(i0 + 1, dims - 1)
+        v = 0.0
+        for cz in (0, 1):
+            wz = f[..., 2] if cz else 1 - f[..., 2]
+            iz = i1[..., 2] if cz else i0[..., 2]
+            for cy in (0, 1):
+                wy = f[..., 1] if cy else 1 - f[..., 1]
+                iy = i1[..., 1] if cy else i0[..., 1]
+                for cx in (0, 1):
+                    wx = f[..., 0] if cx else 1 - f[..., 0]
+                    ix = i1[..., 0] if cx else i0[..., 0]
+                    v = v + wz * wy * wx * data[iz, iy, ix]
+    else:
+        raise ValueError(f"interpolation: got {interpolation!r}, expected 'trilinear' or 'nearest'")
+    return np.where(inside, v, np.nan)
+
+
+def slice_plane(grid: Grid, *, axis: str = "z", point=None, camera: Camera | None = None,
+                width: int = 512, height: int | None = None):
+    """World positions ``(height, width, 3)`` of the pixel centres of a slice plane.
+
+    The plane is centred on ``point`` and spans the volume's bounding sphere
+    diameter along its longer image side (so every axis-aligned slice fits).
+    """
+    c = np.asarray(grid.center if point is None else point, dtype=np.float64)
+    if c.shape != (3,) or not np.all(np.isfinite(c)):
+        raise ValueError(f"slice point: got {point!r}, expected [x, y, z]")
+    if axis in _AXES:
+        right, up = _AXES[axis]
+        ext = np.asarray(grid.extent)
+        span_r = float(np.abs(right) @ ext)
+        span_u = float(np.abs(up) @ ext)
+    elif axis == "view":
+        if camera is None:
+            raise ValueError("slice axis 'view' needs a camera")
+        right, up = camera.right, camera.up
+        span_r = span_u = float(np.linalg.norm(grid.extent))
+    else:
+        raise ValueError(f"slice axis: got {axis!r}, expected one of ['x', 'y', 'z', 'view']")
+    if height is None:
+        height = max(1, int(round(width * span_u / max(span_r, 1e-300))))
+    aspect = width / height
+    half_h = max(span_u, span_r / aspect) / 2.0
+    u = ((np.arange(width) + 0.5) / width * 2 - 1) * aspect * half_h
+    v = (1 - (np.arange(height) + 0.5) / height * 2) * half_h
+    return c + u[None, :, None] * right + v[:, None, None] * up
+
+
+def slice_image(volume: Volume, tf: TransferFunction, *, axis: str = "z", point=None,
+                camera: Camera | None = None, width: int = 512, height: int | None = None,
+                interpolation: str = "trilinear", opacity: bool = False) -> np.ndarray:
+    """A slice coloured by ``tf``: float32 premultiplied linear RGBA ``(height, width, 4)``."""
+    pts = slice_plane(volume.grid, axis=axis, point=point, camera=camera, width=width, height=height)
+    v = sample_world(volume, pts, interpolation=interpolation)
+    inside = np.isfinite(v)
+    vv = np.where(inside, v, tf.range[0])
+    rgb = tf.color_at(tf.coordinate(vv))
+    a = tf.opacity_of(vv) if opacity else np.ones_like(vv)
+    a = np.where(inside, a, 0.0)
+    return np.concatenate([rgb * a[..., None], a[..., None]], axis=-1).astype(np.float32)
+
+
+def bbox_overlay(grid: Grid, camera: Camera, color=(1.0, 1.0, 1.0)):
+    """A ``write_png`` overlay drawing the 12 box edges (1-pixel lines, no occlusion)."""
+    from ..io.images import _linear_to_srgb
+    col = np.round(_linear_to_srgb(np.asarray(color, dtype=np.float64)) * 255).astype(np.uint8)
+    b = grid.bounds
+    corners = np.array([[b[i], b[2 + j], b[4 + k]] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+    edges = [(a, c) for a in range(8) for c in range(a + 1, 8)
+             if bin(a ^ c).count("1") == 1]
+
+    def draw(px: np.ndarray) -> np.ndarray:
+        h, w = px.shape[:2]
+        out = px.copy()
+        n = 4 * max(h, w)
+        t = np.linspace(0.0, 1.0, n)[:, None]
+        for a, c in edges:
+            pts = corners[a] + t * (corners[c] - corners[a])
+            rc = camera.project(pts, w, h)
+            ok = np.all(np.isfinite(rc), axis=1)
+            r = np.floor(rc[ok, 0]).astype(np.int64)
+            cc = np.floor(rc[ok, 1]).astype(np.int64)
+            m = (r >= 0) & (r < h) & (cc >= 0) & (cc < w)
+            out[r[m], cc[m]] = col
+        return out
+    return draw

@@ -1,0 +1,376 @@
+"""Scenes: the validated description of one render (YAML file, dict or object).
+
+A scene is checked against ``volpipe/schemas/scene.schema.json`` (JSON Schema
+2020-12, every key with description and default); defaults are filled in, so
+:meth:`Scene.to_dict` is the complete canonical form and :meth:`Scene.hash` a
+stable digest of it. Errors are :class:`SceneError` naming the key path
+(``render.step``), the value found and what is allowed.
+"""
+from __future__ import annotations
+
+import copy
+import functools
+import hashlib
+import json
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .camera import Camera, CameraError, orbit_camera
+from .transfer import TransferError, TransferFunction
+from .volume import Grid
+
+__all__ = ["Scene", "SceneError", "load_schema"]
+
+ORBIT_KEYS = ("azimuth", "elevation", "distance")
+EXPLICIT_KEYS = ("position", "focal_point")
+
+
+def _yaml_loader():
+    """PyYAML's SafeLoader, plus YAML 1.2 floats: ``1.3e9`` and ``1e-3`` are numbers."""
+    import re
+
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+    Loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                    |[-+]?\.(?:inf|Inf|INF)
+                    |\.(?:nan|NaN|NAN))$""", re.X),
+        list("-+0123456789."))
+    return Loader
+
+
+def yaml_load(text: str):
+    """Parse YAML text with YAML 1.2 float rules (see :func:`_yaml_loader`)."""
+    import yaml
+    return yaml.load(text, Loader=_yaml_loader())
+
+
+class SceneError(ValueError):
+    """A scene value outside what the schema allows; the message names the key path."""
+
+
+@functools.lru_cache(maxsize=1)
+def load_schema() -> dict:
+    """The scene JSON schema (a dict)."""
+    text = resources.files("volpipe").joinpath("schemas/scene.schema.json").read_text()
+    return json.loads(text)
+
+
+def _path(parts) -> str:
+    out = ""
+    for p in parts:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out or "(scene)"
+
+
+def _message(err, source: str | None) -> str:
+    """One line from a jsonschema error: key path, value found, what is allowed."""
+    key = _path(err.absolute_path)
+    where = f"{source}: " if source else ""
+    v, sch = err.validator, err.schema
+    inst = err.instance
+    if v == "enum":
+        exp = f"one of {sch['enum']}"
+    elif v in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"):
+        parts = []
+        if "minimum" in sch:
+            parts.append(f">= {sch['minimum']}")
+        if "exclusiveMinimum" in sch:
+            parts.append(f"> {sch['exclusiveMinimum']}")
+        if "maximum" in sch:
+            parts.append(f"<= {sch['maximum']}")
+        if "exclusiveMaximum" in sch:
+            parts.append(f"< {sch['exclusiveMaximum']}")
+        exp = "a number " + " and ".join(parts)
+    elif v == "type":
+        t = sch["type"]
+        exp = f"type {' or '.join(t) if isinstance(t, list) else t}"
+    elif v == "additionalProperties":
+        allowed = sorted(sch.get("properties", {}))
+        extra = sorted(set(inst) - set(allowed)) if isinstance(inst, dict) else []
+        return (f"{where}{key}: unknown key(s) {extra}; allowed keys are {allowed}")
+    elif v == "required":
+        missing = [r for r in sch["required"] if not isinstance(inst, dict) or r not in inst]
+        return f"{where}{key}: missing required key(s) {missing}"
+    elif v in ("minItems", "maxItems"):
+        n = sch.get("minItems"), sch.get("maxItems")
+        exp = f"{n[0]} items" if n[0] == n[1] else f"between {n[0]} and {n[1]} items"
+    elif v == "minProperties":
+        exp = f"at least {sch['minProperties']} entry"
+    elif v == "uniqueItems":
+        exp = "no repeated items"
+    elif v == "minLength":
+        exp = "a non-empty string"
+    else:
+        exp = err.message
+    return f"{where}{key}: got {inst!r}, expected {exp}"
+
+
+def _fill_defaults(d: dict, schema: dict) -> dict:
+    """Defaults of missing keys, recursively (objects with a ``default`` are created)."""
+    out = dict(d)
+    props = schema.get("properties", {})
+    for k, sub in props.items():
+        if k not in out and "default" in sub:
+            out[k] = copy.deepcopy(sub["default"])
+        if isinstance(out.get(k), dict) and sub.get("type") == "object":
+            out[k] = _fill_defaults(out[k], sub)
+    add = schema.get("additionalProperties")
+    if isinstance(add, dict) and add.get("type") == "object":
+        for k, v in list(out.items()):
+            if k not in props and isinstance(v, dict):
+                out[k] = _fill_defaults(v, add)
+    return out
+
+
+def _set_path(d: dict, key: str, value) -> None:
+    parts = key.split(".")
+    if not all(parts):
+        raise SceneError(f"override key {key!r}: expected dotted names like render.step")
+    cur = d
+    for p in parts[:-1]:
+        nxt = cur.get(p)
+        if nxt is None:
+            nxt = cur[p] = {}
+        if not isinstance(nxt, dict):
+            raise SceneError(f"override key {key!r}: {p!r} holds {nxt!r}, not a mapping")
+        cur = nxt
+    cur[parts[-1]] = value
+
+
+class Scene:
+    """A validated scene. Build with :meth:`from_yaml` or :meth:`from_dict`.
+
+    Attributes
+    ----------
+    fields : list of str
+        The fields read from the input.
+    camera, image, render, transfer : dict
+        The filled-in sections (read-only views of the canonical dict).
+    """
+
+    def __init__(self, d: Mapping[str, Any], *, source: str | None = None) -> None:
+        self.source = source
+        self._d = self._validate(d, source)
+
+    # -- construction -----------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], *, source: str | None = None) -> "Scene":
+        return cls(d, source=source)
+
+    @classmethod
+    def from_yaml(cls, path) -> "Scene":
+        import yaml
+        p = Path(path)
+        try:
+            text = p.read_text()
+        except FileNotFoundError:
+            raise FileNotFoundError(f"scene file {str(p)!r} not found") from None
+        try:
+            d = yaml_load(text)
+        except yaml.YAMLError as exc:
+            raise SceneError(f"{p}: not valid YAML: {exc}") from None
+        if not isinstance(d, dict):
+            raise SceneError(f"{p}: expected a mapping of scene keys at the top, got {type(d).__name__}")
+        return cls(d, source=str(p))
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> "Scene":
+        """A new scene with dotted keys replaced (``{"render.step": 0.25}``).
+
+        String values are parsed as YAML (``"0.25"`` → 0.25, ``"[1, 0, 0]"`` → a list),
+        the ``--set key=value`` semantics.
+        """
+        import yaml
+        d = copy.deepcopy(self._d)
+        for key, value in overrides.items():
+            if isinstance(value, str):
+                try:
+                    value = yaml_load(value)
+                except yaml.YAMLError as exc:
+                    raise SceneError(f"override {key}={value!r}: not a YAML value: {exc}") from None
+            cam = d.get("camera", {})
+            if key in ("camera.position", "camera.focal_point"):  # switch to the explicit form
+                for k in ORBIT_KEYS:
+                    cam.pop(k, None)
+            elif key in tuple(f"camera.{k}" for k in ORBIT_KEYS):  # switch to an orbit
+                cam.pop("position", None)
+                cam.pop("focal_point", None)
+            _set_path(d, key, value)
+        return Scene(d, source=self.source)
+
+    @staticmethod
+    def _validate(d: Mapping, source: str | None) -> dict:
+        import jsonschema
+        schema = load_schema()
+        d = json.loads(json.dumps(d, default=_json_default))  # plain JSON types (tuples → lists)
+        validator = jsonschema.Draft202012Validator(schema)
+        err = jsonschema.exceptions.best_match(validator.iter_errors(d))
+        if err is not None:
+            raise SceneError(_message(err, source))
+        where = f"{source}: " if source else ""
+        raw_cam = d.get("camera", {})
+        orbit_given = [k for k in ORBIT_KEYS if k in raw_cam]
+        if raw_cam.get("position") is not None and orbit_given:
+            raise SceneError(f"{where}camera: got position {raw_cam['position']} and orbit key(s) "
+                             f"{orbit_given}; expected either the explicit form "
+                             "(position, focal_point, view_up) or an orbit (azimuth, elevation, distance)")
+        d = _fill_defaults(d, schema)
+        if d["camera"].get("position") is not None:  # explicit: orbit keys do not apply
+            for k in ORBIT_KEYS:
+                d["camera"].pop(k, None)
+        fields = d["fields"]
+        for name, tf in d["transfer"].items():
+            if name not in fields:
+                raise SceneError(f"{where}transfer.{name}: got a transfer function for {name!r}, "
+                                 f"expected one of the scene's fields {fields}")
+            cf = tf.get("color_field")
+            if cf is not None and cf not in fields:
+                raise SceneError(f"{where}transfer.{name}.color_field: got {cf!r}, expected one of "
+                                 f"the scene's fields {fields}")
+            try:  # range, points and primitives (values, monotonicity, log domain)
+                TransferFunction.from_dict(tf, key=f"transfer.{name}", default_unit=1.0)
+                if cf is not None or tf.get("color_range") is not None:
+                    TransferFunction(range=tuple(tf.get("color_range") or tf["range"]),
+                                     scale=tf.get("color_scale") or tf.get("scale", "linear"),
+                                     colormap=tf.get("colormap"), color=tf.get("color"),
+                                     key=f"transfer.{name}.color_range")
+            except TransferError as exc:
+                raise SceneError(f"{where}{exc}") from None
+        cam = d["camera"]
+        has_explicit = cam.get("position") is not None
+        if not has_explicit and cam.get("focal_point") is not None:
+            raise SceneError(f"{where}camera.focal_point: got {cam['focal_point']} without "
+                             "camera.position; expected camera.position too (an orbit always "
+                             "looks at the volume centre)")
+        r = d["render"]
+        if r["mode"] == "isosurface" and r["isovalue"] is None:
+            raise SceneError(f"{where}render.isovalue: got None, expected a number (required for "
+                             "mode isosurface)")
+        try:  # shading and 2-D transfer functions: their own checks name the key path
+            from .shading import Shading
+            from .transfer2d import TransferFunction2D
+            sh = d["shading"]
+            Shading.from_config(sh if sh.get("model") != "none" else None)
+            for name, tf in d["transfer"].items():
+                TransferFunction2D.from_config(tf, path=f"transfer.{name}", voxel=1.0)
+        except ValueError as exc:
+            raise SceneError(f"{where}{exc}") from None
+        # camera geometry that does not need the grid: view_up vs explicit direction, elevation
+        try:
+            if has_explicit:
+                fp = cam["focal_point"]
+                if fp is not None:
+                    Camera(position=cam["position"], focal_point=fp, view_up=cam["view_up"],
+                           view_angle=cam["view_angle"], projection=cam["projection"])
+            else:
+                orbit_camera((0.0, 0.0, 0.0), 1.0, azimuth=cam["azimuth"], elevation=cam["elevation"],
+                             distance=cam["distance"], view_up=cam["view_up"],
+                             view_angle=cam["view_angle"], projection=cam["projection"])
+        except CameraError as exc:
+            msg = str(exc)
+            if not has_explicit and "parallel" in msg:
+                msg = (f"camera.elevation: {cam['elevation']!r} makes camera.view_up "
+                       f"{cam['view_up']} parallel to the view direction; expected |elevation| < 90 "
+                       "(or another view_up)")
+            raise SceneError(f"{where}{msg}") from None
+        return d
+
+    # -- accessors --------------------------------------------------------------------------
+    @property
+    def fields(self) -> list[str]:
+        return list(self._d["fields"])
+
+    @property
+    def camera(self) -> dict:
+        return self._d["camera"]
+
+    @property
+    def image(self) -> dict:
+        return self._d["image"]
+
+    @property
+    def render(self) -> dict:
+        return self._d["render"]
+
+    @property
+    def transfer(self) -> dict:
+        return self._d["transfer"]
+
+    @property
+    def shading(self) -> dict:
+        return self._d["shading"]
+
+    @property
+    def name(self) -> str:
+        return self._d.get("name", "")
+
+    def to_dict(self) -> dict:
+        """The canonical filled-in dict (JSON-ready)."""
+        return copy.deepcopy(self._d)
+
+    def hash(self) -> str:
+        """Stable 16-hex-digit digest of the canonical dict (key order independent)."""
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"), allow_nan=False)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Scene) and self.to_dict() == other.to_dict()
+
+    def __repr__(self) -> str:
+        r = self.render
+        return (f"Scene(fields={self.fields}, mode={r['mode']!r}, step={r['step']}, "
+                f"image={self.image['width']}x{self.image['height']}, hash={self.hash()})")
+
+    # -- things that need the grid ----------------------------------------------------------
+    def camera_for(self, grid: Grid) -> Camera:
+        """The explicit :class:`Camera` for a grid (orbits are relative to its bounding sphere)."""
+        cam = self.camera
+        center = np.asarray(grid.center)
+        radius = 0.5 * float(np.linalg.norm(grid.extent))
+        if not radius > 0:
+            radius = grid.min_spacing
+        where = f"{self.source}: " if self.source else ""
+        try:
+            if cam.get("position") is not None:
+                fp = cam["focal_point"] if cam["focal_point"] is not None else tuple(center)
+                return Camera(position=tuple(cam["position"]), focal_point=tuple(fp),
+                              view_up=tuple(cam["view_up"]), view_angle=cam["view_angle"],
+                              parallel_scale=cam["parallel_scale"] or radius,
+                              projection=cam["projection"])
+            return orbit_camera(center, radius, azimuth=cam["azimuth"], elevation=cam["elevation"],
+                                distance=cam["distance"], view_up=tuple(cam["view_up"]),
+                                view_angle=cam["view_angle"], parallel_scale=cam["parallel_scale"],
+                                projection=cam["projection"])
+        except CameraError as exc:
+            raise SceneError(f"{where}{exc}") from None
+
+    def transfer_functions(self, grid: Grid) -> dict[str, TransferFunction]:
+        """Opacity-and-colour transfer function per entry of ``transfer`` (in order)."""
+        out = {}
+        for name, tf in self.transfer.items():
+            d = dict(tf)
+            if not d.get("opacity") and not d.get("primitives") \
+                    and not d.get("levoy") and not d.get("triangles"):
+                d["opacity"] = [[d["range"][0], 0.0], [d["range"][1], 1.0]]
+            try:
+                out[name] = TransferFunction.from_dict(d, key=f"transfer.{name}",
+                                                       default_unit=grid.min_spacing)
+            except TransferError as exc:
+                raise SceneError(str(exc)) from None
+        return out
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"{o!r} is not a scene value")

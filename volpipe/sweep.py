@@ -1,0 +1,502 @@
+"""Speed/accuracy sweeps: one scene over a grid of settings, timed and scored against a
+converged reference, with VTK and yt renders of the same scene as peers.
+
+A sweep config (``configs/sweeps/*.yaml``, schema ``volpipe/schemas/sweep.schema.json``)
+names a scene, its timesteps and blocks of settings. Every point, the reference and every
+peer is its own job (``workflow/rules/sweep.smk``); each writes one JSON record, and
+:func:`collect` turns the records into a CSV, a Markdown table, plots (time against error
+with volpipe's Pareto front and the peers, error against step with the fitted convergence
+order, error against image size) and :func:`recommend`'s answer.
+
+Timing: ``warmup`` untimed renders (the first also loads or compiles the Numba kernel,
+reported as ``compile_s``), then ``repeats`` (>= 5) timed renders whose median is
+``time_ms``. Errors: :func:`volpipe.metrics.compare` of the point against the reference
+(linear RGB over the scene background); a point smaller than the reference is scored
+against the reference box-filtered to its size, which is exactly the converged render at
+that size (the stratified sub-pixel centres nest).
+"""
+from __future__ import annotations
+
+import copy
+import csv
+import itertools
+import json
+import math
+import os
+import time
+from functools import lru_cache
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+__all__ = ["SweepError", "load_sweep", "points", "peers", "base_scene", "point_scene",
+           "load_timestep", "run_reference", "run_point", "run_peer", "collect", "recommend",
+           "pareto_front", "fit_order", "SETTINGS", "SCHEMA_PATH"]
+
+SCHEMA_PATH = Path(__file__).resolve().parent / "schemas" / "sweep.schema.json"
+#: Sweep setting name → scene key (image_size sets width and height).
+SETTINGS = {"step": "render.step", "image_size": "image.width", "supersample": "image.supersample",
+            "interpolation": "render.interpolation", "precision": "render.precision",
+            "early_termination": "render.early_termination", "jitter": "render.jitter",
+            "empty_space_skipping": None}
+_ABBR = {"step": "s", "image_size": "px", "supersample": "ss", "interpolation": "i",
+         "precision": "f", "early_termination": "et", "jitter": "j", "empty_space_skipping": "ess"}
+METRICS = ("delta_e2000_mean", "delta_e2000_p95", "delta_e2000_max", "rmse", "psnr_db", "ssim",
+           "flip_mean")
+
+
+class SweepError(ValueError):
+    """A sweep config value that is missing, of the wrong type or not allowed."""
+
+
+@lru_cache(maxsize=1)
+def schema() -> dict:
+    return json.loads(SCHEMA_PATH.read_text())
+
+
+def _fill(node, sch, root):
+    from .workflow.config import _resolve
+    sch = _resolve(sch, root)
+    if not isinstance(node, dict):
+        return node
+    for k, sub in sch.get("properties", {}).items():
+        sub = _resolve(sub, root)
+        if k not in node and "default" in sub:
+            node[k] = copy.deepcopy(sub["default"])
+        if k in node and isinstance(node[k], dict) and sub.get("type") == "object":
+            _fill(node[k], sub, root)
+    return node
+
+
+def _skip_key() -> str | None:
+    from .scene import load_schema
+    props = load_schema()["properties"]["render"]["properties"]
+    return next((f"render.{k}" for k in props if "skip" in k), None)
+
+
+def load_sweep(config, *, source: str | None = None) -> dict:
+    """Validate a sweep config (mapping or YAML path) and fill its defaults.
+
+    Raises
+    ------
+    SweepError
+        Naming the key path, the value and what is allowed (the workflow config's style).
+    """
+    import jsonschema
+    from .workflow.config import _message
+    if isinstance(config, (str, os.PathLike)):
+        import yaml
+        source = str(config)
+        try:
+            config = yaml.safe_load(Path(config).read_text())
+        except FileNotFoundError:
+            raise SweepError(f"sweep config {source!r} not found") from None
+        if not isinstance(config, dict):
+            raise SweepError(f"{source}: expected a mapping of sweep keys, got "
+                             f"{type(config).__name__}")
+    where = f"{source}: " if source else ""
+    root = schema()
+    errors = list(jsonschema.Draft202012Validator(root).iter_errors(dict(config)))
+    if errors:
+        err = max(errors, key=lambda e: len(list(e.absolute_path)))
+        msg = _message(err, root).replace("config key", "sweep key")
+        raise SweepError(where + msg)
+    cfg = _fill(copy.deepcopy(dict(config)), root, root)
+    cfg["_source"] = source
+    scene = base_scene(cfg)  # the scene and the overrides must make a valid scene
+    ref_w = scene.image["width"]
+    for b, block in enumerate(cfg["grid"]):
+        for size in block.get("image_size", []):
+            if ref_w % size or scene.image["height"] != ref_w:
+                raise SweepError(f"{where}sweep key 'grid.{b}.image_size': value {size} does not "
+                                 f"divide the reference's square image edge {ref_w} (scene "
+                                 f"image {ref_w}x{scene.image['height']}); expected a divisor")
+        if "empty_space_skipping" in block and _skip_key() is None:
+            raise SweepError(f"{where}sweep key 'grid.{b}.empty_space_skipping': the renderer's "
+                             "scene schema has no empty-space skipping key (render.*skip*) yet")
+    if cfg["input"]["kind"] == "file" and not cfg["input"]["path"]:
+        raise SweepError(f"{where}sweep key 'input.path': missing; expected a path template "
+                         "with {tid} for input.kind file")
+    return cfg
+
+
+def base_scene(cfg: Mapping):
+    """The sweep's scene after ``overrides``."""
+    from .scene import Scene, SceneError
+    where = f"{cfg.get('_source')}: " if cfg.get("_source") else ""
+    try:
+        sc = Scene.from_yaml(cfg["scene"]) if isinstance(cfg["scene"], str) \
+            else Scene.from_dict(cfg["scene"], source=f"{cfg.get('_source')}:scene")
+        return sc.with_overrides(dict(cfg.get("overrides", {}))) if cfg.get("overrides") else sc
+    except (SceneError, FileNotFoundError) as exc:
+        raise SweepError(f"{where}sweep key 'scene': {exc}") from None
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def points(cfg: Mapping) -> list[dict]:
+    """The sweep's volpipe points: ``{"id", "settings"}`` in config order, duplicates once."""
+    out, seen = [], set()
+    for block in cfg["grid"]:
+        names = [n for n in SETTINGS if n in block]
+        for combo in itertools.product(*(block[n] for n in names)):
+            settings = dict(zip(names, combo))
+            pid = "_".join(f"{_ABBR[n]}{_fmt(v)}" for n, v in sorted(settings.items()))
+            if pid not in seen:
+                seen.add(pid)
+                out.append({"id": pid, "settings": settings})
+    return out
+
+
+def peers(cfg: Mapping) -> list[dict]:
+    """The peer renders: ``{"id", "kind": "vtk"|"yt", ...}``."""
+    out = []
+    v = cfg["peers"]["vtk"]
+    if v["enabled"]:
+        for m in v["mappers"]:
+            for s in v["steps"]:
+                out.append({"id": f"vtk-{m}-s{_fmt(float(s))}", "kind": "vtk", "mapper": m,
+                            "step": float(s)})
+    y = cfg["peers"]["yt"]
+    if y["enabled"]:
+        for n in y["num_samples"]:
+            out.append({"id": f"yt-n{n}", "kind": "yt", "num_samples": int(n)})
+    return out
+
+
+def _overrides(settings: Mapping) -> dict:
+    ov = {}
+    for n, v in settings.items():
+        if n == "image_size":
+            ov["image.width"] = ov["image.height"] = int(v)
+        elif n == "empty_space_skipping":
+            ov[_skip_key()] = bool(v)
+        else:
+            ov[SETTINGS[n]] = v
+    return ov
+
+
+def point_scene(cfg: Mapping, point: Mapping):
+    """The scene of one point (the base scene with the point's settings)."""
+    return base_scene(cfg).with_overrides(_overrides(point["settings"]))
+
+
+def load_timestep(cfg: Mapping, tid: int, fields):
+    """The timestep ``tid`` with only ``fields`` (synthetic or read from ``input.path``)."""
+    inp = cfg["input"]
+    if inp["kind"] == "synthetic":
+        from .synth import generate
+        return generate(inp["run"], int(tid), resolution=inp["resolution"], seed=inp["seed"],
+                        fields=list(fields))
+    from .io import read
+    return read(inp["path"].format(tid=int(tid)), fields=list(fields))
+
+
+def _write_json(path, obj) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=1, default=_json_default, allow_nan=True))
+    os.replace(tmp, path)
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"{o!r} is not JSON")
+
+
+def run_reference(cfg: Mapping, tid: int, out_exr, out_json, *, progress=print) -> dict:
+    """Render and write the converged reference of one timestep (EXR + JSON record)."""
+    from .converge import converged_reference
+    from .io.images import write_exr
+    scene = base_scene(cfg)
+    ts = load_timestep(cfg, tid, scene.fields)
+    r = cfg["reference"]
+    t = time.perf_counter()
+    ref = converged_reference(scene, ts, step=r["step"], supersample=r["supersample"],
+                              epsilon=r["epsilon"], max_refinements=r["max_refinements"],
+                              progress=progress)
+    Path(out_exr).parent.mkdir(parents=True, exist_ok=True)
+    write_exr(ref, out_exr,
+              metadata={"volpipe:reference": "converged", "volpipe:converged": str(ref.converged)})
+    rec = {"timestep": int(tid), "wall_s": time.perf_counter() - t, **ref.summary()}
+    _write_json(out_json, rec)
+    return rec
+
+
+def _read_reference(path) -> np.ndarray:
+    from .io.images import read_image
+    px, _ = read_image(path)
+    return px[..., :4].astype(np.float32)
+
+
+def _downsample(rgba: np.ndarray, size: int) -> np.ndarray:
+    h, w = rgba.shape[:2]
+    k = w // size
+    return rgba.reshape(h // k, k, w // k, k, 4).mean(axis=(1, 3), dtype=np.float64).astype(np.float32)
+
+
+def _score(ref: np.ndarray, img: np.ndarray, background) -> dict:
+    from .metrics import compare
+    if img.shape[:2] != ref.shape[:2]:
+        ref = _downsample(ref, img.shape[1])
+    m = compare(ref, img, space="linear", background=tuple(background))
+    return {k: m[k] for k in METRICS}
+
+
+def _timed(fn, repeats: int, warmup: int):
+    """``(last result, [seconds] of the timed calls, first call's result)``."""
+    first = fn()
+    for _ in range(warmup - 1):
+        fn()
+    times, res = [], first
+    for _ in range(repeats):
+        t = time.perf_counter()
+        res = fn()
+        times.append(time.perf_counter() - t)
+    return res, times, first
+
+
+def run_point(cfg: Mapping, point_id: str, tid: int, ref_exr, out_json) -> dict:
+    """Time and score one volpipe point; writes and returns its record."""
+    from .render import render
+    pts = {p["id"]: p for p in points(cfg)}
+    if point_id not in pts:
+        raise SweepError(f"sweep point {point_id!r} is not in the sweep; it has {sorted(pts)}")
+    p = pts[point_id]
+    scene = point_scene(cfg, p)
+    ts = load_timestep(cfg, tid, scene.fields)
+    t = time.perf_counter()
+    res, times, first = _timed(lambda: render(scene, ts), cfg["repeats"], cfg["warmup"])
+    wall = time.perf_counter() - t
+    rec = {"kind": "volpipe", "id": point_id, "timestep": int(tid), "label": "volpipe",
+           **{n: p["settings"].get(n) for n in SETTINGS},
+           "step_used": scene.render["step"], "precision_used": scene.render["precision"],
+           "image_size_used": scene.image["width"], "supersample_used": scene.image["supersample"],
+           "time_ms": float(np.median(times) * 1e3), "time_ms_all": [x * 1e3 for x in times],
+           "kernel_ms_median": None, "compile_s": first.stats["compile_s"],
+           "samples": int(res.stats["samples"]), "rays": int(res.stats["rays"]),
+           "wall_s": wall, "scene_hash": scene.hash(), "notes": []}
+    rec.update(_score(_read_reference(ref_exr), res.rgba, scene.image["background"]))
+    _write_json(out_json, rec)
+    return rec
+
+
+def run_peer(cfg: Mapping, peer_id: str, tid: int, ref_exr, out_json) -> dict:
+    """Time and score one peer render (VTK through pyvista, or yt)."""
+    pmap = {p["id"]: p for p in peers(cfg)}
+    if peer_id not in pmap:
+        raise SweepError(f"sweep peer {peer_id!r} is not in the sweep; it has {sorted(pmap)}")
+    p = pmap[peer_id]
+    scene = base_scene(cfg)
+    rec = {"kind": p["kind"], "id": peer_id, "timestep": int(tid), **{n: None for n in SETTINGS},
+           "image_size_used": scene.image["width"], "samples": None, "compile_s": None}
+    t = time.perf_counter()
+    if p["kind"] == "vtk":
+        from .reference import reference_render
+        sc = scene.with_overrides({"render.step": p["step"]})
+        ts = load_timestep(cfg, tid, sc.fields)
+        r = reference_render(sc, ts, mapper=p["mapper"], repeats=cfg["repeats"])
+        rgba = np.asarray(r.rgba, dtype=np.float32)
+        rec.update({"label": f"VTK {p['mapper']}", "step": p["step"], "step_used": p["step"],
+                    "time_ms": r.metadata["render_ms_median"], "time_ms_all": r.metadata["render_ms"],
+                    "first_render_ms": r.metadata["first_render_ms"],
+                    "notes": list(r.metadata.get("notes", [])) + [
+                        "8-bit RGBA read-back (steps of 1/255 in linear light)"]
+                    + (["15-bit fixed-point scalars, 4x4x4 min/max space leaping"]
+                       if p["mapper"] == "fixed_point" else
+                       ["float32 textures; OpenGL through EGL (Mesa llvmpipe when no GPU)"]),
+                    "vtk_version": r.metadata.get("vtk_version")})
+    else:
+        from .peers.ytrender import available, yt_render
+        if not available():
+            raise SweepError("yt peer: yt is not installed (pip install yt), or set "
+                             "peers.yt.enabled: false")
+        ts = load_timestep(cfg, tid, scene.fields)
+        r = yt_render(scene, ts, num_samples=p["num_samples"], repeats=cfg["repeats"],
+                      warmup=cfg["warmup"], threads=cfg["threads"])
+        rgba = r["rgba"]
+        rec.update({"label": "yt", "num_samples": p["num_samples"], "time_ms": r["render_ms_median"],
+                    "time_ms_all": r["render_ms"], "first_render_ms": r["first_render_ms"],
+                    "setup_s": r["setup_s"], "notes": r["notes"], "yt_version": r["yt_version"]})
+    rec["wall_s"] = time.perf_counter() - t
+    rec.update(_score(_read_reference(ref_exr), rgba, scene.image["background"]))
+    _write_json(out_json, rec)
+    return rec
+
+
+# --------------------------------------------------------------------------- analysis
+def pareto_front(rows, *, metric: str = "delta_e2000_p95", time_key: str = "time_ms") -> list:
+    """Rows not dominated in (time, error): sorted by time, each with a lower error than all
+    faster ones (lower by more than 1e-6 relative: float32/float64 twins tie)."""
+    out, best = [], math.inf
+    for r in sorted(rows, key=lambda r: (r[time_key], r[metric])):
+        if r[metric] < best * (1.0 - 1e-6):
+            out.append(r)
+            best = r[metric]
+    return out
+
+
+def recommend(rows, *, metric: str = "delta_e2000_p95", threshold: float = 1.0) -> dict | None:
+    """The cheapest volpipe row whose ``metric`` is at most ``threshold`` (None if none).
+
+    Only rows at the scene's own image size count (``image_size`` unset): a smaller image is
+    scored against the reference box-filtered to its size, a different question.
+    """
+    ok = [r for r in rows if r["kind"] == "volpipe" and r.get("image_size") in (None, "")
+          and r[metric] <= threshold]
+    return min(ok, key=lambda r: r["time_ms"]) if ok else None
+
+
+def fit_order(steps, errors) -> tuple[float, float]:
+    """Least-squares ``error ≈ C · step^p`` in log–log: returns ``(p, C)``."""
+    s, e = np.asarray(steps, float), np.asarray(errors, float)
+    ok = (s > 0) & (e > 0)
+    if ok.sum() < 2:
+        return math.nan, math.nan
+    p, c = np.polyfit(np.log(s[ok]), np.log(e[ok]), 1)
+    return float(p), float(math.exp(c))
+
+
+_COLUMNS = ["kind", "label", "id", "timestep", "step", "image_size", "supersample",
+            "interpolation", "precision", "early_termination", "empty_space_skipping", "jitter",
+            "num_samples", "time_ms", "compile_s", "samples", *METRICS, "notes"]
+
+
+def _one_at_a_time(rows, name, allow=()):
+    """Volpipe rows that set ``name`` and nothing else but ``allow`` (others at the scene's)."""
+    return [r for r in rows if r["kind"] == "volpipe" and r.get(name) is not None
+            and all(r.get(n) is None for n in SETTINGS if n != name and n not in allow)]
+
+
+def collect(cfg: Mapping, records, out_dir) -> dict:
+    """CSV, Markdown table, plots and the recommendation from the point/peer records.
+
+    Writes ``results.csv``, ``table.md``, ``pareto.png``, ``error_vs_step.png``,
+    ``error_vs_size.png`` (when the sweep varies the image size) and ``summary.json``
+    (recommendation, fitted orders, Pareto ids) into ``out_dir``.
+    """
+    import matplotlib
+    import matplotlib.ticker
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = [json.loads(Path(p).read_text()) if not isinstance(p, dict) else p for p in records]
+    metric, thr = cfg["metric"], cfg["threshold"]
+    # CSV
+    tmp = out / "results.csv.tmp"
+    with open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({**r, "notes": "; ".join(r.get("notes") or [])})
+    os.replace(tmp, out / "results.csv")
+
+    vp = [r for r in rows if r["kind"] == "volpipe"]
+    full = [r for r in vp if r.get("image_size") is None]  # at the reference's image size
+    front = pareto_front(full, metric=metric)
+    rec = recommend(rows, metric=metric, threshold=thr)
+    step_rows = _one_at_a_time(rows, "step", ("precision",))
+    orders, local = {}, {}
+    for prec in sorted({r.get("precision_used") for r in step_rows}):
+        rr = sorted([r for r in step_rows if r.get("precision_used") == prec],
+                    key=lambda r: -r["step"])
+        orders[prec] = {m: fit_order([r["step"] for r in rr], [r[m] for r in rr])[0]
+                        for m in ("delta_e2000_p95", "rmse")}
+        # order between successive steps: where the error stops falling, a floor (pixel
+        # sampling, the reference's own error) has taken over from the step
+        local[prec] = [{"steps": [a["step"], b["step"]],
+                        "order": math.log(a[metric] / b[metric]) / math.log(a["step"] / b["step"])}
+                       for a, b in zip(rr, rr[1:]) if a[metric] > 0 and b[metric] > 0]
+    # pareto plot
+    fig, ax = plt.subplots(figsize=(7, 5))
+    ax.scatter([r["time_ms"] for r in full], [r[metric] for r in full], s=18, c="0.6",
+               label="volpipe points")
+    ax.plot([r["time_ms"] for r in front], [r[metric] for r in front], "-o", c="tab:blue",
+            ms=5, label="volpipe Pareto front")
+    markers = {"VTK fixed_point": ("s", "tab:red"), "VTK gpu": ("^", "tab:orange"),
+               "VTK smart": ("v", "tab:brown"), "yt": ("D", "tab:green")}
+    for label in sorted({r["label"] for r in rows if r["kind"] != "volpipe"}):
+        rr = sorted([r for r in rows if r["label"] == label], key=lambda r: r["time_ms"])
+        mk, col = markers.get(label, ("x", "k"))
+        ax.plot([r["time_ms"] for r in rr], [r[metric] for r in rr], mk + "--", c=col, ms=6,
+                label=label + (" (not matched, see notes)" if label == "yt" else ""))
+    if rec:
+        ax.scatter([rec["time_ms"]], [rec[metric]], s=120, facecolors="none", edgecolors="k",
+                   label=f"recommended ({metric} ≤ {thr:g})")
+    ax.axhline(thr, c="k", lw=0.5, ls=":")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.set_xlabel("time per frame, ms (median)")
+    ax.set_ylabel(metric.replace("_", " ") + " vs converged reference")
+    ax.set_title(f"sweep {cfg['name']}: time against error")
+    ax.legend(fontsize=7)
+    ax.grid(True, which="both", lw=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "pareto.png", dpi=110)
+    plt.close(fig)
+    # error vs step
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for prec in sorted(orders):
+        rr = sorted([r for r in step_rows if r.get("precision_used") == prec], key=lambda r: r["step"])
+        ax.plot([r["step"] for r in rr], [r[metric] for r in rr], "-o",
+                label=f"volpipe {prec} (order {orders[prec].get(metric, math.nan):.2f})")
+    for label in sorted({r["label"] for r in rows if r["kind"] == "vtk"}):
+        rr = sorted([r for r in rows if r["label"] == label], key=lambda r: r["step"])
+        p_, _ = fit_order([r["step"] for r in rr], [r[metric] for r in rr])
+        ax.plot([r["step"] for r in rr], [r[metric] for r in rr], "--s", label=f"{label} (order {p_:.2f})")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.set_xlabel("step, voxels")
+    ax.set_ylabel(metric.replace("_", " "))
+    ax.legend(fontsize=7)
+    ax.grid(True, which="both", lw=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "error_vs_step.png", dpi=110)
+    plt.close(fig)
+    size_rows = sorted(_one_at_a_time(rows, "image_size"), key=lambda r: r["image_size"])
+    if size_rows:
+        fig, ax = plt.subplots(figsize=(6, 4.5))
+        ax.plot([r["image_size"] for r in size_rows], [r[metric] for r in size_rows], "-o")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("image edge, pixels")
+        ax.set_ylabel(metric.replace("_", " ") + " (reference box-filtered to the size)")
+        ax.grid(True, which="both", lw=0.3)
+        fig.tight_layout()
+        fig.savefig(out / "error_vs_size.png", dpi=110)
+        plt.close(fig)
+    # table
+    lines = ["| renderer | settings | time ms | samples | ΔE00 mean | ΔE00 p95 | RMSE | FLIP |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for r in sorted(rows, key=lambda r: (r["kind"] != "volpipe", r["label"], r["time_ms"])):
+        sett = r["id"] + (" **(Pareto)**" if r in front else "") + (" **(recommended)**" if r is rec else "")
+        lines.append(f"| {r['label']} | {sett} | {r['time_ms']:.1f} | "
+                     f"{r['samples'] if r.get('samples') is not None else '–'} | "
+                     f"{r['delta_e2000_mean']:.3f} | {r['delta_e2000_p95']:.3f} | "
+                     f"{r['rmse']:.2e} | {r['flip_mean']:.4f} |")
+    (out / "table.md").write_text("\n".join(lines) + "\n")
+    summary = {"name": cfg["name"], "metric": metric, "threshold": thr,
+               "recommended": None if rec is None else {
+                   "id": rec["id"], "time_ms": rec["time_ms"], metric: rec[metric],
+                   "overrides": {k: v for k, v in _overrides(
+                       {n: rec[n] for n in SETTINGS if rec.get(n) is not None}).items()}},
+               "pareto": [r["id"] for r in front], "convergence_order": orders,
+               "local_order": local,
+               "points": len(vp), "peers": len(rows) - len(vp)}
+    _write_json(out / "summary.json", summary)
+    return summary

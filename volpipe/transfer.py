@@ -1,0 +1,267 @@
+"""1-D transfer functions: value → (linear RGB colour, opacity per unit length), baked to LUTs.
+
+A :class:`TransferFunction` maps a field value ``v`` to a LUT coordinate
+``x = (s(v) − s(lo)) / (s(hi) − s(lo))`` with ``s`` the identity (``scale:
+linear``) or ``log10`` (``scale: log10``; values ≤ 0 — whose log10 is −∞ — map to
+the bottom of the range, ``x = 0``). Values outside the range clamp to its ends,
+as VTK's transfer functions do; non-finite values are empty (no opacity).
+
+Opacity is the sum of piecewise-linear control points ``[[value, opacity], …]``
+(linear in ``s``, constant beyond the first and last point) and primitives,
+clipped to [0, 1]:
+
+* ``gaussian``: ``height · exp(−½ ((s(v) − s(center)) / width)²)``
+* ``tent``: ``height · max(0, 1 − |s(v) − s(center)| / width)`` (width: half base)
+* ``step``: ``height`` where ``v ≥ at`` (``direction: up``) or ``v ≤ at`` (``down``)
+* ``ramp``: 0 at ``start`` rising linearly (in ``s``) to ``height`` at ``end``, constant beyond
+
+Positions (values, centres, ``at``, ``start``, ``end``) are data values; widths
+are in scale units (data units for linear, decades for log10). Opacity is *per
+opacity unit length* ``opacity_unit`` (world units): a segment of length Δs has
+``α = 1 − (1 − a)^(Δs / unit)``. The baked LUT therefore stores, besides the
+colour and ``a``, the extinction ``σ = −ln(1 − a) / unit`` (per world length;
+capped at :data:`SIGMA_MAX` so ``a = 1`` stays finite for interpolation).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+__all__ = ["TransferFunction", "TransferError", "colormap_lut", "SIGMA_MAX", "LUT_SIZE"]
+
+LUT_SIZE = 1024
+#: Cap of the extinction (per world unit): opaque for any step ≥ 1e-28 world units.
+SIGMA_MAX = 1e30
+PRIMITIVES = ("gaussian", "tent", "step", "ramp")
+
+
+class TransferError(ValueError):
+    """A transfer-function value outside its allowed domain (the message names the key)."""
+
+
+def colormap_lut(name: str, n: int = LUT_SIZE) -> np.ndarray:
+    """``(n, 3)`` float64 linear RGB table of a colormap (volpipe's or matplotlib's)."""
+    try:
+        from volpipe.colormaps import lut
+    except ImportError:
+        try:
+            from volpipe.colormaps.registry import lut
+        except ImportError:  # pragma: no cover - colormaps package absent
+            lut = None
+    if lut is not None:
+        return np.asarray(lut(name, n), dtype=np.float64)
+    import matplotlib  # pragma: no cover
+    try:
+        cmap = matplotlib.colormaps[name]
+    except KeyError:
+        raise ValueError(f"unknown colormap {name!r}") from None
+    srgb = cmap(np.linspace(0, 1, n))[:, :3]
+    return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
+
+
+def _err(key: str, value, expected: str) -> TransferError:
+    return TransferError(f"{key}: got {value!r}, expected {expected}")
+
+
+@dataclass(frozen=True)
+class TransferFunction:
+    """A 1-D transfer function (see the module docstring for the exact rules).
+
+    Parameters
+    ----------
+    range : (float, float)
+        ``[lo, hi]`` data values, ``lo < hi`` (both > 0 for log10).
+    scale : {"linear", "log10"}
+    colormap : str, optional
+        Colormap name; ignored when ``color`` is given. Default ``"viridis"``.
+    color : (r, g, b), optional
+        Constant linear RGB in [0, 1].
+    opacity : sequence of (value, opacity)
+        Control points, values strictly increasing, opacities in [0, 1].
+    primitives : sequence of dict
+        ``{"type": "gaussian"|"tent", "center", "width", "height"}``,
+        ``{"type": "step", "at", "height", "direction": "up"|"down"}``,
+        ``{"type": "ramp", "start", "end", "height"}``.
+    opacity_unit : float
+        World length per which opacities are given, > 0.
+    key : str
+        Key path for error messages (e.g. ``"transfer.v02"``).
+    """
+
+    range: tuple[float, float]
+    scale: Literal["linear", "log10"] = "linear"
+    colormap: str | None = "viridis"
+    color: tuple[float, float, float] | None = None
+    opacity: tuple = ()
+    primitives: tuple = ()
+    opacity_unit: float = 1.0
+    key: str = "transfer"
+    _colormap_table: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        k = self.key
+        try:
+            lo, hi = (float(x) for x in self.range)
+        except (TypeError, ValueError):
+            raise _err(f"{k}.range", self.range, "[lo, hi], two numbers") from None
+        if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+            raise _err(f"{k}.range", self.range, "finite [lo, hi] with lo < hi")
+        if self.scale not in ("linear", "log10"):
+            raise _err(f"{k}.scale", self.scale, "one of ['linear', 'log10']")
+        if self.scale == "log10" and lo <= 0:
+            raise _err(f"{k}.range", self.range, "lo > 0 with scale log10")
+        object.__setattr__(self, "range", (lo, hi))
+        if self.color is not None:
+            c = np.asarray(self.color, dtype=np.float64)
+            if c.shape != (3,) or not np.all((c >= 0) & (c <= 1)):
+                raise _err(f"{k}.color", self.color, "[r, g, b] linear values in [0, 1]")
+            object.__setattr__(self, "color", tuple(float(x) for x in c))
+        elif self.colormap is not None:
+            try:
+                table = colormap_lut(str(self.colormap), LUT_SIZE)
+            except (ValueError, KeyError) as exc:
+                raise TransferError(f"{k}.colormap: {exc}") from None
+            object.__setattr__(self, "_colormap_table", table)
+        else:
+            raise _err(f"{k}.colormap", None, "a colormap name or a constant color")
+        pts = []
+        for i, p in enumerate(self.opacity):
+            try:
+                v, a = (float(x) for x in p)
+            except (TypeError, ValueError):
+                raise _err(f"{k}.opacity[{i}]", p, "[value, opacity]") from None
+            if not np.isfinite(v):
+                raise _err(f"{k}.opacity[{i}]", p, "a finite value")
+            if not 0 <= a <= 1:
+                raise _err(f"{k}.opacity[{i}]", p, "an opacity in [0, 1]")
+            if self.scale == "log10" and v <= 0:
+                raise _err(f"{k}.opacity[{i}]", p, "a value > 0 with scale log10")
+            if pts and v <= pts[-1][0]:
+                raise _err(f"{k}.opacity[{i}]", p, f"values strictly increasing (after {pts[-1][0]})")
+            pts.append((v, a))
+        object.__setattr__(self, "opacity", tuple(pts))
+        prims = []
+        for i, p in enumerate(self.primitives):
+            prims.append(self._check_primitive(dict(p), f"{k}.primitives[{i}]"))
+        object.__setattr__(self, "primitives", tuple(prims))
+        u = self.opacity_unit
+        if not (isinstance(u, (int, float)) and np.isfinite(u) and u > 0):
+            raise _err(f"{k}.opacity_unit", u, "a finite length > 0 (world units)")
+        object.__setattr__(self, "opacity_unit", float(u))
+
+    def _check_primitive(self, p: dict, key: str) -> dict:
+        t = p.get("type")
+        if t not in PRIMITIVES:
+            raise _err(f"{key}.type", t, f"one of {list(PRIMITIVES)}")
+        need = {"gaussian": ("center", "width"), "tent": ("center", "width"),
+                "step": ("at",), "ramp": ("start", "end")}[t]
+        allowed = set(need) | {"type", "height"} | ({"direction"} if t == "step" else set())
+        extra = set(p) - allowed
+        if extra:
+            raise _err(f"{key}", sorted(extra), f"only the keys {sorted(allowed)} for a {t}")
+        out = {"type": t, "height": p.get("height", 1.0)}
+        h = out["height"]
+        if not (isinstance(h, (int, float)) and 0 <= h <= 1):
+            raise _err(f"{key}.height", h, "a number in [0, 1]")
+        for n in need:
+            if n not in p:
+                raise _err(f"{key}.{n}", None, f"a number (required for {t})")
+            v = p[n]
+            if not (isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)):
+                raise _err(f"{key}.{n}", v, "a finite number")
+            if n == "width" and not v > 0:
+                raise _err(f"{key}.width", v, "a width > 0 (scale units)")
+            if n != "width" and self.scale == "log10" and v <= 0:
+                raise _err(f"{key}.{n}", v, "a value > 0 with scale log10")
+            out[n] = float(v)
+        if t == "step":
+            d = p.get("direction", "up")
+            if d not in ("up", "down"):
+                raise _err(f"{key}.direction", d, "one of ['up', 'down']")
+            out["direction"] = d
+        if t == "ramp" and out["start"] == out["end"]:
+            raise _err(f"{key}.end", out["end"], "a value different from start")
+        return out
+
+    # -- evaluation -------------------------------------------------------------------------
+    def s(self, v) -> np.ndarray:
+        """The scale function of data values (log10 of values ≤ 0 is −inf)."""
+        v = np.asarray(v, dtype=np.float64)
+        if self.scale == "log10":
+            with np.errstate(divide="ignore", invalid="ignore"):
+                return np.where(v > 0, np.log10(np.where(v > 0, v, 1.0)), -np.inf)
+        return v
+
+    def coordinate(self, v) -> np.ndarray:
+        """LUT coordinate in [0, 1] of data values (clamped; NaN for NaN)."""
+        lo, hi = self.s(self.range[0]), self.s(self.range[1])
+        x = (self.s(v) - lo) / (hi - lo)
+        return np.clip(x, 0.0, 1.0)
+
+    def value_at(self, x) -> np.ndarray:
+        """Data value at LUT coordinate x in [0, 1]."""
+        lo, hi = self.s(self.range[0]), self.s(self.range[1])
+        sv = lo + np.asarray(x, dtype=np.float64) * (hi - lo)
+        return 10.0 ** sv if self.scale == "log10" else sv
+
+    def opacity_of(self, v) -> np.ndarray:
+        """Opacity per unit length ``a`` in [0, 1] of data values (exact, un-tabulated)."""
+        x = self.coordinate(v)
+        sv = self.s(self.value_at(x))  # clamped to the range, in scale units
+        a = np.zeros_like(sv)
+        if self.opacity:
+            pv = self.s([p[0] for p in self.opacity])
+            pa = np.array([p[1] for p in self.opacity])
+            a = a + np.interp(sv, pv, pa)
+        for p in self.primitives:
+            t, h = p["type"], p["height"]
+            if t == "gaussian":
+                a = a + h * np.exp(-0.5 * ((sv - self.s(p["center"])) / p["width"]) ** 2)
+            elif t == "tent":
+                a = a + h * np.maximum(0.0, 1.0 - np.abs(sv - self.s(p["center"])) / p["width"])
+            elif t == "step":
+                at = self.s(p["at"])
+                a = a + h * ((sv >= at) if p["direction"] == "up" else (sv <= at))
+            else:
+                s0, s1 = self.s(p["start"]), self.s(p["end"])
+                a = a + h * np.clip((sv - s0) / (s1 - s0), 0.0, 1.0)
+        return np.clip(a, 0.0, 1.0)
+
+    def color_at(self, x) -> np.ndarray:
+        """Linear RGB at LUT coordinates x in [0, 1], shape x.shape + (3,)."""
+        x = np.asarray(x, dtype=np.float64)
+        if self.color is not None:
+            return np.broadcast_to(np.asarray(self.color), x.shape + (3,)).copy()
+        tab = self._colormap_table
+        pos = np.linspace(0.0, 1.0, tab.shape[0])
+        return np.stack([np.interp(x, pos, tab[:, c]) for c in range(3)], axis=-1)
+
+    def bake(self, n: int = LUT_SIZE) -> np.ndarray:
+        """The LUT: ``(n, 5)`` float64 columns ``r, g, b, a, sigma`` at ``x = k / (n − 1)``.
+
+        ``sigma = −ln(1 − a) / opacity_unit`` per world unit (capped at SIGMA_MAX).
+        """
+        if n < 2:
+            raise _err(f"{self.key}: LUT size", n, "at least 2 entries")
+        x = np.linspace(0.0, 1.0, n)
+        a = self.opacity_of(self.value_at(x))
+        with np.errstate(divide="ignore"):
+            sigma = np.minimum(-np.log1p(-a) / self.opacity_unit, SIGMA_MAX)
+        return np.column_stack([self.color_at(x), a, sigma])
+
+    def normalisation(self, n: int = LUT_SIZE) -> tuple[float, float, bool]:
+        """``(lo_s, (n − 1) / (hi_s − lo_s), is_log)``: LUT position = (s(v) − lo_s) · inv."""
+        lo, hi = float(self.s(self.range[0])), float(self.s(self.range[1]))
+        return lo, (n - 1) / (hi - lo), self.scale == "log10"
+
+    @classmethod
+    def from_dict(cls, d: dict, *, key: str, default_unit: float) -> "TransferFunction":
+        """From a scene's ``transfer.<field>`` mapping (already schema-checked)."""
+        unit = d.get("opacity_unit")
+        return cls(range=tuple(d["range"]), scale=d.get("scale", "linear"),
+                   colormap=d.get("colormap", "viridis"), color=d.get("color"),
+                   opacity=tuple(tuple(p) for p in d.get("opacity", [])),
+                   primitives=tuple(d.get("primitives", [])),
+                   opacity_unit=default_unit if unit is None else unit, key=key)

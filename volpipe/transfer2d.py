@@ -1,0 +1,552 @@
+"""2-D transfer functions over (value f, gradient magnitude |∇f|).
+
+Two kinds of primitives, each with its own linear RGB colour; all primitives of a
+field (and the field's 1-D transfer function) combine as separate media
+(:mod:`volpipe.mixing`): ``a = 1 − Π(1 − a_n)`` — Levoy's rule for several
+isovalues — and the colour is the extinction-weighted mean
+``Σ τ_n c_n / Σ τ_n`` with ``τ_n = −ln(1 − a_n)``. Opacities are per opacity unit
+length (DESIGN.md); the renderer applies the step correction afterwards.
+
+**Levoy isovalue contour** (Levoy 1988, "Display of surfaces from volume data",
+eq. 3) with surface value ``f_v``, thickness ``r`` (world length) and opacity ``α_v``::
+
+    α = α_v                                 if |∇f| = 0 and f = f_v
+    α = α_v · (1 − |f_v − f| / (r·|∇f|))    if |∇f| > 0 and |f_v − f| ≤ r·|∇f|
+    α = 0                                   otherwise
+
+``|f_v − f| / |∇f|`` is the first-order distance to the isosurface, so the surface
+has the same apparent thickness ``r`` wherever it is, steep or shallow. In the
+(f, |∇f|) plane the support is a wedge with apex at (f_v, 0).
+
+**Kniss triangle widget** (Kniss, Kindlmann, Hansen 2001): apex at value ``v0`` on
+the ``|∇f| = 0`` axis, half-width growing linearly to ``w`` at ``|∇f| = g_top``:
+``hw(g) = w·g/g_top``; active for ``gmin ≤ |∇f| ≤ gmax`` (default ``[0, g_top]``).
+With ``u = |f − v0| / hw(g)``::
+
+    α = α_w                               if u ≤ 1 − falloff
+    α = α_w · (1 − u) / falloff           if 1 − falloff < u ≤ 1
+    α = 0                                 if u > 1 or |∇f| outside [gmin, gmax]
+
+``falloff = 0`` (default) is a hard-edged triangle, ``falloff = 1`` a tent across
+the whole width. At ``hw = 0`` (the apex) only ``f = v0`` is inside.
+
+Evaluation: :func:`tf2d_eval` is the exact per-sample evaluation (a Numba device
+function over the parameter arrays); :func:`bake_lut` bakes a (value × gradient)
+RGBA table and :func:`lut_lookup` reads it bilinearly. The exact evaluation is what
+the renderer should use: a Levoy wedge is only ``2·r·|∇f|`` wide in value, so near
+``|∇f| = 0`` no finite table resolves it (see :func:`lut_error` and docs/shading.md
+for measured errors).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+from numba import njit
+
+__all__ = ["LevoySurface", "Triangle", "TransferFunction2D", "levoy_opacity",
+           "triangle_opacity", "tf2d_eval", "bake_lut", "pack", "scene_tf2d", "lut_lookup", "evaluate", "lut_error",
+           "LEVOY_COLS", "TRIANGLE_COLS"]
+
+# Parameter array layouts (float64 rows), for the kernels.
+L_VALUE, L_RADIUS, L_OPACITY, L_R, L_G, L_B = range(6)
+LEVOY_COLS = 6
+T_VALUE, T_WIDTH, T_GTOP, T_GMIN, T_GMAX, T_OPACITY, T_FALLOFF, T_R, T_G, T_B = range(10)
+TRIANGLE_COLS = 10
+
+
+# --------------------------------------------------------------------------- kernels
+
+@njit(cache=True, inline="always")
+def levoy_opacity(f, gm, fv, r, av):
+    """Levoy's eq. 3 for one surface (see the module docstring)."""
+    d = abs(fv - f)
+    if gm > 0.0:
+        rg = r * gm
+        if d <= rg:
+            return av * (1.0 - d / rg)
+        return 0.0
+    if d == 0.0:
+        return av
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def triangle_opacity(f, gm, v0, w, gtop, gmin, gmax, aw, falloff):
+    """Opacity of one triangle widget (see the module docstring)."""
+    if not (gm >= gmin and gm <= gmax):
+        return 0.0
+    hw = w * gm / gtop
+    d = abs(f - v0)
+    if hw > 0.0:
+        u = d / hw
+    elif d == 0.0:
+        u = 0.0
+    else:
+        return 0.0
+    if u > 1.0:
+        return 0.0
+    if u <= 1.0 - falloff:
+        return aw
+    return aw * (1.0 - u) / falloff
+
+
+@njit(cache=True, inline="always")
+def tf2d_eval(levoy, tris, f, gm):
+    """Exact 2-D transfer function at one sample.
+
+    Parameters
+    ----------
+    levoy : float64 array (n, LEVOY_COLS)
+    tris : float64 array (m, TRIANGLE_COLS)
+    f, gm : float
+        Sample value and gradient magnitude (world units).
+
+    Returns
+    -------
+    (r, g, b, a) : straight linear colour and opacity per opacity unit.
+    """
+    f = np.float64(f)
+    gm = np.float64(gm)
+    tau = 0.0
+    sr = 0.0
+    sg = 0.0
+    sb = 0.0
+    nop = 0.0
+    orr = 0.0
+    og = 0.0
+    ob = 0.0
+    for i in range(levoy.shape[0]):
+        a = levoy_opacity(f, gm, levoy[i, L_VALUE], levoy[i, L_RADIUS], levoy[i, L_OPACITY])
+        if a > 0.0:
+            if a >= 1.0:
+                nop += 1.0
+                orr += levoy[i, L_R]
+                og += levoy[i, L_G]
+                ob += levoy[i, L_B]
+            else:
+                t = -math.log1p(-a)
+                tau += t
+                sr += t * levoy[i, L_R]
+                sg += t * levoy[i, L_G]
+                sb += t * levoy[i, L_B]
+    for i in range(tris.shape[0]):
+        a = triangle_opacity(f, gm, tris[i, T_VALUE], tris[i, T_WIDTH], tris[i, T_GTOP],
+                             tris[i, T_GMIN], tris[i, T_GMAX], tris[i, T_OPACITY],
+                             tris[i, T_FALLOFF])
+        if a > 0.0:
+            if a >= 1.0:
+                nop += 1.0
+                orr += tris[i, T_R]
+                og += tris[i, T_G]
+                ob += tris[i, T_B]
+            else:
+                t = -math.log1p(-a)
+                tau += t
+                sr += t * tris[i, T_R]
+                sg += t * tris[i, T_G]
+                sb += t * tris[i, T_B]
+    if nop > 0.0:
+        return orr / nop, og / nop, ob / nop, 1.0
+    if tau > 0.0:
+        return sr / tau, sg / tau, sb / tau, -math.expm1(-tau)
+    return 0.0, 0.0, 0.0, 0.0
+
+
+@njit(cache=True)
+def _eval_arrays(levoy, tris, f, gm, out):
+    for j in range(f.shape[0]):
+        r, g, b, a = tf2d_eval(levoy, tris, f[j], gm[j])
+        out[j, 0] = r
+        out[j, 1] = g
+        out[j, 2] = b
+        out[j, 3] = a
+
+
+@njit(cache=True)
+def _bake(levoy, tris, v0, v1, g1, nv, ng, out):
+    # node-aligned: entry (i, j) holds the exact TF at value v0 + i·dv and
+    # gradient j·dg, premultiplied (a·rgb, a) so that bilinear reads do not bleed
+    # the colour of transparent entries.
+    dv = (v1 - v0) / (nv - 1)
+    dg = g1 / (ng - 1)
+    for i in range(nv):
+        for j in range(ng):
+            r, g, b, a = tf2d_eval(levoy, tris, v0 + i * dv, j * dg)
+            out[i, j, 0] = r * a
+            out[i, j, 1] = g * a
+            out[i, j, 2] = b * a
+            out[i, j, 3] = a
+
+
+@njit(cache=True, inline="always")
+def lut_lookup(lut, f, gm, v0, v1, g1):
+    """Bilinear read of a baked table (clamped at its edges).
+
+    Returns (r, g, b, a): straight colour (0 where a = 0) and opacity per unit.
+    """
+    nv = lut.shape[0]
+    ng = lut.shape[1]
+    x = (np.float64(f) - v0) / (v1 - v0) * (nv - 1)
+    y = np.float64(gm) / g1 * (ng - 1)
+    if not (x > 0.0):
+        x = 0.0
+    if x > nv - 1:
+        x = nv - 1.0
+    if not (y > 0.0):
+        y = 0.0
+    if y > ng - 1:
+        y = ng - 1.0
+    i = min(int(x), nv - 2)
+    j = min(int(y), ng - 2)
+    tx = x - i
+    ty = y - j
+    w00 = (1.0 - tx) * (1.0 - ty)
+    w10 = tx * (1.0 - ty)
+    w01 = (1.0 - tx) * ty
+    w11 = tx * ty
+    pr = w00 * lut[i, j, 0] + w10 * lut[i + 1, j, 0] + w01 * lut[i, j + 1, 0] + w11 * lut[i + 1, j + 1, 0]
+    pg = w00 * lut[i, j, 1] + w10 * lut[i + 1, j, 1] + w01 * lut[i, j + 1, 1] + w11 * lut[i + 1, j + 1, 1]
+    pb = w00 * lut[i, j, 2] + w10 * lut[i + 1, j, 2] + w01 * lut[i, j + 1, 2] + w11 * lut[i + 1, j + 1, 2]
+    a = w00 * lut[i, j, 3] + w10 * lut[i + 1, j, 3] + w01 * lut[i, j + 1, 3] + w11 * lut[i + 1, j + 1, 3]
+    if a > 0.0:
+        return pr / a, pg / a, pb / a, a
+    return 0.0, 0.0, 0.0, 0.0
+
+
+# --------------------------------------------------------------------------- Python API
+
+def _num(x, path, *, lo=None, lo_open=False, hi=None):
+    if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(float(x)):
+        raise ValueError(f"{path}: expected a finite number, got {x!r}")
+    x = float(x)
+    if lo is not None and (x < lo or (lo_open and x == lo)):
+        raise ValueError(f"{path}: expected a number {'>' if lo_open else '>='} {lo}, got {x!r}")
+    if hi is not None and x > hi:
+        raise ValueError(f"{path}: expected a number <= {hi}, got {x!r}")
+    return x
+
+
+def _color(c, path):
+    if isinstance(c, (str, bytes, Mapping)) or not isinstance(c, Sequence) and not isinstance(c, np.ndarray):
+        raise ValueError(f"{path}: expected a linear RGB triple [r, g, b] of numbers >= 0, got {c!r}")
+    vals = list(c)
+    if len(vals) != 3:
+        raise ValueError(f"{path}: expected a linear RGB triple [r, g, b] of numbers >= 0, got {c!r}")
+    return tuple(_num(v, f"{path}[{k}]", lo=0.0) for k, v in enumerate(vals))
+
+
+@dataclass(frozen=True)
+class LevoySurface:
+    """One isovalue contour surface (Levoy 1988, eq. 3).
+
+    Parameters
+    ----------
+    value : float — surface value ``f_v`` (field units)
+    radius : float — thickness ``r`` in **world** units (> 0)
+    opacity : float — ``α_v`` in [0, 1], per opacity unit length
+    color : (r, g, b) — straight linear RGB (≥ 0)
+    """
+
+    value: float
+    radius: float
+    opacity: float = 1.0
+    color: tuple = (1.0, 1.0, 1.0)
+
+    def __post_init__(self):
+        object.__setattr__(self, "value", _num(self.value, "levoy.value"))
+        object.__setattr__(self, "radius", _num(self.radius, "levoy.radius", lo=0.0, lo_open=True))
+        object.__setattr__(self, "opacity", _num(self.opacity, "levoy.opacity", lo=0.0, hi=1.0))
+        object.__setattr__(self, "color", _color(self.color, "levoy.color"))
+
+
+@dataclass(frozen=True)
+class Triangle:
+    """A Kniss triangle widget in the (value, |∇f|) plane.
+
+    Parameters
+    ----------
+    value : float — apex value ``v0`` on the ``|∇f| = 0`` axis
+    width : float — half-width ``w`` (value units) at ``|∇f| = gradient`` (> 0)
+    gradient : float — ``g_top`` (value units per world unit, > 0)
+    opacity : float — ``α_w`` in [0, 1] per opacity unit length
+    color : (r, g, b) — straight linear RGB
+    gradient_range : (gmin, gmax), optional — active |∇f| band (default (0, g_top))
+    falloff : float — fraction of the half-width over which opacity ramps to 0 at
+        the edges (0: hard edges, 1: tent)
+    """
+
+    value: float
+    width: float
+    gradient: float
+    opacity: float = 1.0
+    color: tuple = (1.0, 1.0, 1.0)
+    gradient_range: tuple | None = None
+    falloff: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "value", _num(self.value, "triangles.value"))
+        object.__setattr__(self, "width", _num(self.width, "triangles.width", lo=0.0, lo_open=True))
+        object.__setattr__(self, "gradient", _num(self.gradient, "triangles.gradient", lo=0.0, lo_open=True))
+        object.__setattr__(self, "opacity", _num(self.opacity, "triangles.opacity", lo=0.0, hi=1.0))
+        object.__setattr__(self, "color", _color(self.color, "triangles.color"))
+        object.__setattr__(self, "falloff", _num(self.falloff, "triangles.falloff", lo=0.0, hi=1.0))
+        gr = self.gradient_range
+        if gr is None:
+            gr = (0.0, self.gradient)
+        else:
+            if isinstance(gr, (str, bytes, Mapping)) or len(list(gr)) != 2:
+                raise ValueError(f"triangles.gradient_range: expected [gmin, gmax], got {gr!r}")
+            lo = _num(list(gr)[0], "triangles.gradient_range[0]", lo=0.0)
+            hi = _num(list(gr)[1], "triangles.gradient_range[1]", lo=0.0)
+            if not hi > lo:
+                raise ValueError(f"triangles.gradient_range: expected gmin < gmax, got {list(gr)!r}")
+            gr = (lo, hi)
+        object.__setattr__(self, "gradient_range", gr)
+
+
+@dataclass(frozen=True)
+class TransferFunction2D:
+    """The 2-D part of one field's transfer function: Levoy surfaces and triangles."""
+
+    levoy: tuple = ()
+    triangles: tuple = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "levoy", tuple(self.levoy))
+        object.__setattr__(self, "triangles", tuple(self.triangles))
+        for s in self.levoy:
+            if not isinstance(s, LevoySurface):
+                raise ValueError(f"levoy: expected LevoySurface items, got {s!r}")
+        for t in self.triangles:
+            if not isinstance(t, Triangle):
+                raise ValueError(f"triangles: expected Triangle items, got {t!r}")
+
+    def __bool__(self) -> bool:
+        return bool(self.levoy or self.triangles)
+
+    def levoy_array(self) -> np.ndarray:
+        """float64 (n, LEVOY_COLS): value, radius, opacity, r, g, b."""
+        a = np.zeros((len(self.levoy), LEVOY_COLS))
+        for i, s in enumerate(self.levoy):
+            a[i] = (s.value, s.radius, s.opacity, *s.color)
+        return a
+
+    def triangle_array(self) -> np.ndarray:
+        """float64 (m, TRIANGLE_COLS): value, width, g_top, gmin, gmax, opacity, falloff, r, g, b."""
+        a = np.zeros((len(self.triangles), TRIANGLE_COLS))
+        for i, t in enumerate(self.triangles):
+            a[i] = (t.value, t.width, t.gradient, t.gradient_range[0], t.gradient_range[1],
+                    t.opacity, t.falloff, *t.color)
+        return a
+
+    @classmethod
+    def from_config(cls, cfg: Mapping, *, path: str, voxel: float,
+                    default_color=None) -> "TransferFunction2D":
+        """Parse the ``levoy`` and ``triangles`` keys of a field's transfer entry.
+
+        ``levoy: [{value, radius, opacity, color}]`` — ``radius`` in voxels of the
+        smallest spacing (``voxel`` world units; DESIGN.md's unit for lengths in
+        configs), ``opacity`` default 1.
+        ``triangles: [{value, width, gradient, opacity, color, gradient_range, falloff}]``.
+        A missing or null ``color`` is ``default_color(value)`` (the renderer passes
+        the entry's colormap at the surface / apex value), white without one.
+        Other keys of ``cfg`` are ignored here (they belong to the 1-D part).
+        """
+        voxel = _num(voxel, "voxel", lo=0.0, lo_open=True)
+
+        def colour(item, p, value):
+            c = item.get("color")
+            if c is None:
+                return (1.0, 1.0, 1.0) if default_color is None else tuple(
+                    float(x) for x in default_color(value))
+            return _color(c, f"{p}.color")
+
+        levoy, tris = [], []
+        raw = cfg.get("levoy", [])
+        if not isinstance(raw, (list, tuple)):
+            raise ValueError(f"{path}.levoy: expected a list of {{value, radius, opacity, color}}, got {raw!r}")
+        for k, item in enumerate(raw):
+            p = f"{path}.levoy[{k}]"
+            if not isinstance(item, Mapping):
+                raise ValueError(f"{p}: expected a mapping {{value, radius, opacity, color}}, got {item!r}")
+            _keys(item, p, required={"value", "radius"}, allowed={"value", "radius", "opacity", "color"})
+            levoy.append(LevoySurface(
+                value=_num(item["value"], f"{p}.value"),
+                radius=_num(item["radius"], f"{p}.radius", lo=0.0, lo_open=True) * voxel,
+                opacity=_num(item.get("opacity", 1.0), f"{p}.opacity", lo=0.0, hi=1.0),
+                color=colour(item, p, item["value"])))
+        raw = cfg.get("triangles", [])
+        if not isinstance(raw, (list, tuple)):
+            raise ValueError(f"{path}.triangles: expected a list of {{value, width, gradient, ...}}, got {raw!r}")
+        for k, item in enumerate(raw):
+            p = f"{path}.triangles[{k}]"
+            if not isinstance(item, Mapping):
+                raise ValueError(f"{p}: expected a mapping {{value, width, gradient, ...}}, got {item!r}")
+            _keys(item, p, required={"value", "width", "gradient"},
+                  allowed={"value", "width", "gradient", "opacity", "color", "gradient_range", "falloff"})
+            gr = item.get("gradient_range")
+            if gr is not None:
+                if not isinstance(gr, (list, tuple)) or len(gr) != 2:
+                    raise ValueError(f"{p}.gradient_range: expected [gmin, gmax], got {gr!r}")
+                gr = (_num(gr[0], f"{p}.gradient_range[0]", lo=0.0),
+                      _num(gr[1], f"{p}.gradient_range[1]", lo=0.0))
+                if not gr[1] > gr[0]:
+                    raise ValueError(f"{p}.gradient_range: expected gmin < gmax, got {list(gr)!r}")
+            tris.append(Triangle(
+                value=_num(item["value"], f"{p}.value"),
+                width=_num(item["width"], f"{p}.width", lo=0.0, lo_open=True),
+                gradient=_num(item["gradient"], f"{p}.gradient", lo=0.0, lo_open=True),
+                opacity=_num(item.get("opacity", 1.0), f"{p}.opacity", lo=0.0, hi=1.0),
+                color=colour(item, p, item["value"]),
+                gradient_range=gr,
+                falloff=_num(item.get("falloff", 0.0), f"{p}.falloff", lo=0.0, hi=1.0)))
+        return cls(tuple(levoy), tuple(tris))
+
+
+def scene_tf2d(scene, grid, *, default_colors=None) -> dict:
+    """The 2-D part of every ``transfer`` entry of a scene, in entry order.
+
+    Parameters
+    ----------
+    scene : volpipe.Scene
+    grid : Grid — its smallest spacing is the voxel of ``radius``
+    default_colors : mapping of entry name to callable(value) -> (r, g, b), optional
+        Colour of primitives given without one. Default: the entry's own colour at
+        the primitive's value — its constant ``color``, or its colour map at the
+        value's position in ``range`` (so a surface on the water field is the
+        water's colour, not white).
+
+    Returns
+    -------
+    dict of entry name to TransferFunction2D (empty ones included).
+    """
+    out = {}
+    where = f"{scene.source}: " if getattr(scene, "source", None) else ""
+    tfs = None
+    for name, spec in scene.transfer.items():
+        if default_colors is not None:
+            dc = default_colors.get(name)
+        else:
+            if tfs is None and (spec.get("levoy") or spec.get("triangles")):
+                tfs = scene.transfer_functions(grid)
+            tf = tfs[name] if tfs is not None else None
+            dc = None if tf is None else (
+                lambda v, tf=tf: tuple(float(x) for x in tf.color_at(tf.coordinate(v))))
+        try:
+            out[name] = TransferFunction2D.from_config(spec, path=f"transfer.{name}",
+                                                       voxel=grid.min_spacing, default_color=dc)
+        except ValueError as exc:
+            raise ValueError(f"{where}{exc}") from None
+    return out
+
+
+def pack(tfs) -> tuple:
+    """Concatenate the parameter arrays of several entries for the kernel.
+
+    Parameters
+    ----------
+    tfs : sequence of TransferFunction2D (one per channel; empty ones allowed)
+
+    Returns
+    -------
+    levoy : float64 (N, LEVOY_COLS); levoy_span : int64 (K, 2) — rows [start, stop) per channel
+    tris : float64 (M, TRIANGLE_COLS); tri_span : int64 (K, 2)
+    """
+    ls, ts = [], []
+    lspan = np.zeros((len(tfs), 2), dtype=np.int64)
+    tspan = np.zeros((len(tfs), 2), dtype=np.int64)
+    nl = nt = 0
+    for k, tf in enumerate(tfs):
+        la, ta = tf.levoy_array(), tf.triangle_array()
+        lspan[k] = (nl, nl + len(la))
+        tspan[k] = (nt, nt + len(ta))
+        nl += len(la)
+        nt += len(ta)
+        ls.append(la)
+        ts.append(ta)
+    levoy = np.concatenate(ls) if ls else np.zeros((0, LEVOY_COLS))
+    tris = np.concatenate(ts) if ts else np.zeros((0, TRIANGLE_COLS))
+    return (np.ascontiguousarray(levoy, dtype=np.float64), lspan,
+            np.ascontiguousarray(tris, dtype=np.float64), tspan)
+
+
+def _keys(item, path, *, required, allowed):
+    missing = sorted(required - set(item))
+    if missing:
+        raise ValueError(f"{path}: missing key(s) {missing}; expected {sorted(allowed)}")
+    extra = sorted(set(item) - allowed)
+    if extra:
+        raise ValueError(f"{path}: unknown key(s) {extra}; allowed: {sorted(allowed)}")
+
+
+def evaluate(tf: TransferFunction2D, values, gradients) -> np.ndarray:
+    """Exact TF at arrays of (value, |∇f|): float64 (..., 4) straight RGB + opacity."""
+    f = np.asarray(values, dtype=np.float64)
+    g = np.broadcast_to(np.asarray(gradients, dtype=np.float64), f.shape)
+    out = np.empty((f.size, 4))
+    _eval_arrays(tf.levoy_array(), tf.triangle_array(), np.ascontiguousarray(f.ravel()),
+                 np.ascontiguousarray(g.ravel()), out)
+    return out.reshape(f.shape + (4,))
+
+
+def bake_lut(tf: TransferFunction2D, *, value_range, gradient_max, bins=(256, 256)) -> np.ndarray:
+    """Bake the exact TF to a node-aligned table.
+
+    Parameters
+    ----------
+    value_range : (v0, v1) — values of the first and last row (v0 < v1)
+    gradient_max : float — |∇f| of the last column (> 0); the first is 0
+    bins : (nv, ng) — table size, each ≥ 2
+
+    Returns
+    -------
+    float32 array (nv, ng, 4): **premultiplied** (a·r, a·g, a·b, a); read it with
+    :func:`lut_lookup` (bilinear, clamped), which returns straight colour.
+    """
+    v0, v1 = (_num(x, "value_range") for x in value_range)
+    if not v1 > v0:
+        raise ValueError(f"bake_lut: value_range must have v0 < v1, got {value_range!r}")
+    g1 = _num(gradient_max, "gradient_max", lo=0.0, lo_open=True)
+    nv, ng = (int(b) for b in bins)
+    if nv < 2 or ng < 2:
+        raise ValueError(f"bake_lut: bins must be two integers >= 2, got {bins!r}")
+    out = np.empty((nv, ng, 4), dtype=np.float32)
+    _bake(tf.levoy_array(), tf.triangle_array(), v0, v1, g1, nv, ng, out)
+    return out
+
+
+@njit(cache=True)
+def _lookup_arrays(lut, f, gm, v0, v1, g1, out):
+    for j in range(f.shape[0]):
+        r, g, b, a = lut_lookup(lut, f[j], gm[j], v0, v1, g1)
+        out[j, 0] = r
+        out[j, 1] = g
+        out[j, 2] = b
+        out[j, 3] = a
+
+
+def lut_error(tf: TransferFunction2D, *, value_range, gradient_max, bins=(256, 256),
+              gradient_min=0.0, n_samples=200_000, seed=0) -> dict:
+    """Measure a baked table against the exact evaluation.
+
+    The table spans ``value_range × [0, gradient_max]``; the error is measured at
+    ``n_samples`` uniform random points of ``value_range × [gradient_min,
+    gradient_max]`` (raise ``gradient_min`` to see the error away from the apexes
+    of the wedges). Returns the mean and maximum absolute opacity error, the 99th
+    percentile, and the fraction of points whose opacity differs by more than 0.01.
+    """
+    v0, v1 = value_range
+    lut = bake_lut(tf, value_range=value_range, gradient_max=gradient_max, bins=bins)
+    rng = np.random.default_rng(seed)
+    f = rng.uniform(v0, v1, n_samples)
+    g = rng.uniform(gradient_min, gradient_max, n_samples)
+    exact = evaluate(tf, f, g)[:, 3]
+    got = np.empty((n_samples, 4))
+    _lookup_arrays(lut, f, g, float(v0), float(v1), float(gradient_max), got)
+    err = np.abs(got[:, 3] - exact)
+    return {"bins": tuple(bins), "mean_abs": float(err.mean()), "max_abs": float(err.max()),
+            "p99_abs": float(np.quantile(err, 0.99)), "frac_over_0.01": float((err > 0.01).mean())}

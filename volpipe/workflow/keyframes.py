@@ -1,0 +1,240 @@
+"""Scene values over time: dotted key paths, overrides and keyframe interpolation.
+
+A keyframe gives scene values (by dotted key path, list items by index, e.g.
+``transfer.v03.opacity.points`` or ``camera.azimuth``) at one timestep id. Between
+two keys a value is interpolated in timestep id; before the first key and after
+the last it is held. What "interpolated" means depends on the value:
+
+- numbers: ``(1 - w) a + w b`` with ``w`` the (eased) fraction between the keys;
+- lists of numbers of one shape (colours, positions, ``[lo, hi]`` ranges, control
+  points with the same count): element by element, so a Gaussian's centre or a
+  control point *moves* smoothly;
+- piecewise-linear control points ``[[x, y], ...]`` with *different* counts: both
+  functions are evaluated on the union of their x values and the y values
+  interpolated, i.e. the transfer function itself is blended;
+- mappings with the same keys: key by key;
+- anything else (strings, booleans, null, mismatched shapes): the earlier key's
+  value until the later key is reached ("step").
+
+:func:`scene_at` turns a base scene plus keyframes into the concrete scene of one
+timestep; the workflow hashes that concrete dict, so only frames whose values
+changed are re-rendered.
+"""
+from __future__ import annotations
+
+import bisect
+import copy
+import math
+from typing import Any, Mapping, Sequence
+
+__all__ = ["KeyframeError", "split_path", "get_path", "set_path", "apply_overrides",
+           "interpolate_value", "interpolate_keys", "scene_at", "ease"]
+
+
+class KeyframeError(ValueError):
+    """A key path or keyframe value that cannot be used."""
+
+
+def split_path(path: str) -> list[str | int]:
+    """``'transfer.v02.opacity.points.1.0'`` → ``['transfer', 'v02', 'opacity', 'points', 1, 0]``."""
+    if not isinstance(path, str) or not path or any(p == "" for p in path.split(".")):
+        raise KeyframeError(f"key path {path!r} is not valid; expected dot-separated names like "
+                            "'render.step' or 'transfer.v02.opacity.points.1.1'")
+    return [int(p) if p.lstrip("-").isdigit() else p for p in path.split(".")]
+
+
+def get_path(tree: Any, path: str) -> Any:
+    """The value at a dotted ``path`` (raises :class:`KeyframeError` naming the path)."""
+    node = tree
+    for i, part in enumerate(split_path(path)):
+        here = ".".join(map(str, split_path(path)[:i])) or "<top level>"
+        if isinstance(node, Mapping):
+            if part not in node and str(part) not in node:
+                raise KeyframeError(f"key path {path!r}: {here!r} has no key {part!r}; "
+                                    f"it has {sorted(map(str, node))}")
+            node = node[part] if part in node else node[str(part)]
+        elif isinstance(node, list) and isinstance(part, int):
+            if not -len(node) <= part < len(node):
+                raise KeyframeError(f"key path {path!r}: index {part} out of range for {here!r} "
+                                    f"(a list of {len(node)} items)")
+            node = node[part]
+        else:
+            raise KeyframeError(f"key path {path!r}: {here!r} is a {type(node).__name__}, "
+                                f"cannot take {part!r}")
+    return node
+
+
+def set_path(tree: dict, path: str, value: Any) -> None:
+    """Set the value at a dotted ``path`` in place, creating missing mappings."""
+    parts = split_path(path)
+    node: Any = tree
+    for i, part in enumerate(parts[:-1]):
+        here = ".".join(map(str, parts[:i + 1]))
+        if isinstance(node, dict):
+            key = part if not isinstance(part, int) or part in node else str(part)
+            if key not in node or node[key] is None:
+                node[key] = {}
+            node = node[key]
+        elif isinstance(node, list) and isinstance(part, int):
+            if not -len(node) <= part < len(node):
+                raise KeyframeError(f"key path {path!r}: index {part} out of range at {here!r} "
+                                    f"(a list of {len(node)} items)")
+            node = node[part]
+        else:
+            raise KeyframeError(f"key path {path!r}: {here!r} is a {type(node).__name__}, "
+                                "cannot hold keys")
+    last = parts[-1]
+    if isinstance(node, dict):
+        node[last if not isinstance(last, int) or last in node else str(last)] = copy.deepcopy(value)
+    elif isinstance(node, list) and isinstance(last, int):
+        if not -len(node) <= last < len(node):
+            raise KeyframeError(f"key path {path!r}: index {last} out of range "
+                                f"(a list of {len(node)} items)")
+        node[last] = copy.deepcopy(value)
+    else:
+        raise KeyframeError(f"key path {path!r}: parent is a {type(node).__name__}, cannot set {last!r}")
+
+
+def apply_overrides(tree: Mapping, overrides: Mapping[str, Any]) -> dict:
+    """A deep copy of ``tree`` with each dotted path in ``overrides`` set, in order."""
+    out = copy.deepcopy(dict(tree))
+    for path, value in overrides.items():
+        set_path(out, path, value)
+    return out
+
+
+def ease(w: float, interpolation: str) -> float:
+    """Map the linear fraction ``w`` in [0, 1] through the interpolation's easing."""
+    if interpolation == "linear":
+        return w
+    if interpolation == "smoothstep":
+        return w * w * (3.0 - 2.0 * w)
+    if interpolation == "step":
+        return 0.0
+    raise KeyframeError(f"interpolation {interpolation!r} is not known; expected 'linear', "
+                        "'smoothstep' or 'step'")
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _is_points(x) -> bool:
+    """``[[x, y], ...]`` with numeric, strictly increasing x: a piecewise-linear function."""
+    return (isinstance(x, list) and len(x) >= 1
+            and all(isinstance(p, list) and len(p) == 2 and all(map(_is_number, p)) for p in x)
+            and all(x[i][0] < x[i + 1][0] for i in range(len(x) - 1)))
+
+
+def _eval_points(points, xs):
+    """Piecewise-linear interpolation of ``points`` at ``xs``, held outside (like numpy.interp)."""
+    px = [p[0] for p in points]
+    py = [p[1] for p in points]
+    out = []
+    for x in xs:
+        if x <= px[0]:
+            out.append(py[0])
+        elif x >= px[-1]:
+            out.append(py[-1])
+        else:
+            j = bisect.bisect_right(px, x)
+            x0, x1, y0, y1 = px[j - 1], px[j], py[j - 1], py[j]
+            out.append(y0 if x1 == x0 else y0 + (y1 - y0) * (x - x0) / (x1 - x0))
+    return out
+
+
+def _same_shape(a, b) -> bool:
+    """Same structure, numbers at the same places, equal non-numeric leaves."""
+    if _is_number(a) and _is_number(b):
+        return True
+    if not isinstance(a, (list, Mapping)) and not _is_number(a):
+        return type(a) is type(b) and a == b
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        return all(_same_shape(x, y) for x, y in zip(a, b))
+    if isinstance(a, Mapping) and isinstance(b, Mapping) and set(a) == set(b):
+        return all(_same_shape(a[k], b[k]) for k in a)
+    return False
+
+
+def _lerp(a, b, w: float):
+    if _is_number(a) and _is_number(b):
+        if w == 0.0:
+            return a
+        if w == 1.0:
+            return b
+        return (1.0 - w) * a + w * b
+    if isinstance(a, list):
+        return [_lerp(x, y, w) for x, y in zip(a, b)]
+    if isinstance(a, Mapping):
+        return {k: _lerp(a[k], b[k], w) for k in a}
+    return a if w < 1.0 else b
+
+
+def interpolate_value(a: Any, b: Any, w: float) -> Any:
+    """The value a fraction ``w`` (already eased, in [0, 1]) of the way from ``a`` to ``b``."""
+    if not 0.0 <= w <= 1.0 or math.isnan(w):
+        raise KeyframeError(f"interpolation fraction {w!r} outside [0, 1]")
+    if _same_shape(a, b):
+        return _lerp(a, b, w)
+    if _is_points(a) and _is_points(b):
+        xs = sorted({p[0] for p in a} | {p[0] for p in b})
+        ya, yb = _eval_points(a, xs), _eval_points(b, xs)
+        return [[x, _lerp(u, v, w)] for x, u, v in zip(xs, ya, yb)]
+    # Not interpolable: hold the earlier value until the later key.
+    return copy.deepcopy(a if w < 1.0 else b)
+
+
+def interpolate_keys(keys: Sequence[Mapping], timestep: float, *,
+                     interpolation: str = "linear") -> dict[str, Any]:
+    """Values of every keyframed path at ``timestep``.
+
+    Parameters
+    ----------
+    keys : sequence of mapping
+        Keyframes ``{'timestep': id, 'set': {path: value, ...}}``, in any order.
+        A path need not appear in every key; it is interpolated between the keys
+        that give it.
+    timestep : number
+        The timestep id to evaluate at.
+    interpolation : {'linear', 'smoothstep', 'step'}
+
+    Returns
+    -------
+    dict
+        ``{path: value}`` for every path that any key sets.
+    """
+    ease(0.5, interpolation)  # validates the name
+    tracks: dict[str, list[tuple[float, Any]]] = {}
+    for key in sorted(keys, key=lambda k: k["timestep"]):
+        for path, value in key["set"].items():
+            split_path(path)
+            tracks.setdefault(path, []).append((float(key["timestep"]), value))
+    out: dict[str, Any] = {}
+    t = float(timestep)
+    for path, track in tracks.items():
+        times = [tk for tk, _ in track]
+        if t <= times[0]:
+            out[path] = copy.deepcopy(track[0][1])
+        elif t >= times[-1]:
+            out[path] = copy.deepcopy(track[-1][1])
+        else:
+            j = bisect.bisect_right(times, t)
+            (t0, v0), (t1, v1) = track[j - 1], track[j]
+            w = ease((t - t0) / (t1 - t0), interpolation)
+            out[path] = interpolate_value(v0, v1, w)
+    return out
+
+
+def scene_at(scene: Mapping, timestep: float, *, keyframes: Mapping | None = None,
+             overrides: Mapping[str, Any] | None = None) -> dict:
+    """The concrete scene dict of one timestep.
+
+    ``overrides`` (dotted paths) are applied first, then the keyframed values at
+    ``timestep`` (``keyframes`` as in the config: ``{'interpolation': ..., 'keys': [...]}``).
+    """
+    out = apply_overrides(scene, overrides or {})
+    if keyframes and keyframes.get("keys"):
+        values = interpolate_keys(keyframes["keys"], timestep,
+                                  interpolation=keyframes.get("interpolation", "linear"))
+        out = apply_overrides(out, values)
+    return out

@@ -1,0 +1,347 @@
+"""Job planning: which files each stage reads and writes, for a validated config.
+
+Everything here is pure bookkeeping on the config (plus a glob of the input
+directory and one file header for sizes), so the Snakefile can ask it for rule
+inputs, outputs, params and resources without holding logic itself.
+
+Layout (``D`` = ``data_dir``, ``R`` = ``reports_dir/<name>``, ``L`` = ``logs_dir/<name>``)::
+
+    D/<run>/input/pv_insitu_NxNxN_<id>.vti            synthetic inputs (source: synth)
+    D/<run>/store/<variant>/<id>/<field>.npy|.json     volume store (variant: full, ds2-box, crop-…)
+    D/<run>/store/<variant>/stats.json                 pooled statistics over the run's timesteps
+    R/<scene>/<run>/frames/<id>.png|.exr               renders (orbits: <id>_c<k>.png)
+    R/<scene>/<run>/<scene>_<run>.mp4|.gif             animations
+    R/<scene>/<run>/<scene>_<run>_sheet.png            contact sheet
+    L/<stage>/....log                                  one log per job
+"""
+from __future__ import annotations
+
+import glob
+import hashlib
+import json
+import math
+import os
+import re
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, Mapping
+
+from .config import ConfigError, read_yaml
+from .keyframes import apply_overrides, scene_at
+
+__all__ = ["TIMESTEP_FMT", "stable_hash", "run_ids", "input_path", "input_files",
+           "fields_for_run", "store_variant", "store_dir", "store_file", "stats_path",
+           "scene_base", "scene_runs", "scene_ids", "scene_cameras", "scene_fields",
+           "job_spec", "frame_path", "frame_paths", "sheet_path", "animation_path",
+           "stats_percentiles", "grid_points", "mem_mb_convert", "mem_mb_render",
+           "synth_ids", "gradient_fields", "gradient_fields_for_run", "gradient_stats_path"]
+
+TIMESTEP_FMT = "{:05d}"
+_DIGITS = re.compile(r"(\d+)(?!.*\d)")
+
+
+def stable_hash(obj: Any, *, length: int = 16) -> str:
+    """SHA-256 of the canonical JSON of ``obj`` (sorted keys), first ``length`` hex digits."""
+    text = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:length]
+
+
+# ----------------------------------------------------------------------------- timesteps
+
+def synth_ids(n_timesteps: int) -> list[int]:
+    """Timestep ids the synthetic generator writes for ``n_timesteps`` steps."""
+    from .. import synth
+    return [int(i) for i in synth.timestep_ids(n_timesteps)]
+
+
+def _select(ids: list[int], sel, *, where: str) -> list[int]:
+    """Apply a selection mapping (``ids`` or ``first``/``last``/``stride``/``count``)."""
+    ids = sorted(ids)
+    sel = sel or {}
+    if sel.get("ids") is not None:
+        others = [k for k in ("first", "last", "count") if sel.get(k) is not None]
+        if others or sel.get("stride", 1) != 1:
+            raise ConfigError(f"config key '{where}': 'ids' given together with {others or ['stride']}; "
+                              "expected either an id list or first/last/stride/count")
+        have = set(ids)
+        missing = [i for i in sel["ids"] if i not in have]
+        if missing:
+            shown = ids if len(ids) <= 12 else ids[:6] + ["..."] + ids[-6:]
+            raise ConfigError(f"config key '{where}.ids': timestep id(s) {missing} not available; "
+                              f"available ids: {shown}")
+        return sorted(sel["ids"])
+    first = sel.get("first")
+    last = sel.get("last")
+    out = [i for i in ids if (first is None or i >= first) and (last is None or i <= last)]
+    out = out[::int(sel.get("stride", 1))]
+    count = sel.get("count")
+    if count is not None and len(out) > count:
+        if count == 1:
+            out = [out[0]]
+        else:
+            # Evenly spread, always keeping the first and the last.
+            out = [out[round(k * (len(out) - 1) / (count - 1))] for k in range(count)]
+    if not out:
+        if not ids:
+            raise ConfigError(f"config key '{where}': no timesteps available")
+        raise ConfigError(f"config key '{where}': selection {sel} keeps no timestep of the "
+                          f"{len(ids)} available (ids {ids[0]}..{ids[-1]})")
+    return out
+
+
+def _input_glob(cfg: Mapping, run: str) -> list[tuple[int, str]]:
+    rc = cfg["runs"][run]
+    pattern = os.path.join(rc["dir"], rc.get("pattern", "pv_insitu_300x300x300_*.vti"))
+    found = []
+    for path in sorted(glob.glob(pattern)):
+        m = _DIGITS.search(Path(path).name.split(".")[0])
+        if m:
+            found.append((int(m.group(1)), path))
+    if not found:
+        raise ConfigError(f"config key 'runs.{run}': no timestep files match {pattern!r}; "
+                          "expected files like pv_insitu_300x300x300_04566.vti")
+    ids = [i for i, _ in found]
+    if len(set(ids)) != len(ids):
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        raise ConfigError(f"config key 'runs.{run}': timestep id(s) {dup} occur in several files "
+                          f"matching {pattern!r}")
+    return found
+
+
+def run_ids(cfg: Mapping, run: str) -> list[int]:
+    """The run's selected timestep ids, sorted."""
+    rc = cfg["runs"][run]
+    if rc["source"] == "synth":
+        ids = synth_ids(rc["synth"]["timesteps"])
+    else:
+        ids = [i for i, _ in _input_glob(cfg, run)]
+    return _select(ids, rc.get("select"), where=f"runs.{run}.select")
+
+
+def _synth_name(cfg: Mapping, run: str, tid: int) -> str:
+    n = cfg["runs"][run]["synth"]["resolution"]
+    return f"pv_insitu_{n}x{n}x{n}_{TIMESTEP_FMT.format(tid)}.vti"
+
+
+def input_path(cfg: Mapping, run: str, tid: int) -> str:
+    """The input timestep file of ``run`` at id ``tid``."""
+    rc = cfg["runs"][run]
+    if rc["source"] == "synth":
+        return os.path.join(cfg["data_dir"], run, "input", _synth_name(cfg, run, tid))
+    for i, path in _input_glob(cfg, run):
+        if i == tid:
+            return path
+    raise ConfigError(f"run {run!r}: no input file for timestep {tid}")
+
+
+def input_files(cfg: Mapping, run: str) -> list[str]:
+    """Input files of every selected timestep of ``run`` (what ``synth`` writes)."""
+    return [input_path(cfg, run, t) for t in run_ids(cfg, run)]
+
+
+# ----------------------------------------------------------------------------- scenes
+
+@lru_cache(maxsize=64)
+def _scene_file(path: str, mtime: float) -> str:
+    return json.dumps(read_yaml(path, what="scene file"))
+
+
+def scene_base(cfg: Mapping, sname: str) -> dict:
+    """The scene file of ``sname`` with the config's global and per-scene ``set`` applied."""
+    sc = cfg["scenes"][sname]
+    path = sc["file"]
+    base = json.loads(_scene_file(path, os.path.getmtime(path) if os.path.exists(path) else 0.0))
+    base = apply_overrides(base, cfg.get("render", {}).get("set", {}))
+    return apply_overrides(base, sc.get("set", {}))
+
+
+def scene_fields(cfg: Mapping, sname: str) -> list[str]:
+    return list(scene_base(cfg, sname)["fields"])
+
+
+def scene_runs(cfg: Mapping, sname: str) -> list[str]:
+    runs = cfg["scenes"][sname].get("runs")
+    return list(runs) if runs else list(cfg["runs"])
+
+
+def scene_ids(cfg: Mapping, sname: str, run: str) -> list[int]:
+    return _select(run_ids(cfg, run), cfg["scenes"][sname].get("timesteps"),
+                   where=f"scenes.{sname}.timesteps")
+
+
+def scene_cameras(cfg: Mapping, sname: str) -> int | None:
+    """Number of orbit cameras, or ``None`` for a scene with one fixed camera."""
+    n = int((cfg["scenes"][sname].get("orbit") or {}).get("cameras", 0))
+    return n if n > 0 else None
+
+
+def _shades(scene: Mapping) -> bool:
+    """Whether the scene's ``shading`` (volpipe.shading) is on: given and model not 'none'."""
+    shading = scene.get("shading")
+    if not isinstance(shading, Mapping):
+        return False
+    return shading.get("model", "phong") != "none"
+
+
+def gradient_fields(cfg: Mapping, sname: str) -> list[str]:
+    """Fields whose gradient the scene needs: every transfer entry's field when it shades,
+    and entries with gradient-based (Levoy or 2-D triangle) opacity."""
+    scene = scene_base(cfg, sname)
+    out = []
+    for f, tf in (scene.get("transfer") or {}).items():
+        tf = tf or {}
+        if (_shades(scene) or tf.get("levoy") or tf.get("triangles")) and f not in out:
+            out.append(f)
+    return out
+
+
+def gradient_fields_for_run(cfg: Mapping, run: str) -> list[str]:
+    """Union of :func:`gradient_fields` over the scenes that render ``run``."""
+    out: list[str] = []
+    for sname in cfg["scenes"]:
+        if run in scene_runs(cfg, sname):
+            out += [f for f in gradient_fields(cfg, sname) if f not in out]
+    return out
+
+
+def gradient_stats_path(cfg: Mapping, run: str, tid: int, field: str) -> str:
+    return store_file(cfg, run, tid, field, "gradient.json")
+
+
+def fields_for_run(cfg: Mapping, run: str) -> list[str]:
+    """Union of the fields of every scene that renders ``run`` (what ``convert`` keeps)."""
+    out: list[str] = []
+    for sname in cfg["scenes"]:
+        if run in scene_runs(cfg, sname):
+            for f in scene_fields(cfg, sname):
+                if f not in out:
+                    out.append(f)
+    return out
+
+
+# ----------------------------------------------------------------------------- store
+
+def store_variant(cfg: Mapping) -> str:
+    """Directory name of the store for the config's crop/downsampling ('full' when none)."""
+    cv = cfg.get("convert", {})
+    parts = []
+    if cv.get("crop"):
+        parts.append("crop-" + stable_hash(cv["crop"], length=8))
+    if cv.get("downsample", 1) > 1:
+        parts.append(f"ds{cv['downsample']}-{cv.get('downsample_method', 'stride')}")
+    return "_".join(parts) or "full"
+
+
+def store_dir(cfg: Mapping, run: str, tid: int) -> str:
+    return os.path.join(cfg["data_dir"], run, "store", store_variant(cfg), TIMESTEP_FMT.format(tid))
+
+
+def store_file(cfg: Mapping, run: str, tid: int, field: str, ext: str = "npy") -> str:
+    return os.path.join(store_dir(cfg, run, tid), f"{field}.{ext}")
+
+
+def stats_path(cfg: Mapping, run: str) -> str:
+    return os.path.join(cfg["data_dir"], run, "store", store_variant(cfg), "stats.json")
+
+
+def stats_percentiles(cfg: Mapping) -> list[float]:
+    """Percentiles stats.json records: the configured ones plus every 'global' range's."""
+    ps = set(float(p) for p in cfg["stats"]["percentiles"])
+    for sc in cfg["scenes"].values():
+        for rng in sc.get("ranges", {}).values():
+            if rng["mode"] == "global":
+                ps.update(float(p) for p in rng.get("percentiles", [0, 100]))
+    return sorted(ps)
+
+
+# ----------------------------------------------------------------------------- render jobs
+
+def job_spec(cfg: Mapping, sname: str, run: str, tid: int, camera: int | None = None) -> dict:
+    """Everything one render job needs, as plain JSON data.
+
+    The concrete scene (file + overrides + keyframes at ``tid``) plus the range
+    modes, orbit camera and provenance. Its hash is the job's ``params``: editing
+    a scene changes only the hashes of that scene's jobs.
+    """
+    sc = cfg["scenes"][sname]
+    scene = scene_at(scene_base(cfg, sname), tid, keyframes=sc.get("keyframes"))
+    orbit = None
+    if camera is not None:
+        o = sc["orbit"]
+        n = int(o["cameras"])
+        span = float(o.get("azimuth_span", 360.0))
+        orbit = {"camera": int(camera), "cameras": n,
+                 "azimuth_offset": float(o.get("azimuth_start", 0.0)) + span * camera / n}
+    ranges = {f: dict(r) for f, r in sc.get("ranges", {}).items()}
+    spec = {"config": cfg["name"], "scene_name": sname, "run": run, "timestep": int(tid),
+            "scene": scene, "ranges": ranges, "orbit": orbit,
+            "exr": bool(cfg.get("render", {}).get("exr", True))}
+    spec["hash"] = stable_hash(spec)
+    return spec
+
+
+def _scene_dir(cfg: Mapping, sname: str, run: str) -> str:
+    return os.path.join(cfg["reports_dir"], cfg["name"], sname, run)
+
+
+def frame_path(cfg: Mapping, sname: str, run: str, tid: int, camera: int | None = None,
+               ext: str = "png") -> str:
+    stem = TIMESTEP_FMT.format(tid) + ("" if camera is None else f"_c{camera:03d}")
+    return os.path.join(_scene_dir(cfg, sname, run), "frames", f"{stem}.{ext}")
+
+
+def frame_paths(cfg: Mapping, sname: str, run: str, *, ext: str = "png",
+                first_camera_only: bool = False) -> list[str]:
+    """All frames of a scene and run in animation order (timestep, then camera)."""
+    n = scene_cameras(cfg, sname)
+    cams = [None] if n is None else ([0] if first_camera_only else list(range(n)))
+    return [frame_path(cfg, sname, run, t, c, ext) for t in scene_ids(cfg, sname, run) for c in cams]
+
+
+def animation_path(cfg: Mapping, sname: str, run: str, fmt: str) -> str:
+    return os.path.join(_scene_dir(cfg, sname, run), f"{sname}_{run}.{fmt}")
+
+
+def sheet_path(cfg: Mapping, sname: str, run: str) -> str:
+    return os.path.join(_scene_dir(cfg, sname, run), f"{sname}_{run}_sheet.png")
+
+
+# ----------------------------------------------------------------------------- resources
+
+def grid_points(cfg: Mapping, run: str) -> tuple[int, int]:
+    """Grid points of one timestep of ``run``: ``(after conversion, as read)``."""
+    rc = cfg["runs"][run]
+    if rc["source"] == "synth":
+        n = rc["synth"]["resolution"]
+        dims = (n, n, n)
+    else:
+        from ..io.vti import scan_vti
+        _, path = _input_glob(cfg, run)[0]
+        dims = tuple(scan_vti(path).grid.dims)
+    ds = cfg.get("convert", {}).get("downsample", 1)
+    return int(math.prod(math.ceil(d / ds) for d in dims)), int(math.prod(dims))
+
+
+def _mem(cfg: Mapping, nbytes: float) -> int:
+    r = cfg.get("resources", {})
+    return int(max(r.get("mem_min_mb", 1000), math.ceil(nbytes * r.get("mem_factor", 2.0) / 2**20)))
+
+
+def mem_mb_convert(cfg: Mapping, run: str) -> int:
+    """Memory of a convert job: the input fields read plus the converted copies (float32)."""
+    stored, raw = grid_points(cfg, run)
+    nf = max(1, len(fields_for_run(cfg, run)))
+    return _mem(cfg, 4.0 * nf * (raw + stored) + 200e6)
+
+
+def mem_mb_render(cfg: Mapping, sname: str, run: str) -> int:
+    """Memory of a render job: the scene's fields, gradients (3 components) of shaded
+    fields, and float32 RGBA + depth buffers for every sub-sample row of the image."""
+    stored, _ = grid_points(cfg, run)
+    scene = scene_base(cfg, sname)
+    img = scene.get("image", {}) or {}
+    w, h = int(img.get("width", 512)), int(img.get("height", 512))
+    ss = int(img.get("supersample", 1))
+    vol = 4.0 * stored * (len(scene["fields"]) + 3 * len(gradient_fields(cfg, sname)))
+    image = 4.0 * 6 * w * h * ss * ss
+    return _mem(cfg, vol + image + 300e6)
