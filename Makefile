@@ -22,5 +22,7 @@ run: $(STAMP)
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest -q $(PYTEST_ARGS)
 
+# Generated data and outputs (all git-ignored); the venv and Numba cache stay.
 clean:
-	rm -rf data/synth reports/default logs .snakemake
+	find data reports -mindepth 1 -maxdepth 1 ! -name README.md -exec rm -rf {} +
+	rm -rf logs .snakemake

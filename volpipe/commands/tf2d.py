@@ -75,8 +75,8 @@ def value_gradient_histogram(volume, *, bins=(256, 256), value_range=None, gradi
 
 
 def _srgb(c):
-    c = np.clip(np.asarray(c, dtype=float), 0, 1)
-    return tuple(np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055))
+    from volpipe.colormaps._srgb import linear_to_srgb
+    return tuple(linear_to_srgb(np.clip(np.asarray(c, dtype=float), 0, 1)))
 
 
 def write_histogram_png(counts, value_edges, gradient_edges, path, *, tf2d=None, field="",

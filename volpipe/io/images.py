@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from volpipe.colormaps._srgb import linear_to_srgb
+
 __all__ = ["write_png", "write_exr", "read_image", "to_srgb8", "ImageError"]
 
 
@@ -23,12 +25,8 @@ class ImageError(OSError):
 
 
 def _linear_to_srgb(v: np.ndarray) -> np.ndarray:
-    try:
-        from volpipe.colormaps._srgb import linear_to_srgb
-        return linear_to_srgb(v)
-    except ImportError:  # pragma: no cover
-        v = np.clip(v, 0, 1)
-        return np.where(v <= 0.0031308, 12.92 * v, 1.055 * np.power(v, 1 / 2.4) - 0.055)
+    """Clip to [0, 1] and sRGB-encode (one implementation: :mod:`volpipe.colormaps._srgb`)."""
+    return linear_to_srgb(np.clip(v, 0.0, 1.0))
 
 
 def _parts(result):
