@@ -1,11 +1,12 @@
 """volpipe workflow: timestep files -> volume store -> renders per scene and timestep
--> animations and contact sheets.
+-> animations and contact sheets -> VTK references, comparisons -> one HTML report.
 
     snakemake --profile workflow/profiles/local --configfile configs/default.yaml
 
 The Snakefile only wires stages together: every rule calls the volpipe CLI, and all
 planning (paths, job specs, resources) lives in volpipe.workflow. See docs/workflow.md.
 """
+import json
 import os
 import sys
 
@@ -46,6 +47,7 @@ wildcard_constraints:
 include: "workflow/rules/data.smk"
 include: "workflow/rules/render.smk"
 include: "workflow/rules/outputs.smk"
+include: "workflow/rules/compare.smk"
 
 
 rule all:
@@ -75,3 +77,4 @@ rule all:
             for r in plan.scene_runs(CFG, s)
             if CFG["contact_sheet"]["enabled"]
         ],
+        rf.all_targets(CFG),

@@ -1,7 +1,8 @@
 # The built-in default study (the README's main command): two synthetic ensemble members at
 # 128^3 with 8 timesteps each - yA31 (direct impact) and yB31 (airburst at 5 km) - and three
 # scenes: water + asteroid (multi-field composite), temperature (MIP) and pressure (shaded
-# composite on a log10 scale). Outputs: reports/default/<scene>/<run>/ (frames, MP4, GIF, contact sheet).
+# composite on a log10 scale). Outputs: reports/default/<scene>/<run>/ (frames, MP4, GIF, contact sheet,
+# VTK comparisons) and the report reports/default/index.html.
 name: default
 data_dir: data
 reports_dir: reports
@@ -47,3 +48,8 @@ scenes:
       prs: {mode: global, percentiles: [1, 99.9]}
 animate: {enabled: true, formats: [mp4, gif], fps: 4, crf: 18, label: "{run}  t = {timestep:05d}"}
 contact_sheet: {enabled: true, columns: 4, tile_width: 0, label: "t = {timestep:05d}"}
+# The same frames through pyvista/VTK for the report's side-by-side comparisons: the middle
+# timestep of each run and scene, with both VTK mappers (12 reference + 12 compare jobs).
+compare: {enabled: true, timesteps: middle, mappers: [gpu, fixed_point], repeats: 3}
+# One self-contained page: reports/default/index.html (with the sweeps under reports/sweeps/).
+report: {enabled: true, embed: false, sweeps: true}

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job (README's first command): the Snakemake workflow on the built-in synthetic
-# data, configs/default.yaml -> reports/default/ (frames, MP4/GIF animations, contact sheets).
+# data, configs/default.yaml -> reports/default/ (frames, MP4/GIF animations, contact sheets,
+# VTK comparisons and the HTML report reports/default/index.html).
 #   CONFIG=configs/other.yaml CORES=4 bash scripts/run.sh [extra snakemake arguments]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,4 +14,4 @@ start=$(date +%s)
 .venv/bin/python -m snakemake --profile workflow/profiles/local --cores "$CORES" \
     --configfile "$CONFIG" "$@"
 name=$(.venv/bin/python -c "import sys; from volpipe.workflow.config import load_config; print(load_config(sys.argv[1])['name'])" "$CONFIG")
-echo "volpipe: workflow on $CONFIG finished in $(( $(date +%s) - start )) s; outputs in reports/$name/"
+echo "volpipe: workflow on $CONFIG finished in $(( $(date +%s) - start )) s; outputs in reports/$name/ (report: reports/$name/index.html)"

@@ -94,7 +94,7 @@ def test_report_links_every_file_relative_to_the_page(produced):
     assert len(parsed.srcs) == 9  # 2 thumbs, video, sheet, volpipe, 2 refs, heatmap, tf
     for src in parsed.srcs:
         assert not src.startswith(("/", "http")) and (out / src).is_file(), src
-    assert {"contents", "scene-water", "cmp-water-24095", "timings", "provenance"} <= parsed.ids
+    assert {"contents", "scene-water-yA31", "cmp-water-yA31-24095", "timings", "provenance"} <= parsed.ids
     assert parsed.scripts == 0
     cells = parsed.cells
     assert "volpipe vs pyvista gpu" in cells and "volpipe vs pyvista fixed_point" in cells

@@ -1,8 +1,10 @@
 """The Snakemake workflow end to end on configs/tiny.yaml (32³, 2 timesteps, 2 scenes, one of
 them orbiting with two cameras), in a temporary directory, with the Snakemake of this venv.
 
-Runs the whole pipeline once (about 10-20 s on 2 cores with warm Numba caches), then checks
-the outputs, incrementality, scene edits, config errors, lint and the contest/SLURM plans.
+Runs the whole pipeline once (about 30-40 s on 2 cores with warm Numba caches: frames,
+animations, sheets, the VTK references, comparisons, report figures and the HTML report),
+then checks the outputs, the report (files, Snakemake's own report, headless Chromium),
+incrementality, scene edits, config errors, lint and the contest/SLURM plans.
 """
 from __future__ import annotations
 
@@ -116,6 +118,169 @@ def test_every_expected_output_exists_and_is_valid(tiny):
     assert grads == ["prs.gradient.json", "prs.gradient.json"]
 
 
+def test_gradient_cache_is_the_gradient_of_the_stored_field(tiny):
+    """The gradients stage writes <field>.grad.npy: exactly volpipe.gradient of the field."""
+    from volpipe.gradient import gradient
+    from volpipe.io import read_store
+    for tid in IDS:
+        entry = tiny / "data/yA31/store/full" / tid
+        g = np.load(entry / "prs.grad.npy")
+        vol = read_store(entry, fields=["prs"])["prs"]
+        assert g.shape == (3,) + vol.data.shape and g.dtype == np.float32
+        np.testing.assert_array_equal(g, gradient(vol))
+        side = json.loads((entry / "prs.gradient.json").read_text())
+        gm = np.sqrt((g.astype(np.float64) ** 2).sum(axis=0))
+        assert side["max"] == pytest.approx(gm.max(), rel=1e-6)
+    assert not (tiny / "data/yA31/store/full/00000/v02.grad.npy").exists()  # water is not shaded
+
+
+def test_reference_and_compare_outputs(tiny):
+    """One compared timestep (the middle one) per scene and run, both mappers: VTK's PNG and
+    EXR of the frame's size, its timing sidecar, the metrics JSON and the ΔE00 heatmap."""
+    import OpenImageIO as oiio
+    from PIL import Image
+    from volpipe.metrics import METRIC_KEYS, compare, load_image
+    for scene, stem in (("water", "49978"), ("pressure", "49978_c000")):
+        d = _rep(tiny) / scene / "yA31"
+        files = sorted(p.name for p in (d / "compare").iterdir())
+        assert files == sorted(f"49978_{m}{s}" for m in ("gpu", "fixed_point")
+                               for s in (".png", ".exr", ".json", "_metrics.json", "_de2000.png"))
+        for m in ("gpu", "fixed_point"):
+            with Image.open(d / "compare" / f"49978_{m}.png") as im:
+                assert im.size == (W, H)
+                assert im.text["volpipe:reference_mapper"] == m
+            inp = oiio.ImageInput.open(str(d / "compare" / f"49978_{m}.exr"))
+            assert (inp.spec().width, inp.spec().height) == (W, H)
+            ref = inp.read_image(format="float")
+            inp.close()
+            assert np.all(np.isfinite(ref)) and ref[..., 3].max() > 0  # VTK drew something
+            side = json.loads((d / "compare" / f"49978_{m}.json").read_text())
+            assert side["render_ms_median"] > 0 and side["timestep"] == 49978
+            # VTK was given the same concrete scene as the frame (same job spec hash)
+            frame_side = json.loads((d / "frames" / f"{stem}.json").read_text())
+            assert side["config_hash"] == frame_side["config_hash"]
+            metrics = json.loads((d / "compare" / f"49978_{m}_metrics.json").read_text())
+            assert set(METRIC_KEYS) <= set(metrics)
+            assert metrics["width"] == W and metrics["height"] == H
+            # the saved numbers are those of the two images the rule compared
+            a, _ = load_image(d / "frames" / f"{stem}.exr")
+            b, _ = load_image(d / "compare" / f"49978_{m}.exr")
+            again = compare(a, b, space="linear")
+            assert again["rmse"] == pytest.approx(metrics["rmse"], rel=1e-6, abs=1e-12)
+            assert 0 < metrics["rmse"] < 0.1 and metrics["ssim"] > 0.5
+            with Image.open(d / "compare" / f"49978_{m}_de2000.png") as im:
+                assert im.size[0] > W and im.mode in ("RGB", "RGBA")
+
+
+def _page_refs(html_text: str) -> list[str]:
+    return re.findall(r'(?:src|href)="([^"#][^"]*)"', html_text)
+
+
+def test_report_page_references_only_existing_files(tiny):
+    page = _rep(tiny) / "index.html"
+    text = page.read_text()
+    refs = _page_refs(text)
+    assert refs, "no images on the page"
+    for r in refs:
+        assert not r.startswith(("http:", "https:", "//")), r  # self-contained
+        assert (page.parent / r).is_file(), r
+    for needed in ("water/yA31/frames/00000.png", "water/yA31/water_yA31.mp4",
+                   "water/yA31/water_yA31_sheet.png", "water/yA31/compare/49978_gpu.png",
+                   "water/yA31/compare/49978_fixed_point_de2000.png",
+                   "pressure/yA31/figures/tf2d_prs.png", "water/yA31/figures/tf_v03.png",
+                   "colormaps/viridis.png"):
+        assert needed in refs, needed
+    for sid in ('id="scene-water-yA31"', 'id="cmp-pressure-yA31-49978"', 'id="timings"',
+                'id="provenance"', "ΔE00 mean", "pyvista fixed_point", "config sha256",
+                "lightness_monotone"):
+        assert sid in text, sid
+    assert "<script" not in text
+    manifest = json.loads((_rep(tiny) / "manifest.json").read_text())
+    assert [s["name"] for s in manifest["scenes"]] == ["water", "pressure"]  # config order
+
+
+def test_report_includes_finished_sweeps(tiny, monkeypatch):
+    """Sweeps under reports/sweeps/*/ (with a summary.json) appear with their plots."""
+    from PIL import Image
+    from volpipe.report import write_report
+    from volpipe.workflow.config import load_config, read_yaml
+    from volpipe.workflow.report import build_manifest
+    sw = tiny / "reports" / "sweeps" / "demo"
+    sw.mkdir(parents=True)
+    Image.new("RGB", (30, 20), (200, 10, 10)).save(sw / "pareto.png")
+    (sw / "summary.json").write_text("{}")
+    (sw / "table.md").write_text("| id | time_ms |\n|---|---|\n| s0.5 | 12 |\n")
+    (tiny / "reports" / "sweeps" / "unfinished").mkdir()  # no summary.json: left out
+    try:
+        monkeypatch.chdir(tiny)
+        cfg = load_config(read_yaml("configs/tiny.yaml", what="config"),
+                          configfiles=["configs/tiny.yaml"])
+        m = build_manifest(cfg, base=_rep(tiny))
+        assert [s["name"] for s in m["sweeps"]] == ["demo"]
+        page = write_report(m, tiny / "sweep_page.html", base=_rep(tiny))
+        text = page.read_text()
+        assert 'id="sweeps"' in text and "reports/sweeps/demo/pareto.png" in text
+        assert "s0.5 | 12" in text
+    finally:
+        shutil.rmtree(tiny / "reports" / "sweeps")
+
+
+def test_snakemakes_own_report(tiny):
+    """`snakemake --report` works: the figures registered with report() are in it."""
+    _, out = snakemake(tiny, "--configfile", "configs/tiny.yaml", "--report", "smk_report.html")
+    page = tiny / "smk_report.html"
+    assert page.is_file() and page.stat().st_size > 50_000, out[-2000:]
+    text = page.read_text(errors="replace")
+    for needed in ("Comparison with VTK", "Transfer functions", "Colormaps", "49978_gpu_de2000.png",
+                   "tf2d_prs.png"):
+        assert needed in text, needed
+
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+def test_report_in_headless_chromium(tiny):
+    """The page loads with every image decoded, no console errors, and a non-blank
+    screenshot (saved to tests/artifacts/workflow_report.png)."""
+    if not Path(CHROMIUM).is_file():
+        pytest.skip(f"no headless browser at {CHROMIUM} (Debian package 'chromium')")
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+    page_path = (_rep(tiny) / "index.html").resolve()
+    errors = []
+    shot = ROOT / "tests" / "artifacts" / "workflow_report.png"
+    shot.parent.mkdir(exist_ok=True)
+    with sync_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 1400, "height": 1000})
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.on("requestfailed", lambda r: errors.append(f"failed: {r.url}"))
+            page.goto(page_path.as_uri(), wait_until="load")
+            # lazy images: scroll everything into view, then wait for them to decode
+            page.evaluate("document.querySelectorAll('img').forEach(i => i.loading = 'eager')")
+            page.wait_for_function("Array.from(document.images).every(i => i.complete)",
+                                   timeout=30_000)
+            broken = page.evaluate("Array.from(document.images).filter(i => !i.naturalWidth)"
+                                   ".map(i => i.getAttribute('src'))")
+            n_images = page.evaluate("document.images.length")
+            sections = page.evaluate("Array.from(document.querySelectorAll('section'))"
+                                     ".map(s => s.id)")
+            page.screenshot(path=str(shot), full_page=True)
+        finally:
+            browser.close()
+    assert broken == [], broken
+    assert n_images >= 20
+    assert errors == [], errors
+    assert sections == ["scene-water-yA31", "scene-pressure-yA31", "timings", "provenance"]
+    from volpipe.metrics import load_image
+    pixels, _ = load_image(shot)
+    assert pixels.shape[0] > 1000 and pixels.shape[1] == 1400
+    assert pixels[..., :3].std() > 0.05  # text and images, not a blank page
+
+
 def test_global_range_is_the_same_in_every_frame(tiny):
     rep = _rep(tiny) / "pressure" / "yA31" / "frames"
     ranges = {json.dumps(json.loads(p.read_text())["ranges"]) for p in rep.glob("*.json")}
@@ -146,7 +311,9 @@ def test_editing_one_scene_rerenders_only_it(tiny):
     scene.write_text(yaml.safe_dump(d))
     _, out = snakemake(tiny, "--configfile", "configs/tiny.yaml", "-n")
     counts = job_counts(out)
-    assert counts == {"render": 2, "animate": 2, "contact_sheet": 1, "all": 1}, out[-3000:]
+    # the scene's frames and products, its VTK comparison and figures, and the report page
+    assert counts == {"render": 2, "animate": 2, "contact_sheet": 1, "reference": 2, "compare": 2,
+                      "tf_figure": 2, "report": 1, "all": 1}, out[-3000:]
     assert "reports/tiny/water/yA31/frames/00000.png" in out
     assert "output: reports/tiny/pressure" not in out
     before = {p: p.stat().st_mtime_ns for p in (_rep(tiny) / "pressure").rglob("*.png")}

@@ -307,3 +307,92 @@ def test_fields_and_resources(tmp_path):
     cfg["scenes"]["w"]["set"] = {"image.width": 4096, "image.height": 4096}
     assert plan.mem_mb_render(cfg, "w", "yA31") - small == pytest.approx(
         4 * 6 * (4096 * 4096 - 512 * 512) / 2 ** 20, abs=2)
+
+
+# ----------------------------------------------------------------------------- compare planning
+
+def test_compare_timestep_selection_and_scene_overrides(tmp_path):
+    cfg = _cfg(tmp_path)
+    ids = plan.run_ids(cfg, "yA31")                       # [0, 12494, 24989, 37484, 49978]
+    assert plan.compare_ids(cfg, "w", "yA31") == [24989]  # default: the middle one
+    for sel, want in (("first", [0]), ("last", [49978]), ("all", ids), ([12494, 49978], [12494, 49978])):
+        c = _cfg(tmp_path)
+        c["compare"]["timesteps"] = sel
+        assert plan.compare_ids(c, "w", "yA31") == want
+    c = _cfg(tmp_path, compare={"timesteps": "last", "mappers": ["smart"]})
+    assert plan.compare_ids(c, "w", "yA31") == [49978] and plan.compare_ids(c, "t", "yA31") == [24989]
+    assert plan.compare_settings(c, "w")["mappers"] == ["smart"]
+    assert plan.compare_settings(c, "t")["mappers"] == ["gpu", "fixed_point"]
+    c = _cfg(tmp_path, compare={"enabled": False})
+    assert plan.compare_ids(c, "w", "yA31") == [] and plan.compare_ids(c, "t", "yA31") == [24989]
+    # an even number of scene timesteps: the later of the two middle ones
+    c = _cfg(tmp_path, timesteps={"ids": [0, 12494]})
+    assert plan.compare_ids(c, "w", "yA31") == [12494]
+    # targets: 5 files per compared timestep and mapper
+    assert len(plan.compare_targets(cfg)) == 2 * 2 * 5
+
+
+def test_compare_timesteps_must_be_rendered(tmp_path):
+    c = _cfg(tmp_path, compare={"timesteps": [12494, 5]})
+    with pytest.raises(ConfigError, match=r"scenes\.w\.compare\.timesteps.*\[5\] are not rendered"):
+        plan.compare_ids(c, "w", "yA31")
+    c = _cfg(tmp_path)
+    c["compare"]["timesteps"] = [7]
+    with pytest.raises(ConfigError, match=r"'compare\.timesteps'.*\[7\].*expected some of"):
+        plan.compare_ids(c, "t", "yA31")
+
+
+@pytest.mark.parametrize("edit, expect", [
+    ({"compare": {"timesteps": "mid"}}, r"compare\.timesteps.*'mid'"),
+    ({"compare": {"mappers": ["vtk"]}}, r"compare\.mappers\.0.*'vtk'.*\['gpu', 'fixed_point', 'smart'\]"),
+    ({"compare": {"mappers": []}}, r"compare\.mappers"),
+    ({"compare": {"repeats": 0}}, r"compare\.repeats"),
+    ({"report": {"embed": "yes"}}, r"report\.embed.*'yes'.*boolean"),
+    ({"gradients": {"cache": 1}}, r"gradients\.cache"),
+])
+def test_compare_report_gradient_config_errors(tmp_path, edit, expect):
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    d = {"runs": {"yA31": {"source": "synth", "synth": {"resolution": 16, "timesteps": 5}}},
+         "scenes": {"w": {"file": str(root / "configs/scenes/water_asteroid.yaml")}}, **edit}
+    with pytest.raises(ConfigError, match=expect):
+        load_config(d)
+
+
+def test_gradient_cache_written_atomically_and_equal_to_gradient(tmp_path):
+    from volpipe.gradient import gradient
+    from volpipe.io import read_store
+    from volpipe.workflow.stages import gradient_stats, load_gradient_cache
+    entries, raw = _write_entries(tmp_path, n=1)
+    cache = tmp_path / "prs.grad.npy"
+    res = gradient_stats(entries[0], "prs", tmp_path / "g.json", bins=8, cache_out=cache)
+    vol = read_store(entries[0], fields=["prs"])["prs"]
+    g = load_gradient_cache(cache, vol)
+    assert isinstance(g, np.memmap) and g.dtype == np.float32
+    np.testing.assert_array_equal(g, gradient(vol))
+    assert res["cache"] == str(cache)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+    np.save(tmp_path / "bad.npy", np.zeros((3, 2, 2, 2), np.float32))
+    with pytest.raises(ValueError, match=r"bad\.npy.*shape \(3, 2, 2, 2\).*expected \(3, "):
+        load_gradient_cache(tmp_path / "bad.npy", vol)
+
+
+def test_cached_gradients_go_to_a_renderer_that_takes_them(tmp_path, capsys):
+    """The render stage hands cached gradients over only through a ``gradients=`` keyword;
+    a renderer without it computes its own (and the log says the cache was not used)."""
+    from volpipe.io import read_store
+    from volpipe.workflow.stages import _cached_gradients, gradient_stats
+    entries, _ = _write_entries(tmp_path, n=1)
+    gradient_stats(entries[0], "prs", tmp_path / "g.json", cache_out=tmp_path / "prs.grad.npy")
+    ts = read_store(entries[0], fields=["prs"])
+
+    def takes(scene, timestep, *, camera=None, gradients=None):
+        pass
+
+    def old(scene, timestep, *, camera=None):
+        pass
+
+    kw = _cached_gradients(takes, {"prs": tmp_path / "prs.grad.npy"}, ts)
+    assert list(kw["gradients"]) == ["prs"] and kw["gradients"]["prs"].shape[0] == 3
+    assert _cached_gradients(old, {"prs": tmp_path / "prs.grad.npy"}, ts) == {}
+    assert "cached ones are not used" in capsys.readouterr().err

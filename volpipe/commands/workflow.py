@@ -26,6 +26,8 @@ def register(subparsers) -> None:
     r.add_argument("--exr", default=None, metavar="FILE.exr")
     r.add_argument("--stats", default=None, metavar="FILE.json", help="the run's stats.json")
     r.add_argument("--json", default=None, metavar="FILE.json", help="sidecar with resolved ranges")
+    r.add_argument("--gradient", action="append", default=[], metavar="FIELD=PATH",
+                   help="a cached gradient (<field>.grad.npy) for the renderer (repeatable)")
     r.set_defaults(func=_render)
 
     y = sub.add_parser("synth", help="generate one synthetic timestep file (used by the synth rule)")
@@ -43,7 +45,47 @@ def register(subparsers) -> None:
     g.add_argument("--field", required=True)
     g.add_argument("--out", required=True, metavar="FILE.json")
     g.add_argument("--bins", type=int, default=128, help="bins per axis of the (value, |grad|) histogram")
+    g.add_argument("--cache", default=None, metavar="FIELD.grad.npy",
+                   help="also write the gradient (3, nz, ny, nx) float32 here, for render jobs")
     g.set_defaults(func=_gradients)
+
+    f = sub.add_parser("reference", help="render a job spec through pyvista/VTK (the reference rule)")
+    f.add_argument("--spec", required=True, help="job spec as JSON (or @file.json)")
+    f.add_argument("--store", required=True, metavar="DIR", help="the timestep's store entry")
+    f.add_argument("--mapper", choices=("gpu", "fixed_point", "smart"), default="gpu")
+    f.add_argument("--repeats", type=int, default=3, help="timed renders after the first")
+    f.add_argument("--out", required=True, metavar="FILE.png")
+    f.add_argument("--exr", default=None, metavar="FILE.exr")
+    f.add_argument("--stats", default=None, metavar="FILE.json", help="the run's stats.json")
+    f.add_argument("--json", default=None, metavar="FILE.json", help="sidecar with VTK timings")
+    f.set_defaults(func=_reference)
+
+    t = sub.add_parser("figures", help="transfer-function figures of a job spec (the figures rule)")
+    t.add_argument("--spec", required=True, help="job spec as JSON (or @file.json)")
+    t.add_argument("--store", required=True, metavar="DIR", help="the timestep's store entry")
+    t.add_argument("--stats", required=True, metavar="FILE.json", help="the run's stats.json")
+    t.add_argument("--figure", action="append", default=[], metavar="KIND:FIELD=PATH",
+                   help="tf:<field>=out.png or tf2d:<field>=out.png (repeatable)")
+    t.add_argument("--gradient-json", action="append", default=[], metavar="FIELD=PATH",
+                   help="the gradients stage's JSON of a field (for tf2d figures)")
+    t.set_defaults(func=_figures)
+
+    m = sub.add_parser("colormap", help="verify a colormap and draw its figure (the colormap rule)")
+    m.add_argument("name")
+    m.add_argument("--out", required=True, metavar="FILE.png")
+    m.add_argument("--json", required=True, metavar="FILE.json", help="verifier numbers")
+    m.set_defaults(func=_colormap)
+
+    h = sub.add_parser("report", help="write a config's report manifest and HTML page")
+    h.add_argument("config", metavar="CONFIG",
+                   help="a config file (YAML), or the validated config as JSON text / @file.json")
+    h.add_argument("--out", default=None, metavar="index.html",
+                   help="default <reports_dir>/<name>/index.html")
+    h.add_argument("--manifest", default=None, metavar="manifest.json",
+                   help="default next to the page")
+    h.add_argument("--config-path", default=None, help="the config file to show and hash")
+    h.add_argument("--embed", action="store_true", help="embed images as data URIs")
+    h.set_defaults(func=_report)
 
     c = sub.add_parser("check", help="validate a config and summarise its jobs")
     c.add_argument("config", metavar="CONFIG.yaml")
@@ -66,7 +108,8 @@ def _render(args) -> int:
         spec = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ValueError(f"--spec: not valid JSON ({exc})") from None
-    render_job(spec, args.store, args.out, out_exr=args.exr, stats=args.stats, out_json=args.json)
+    render_job(spec, args.store, args.out, out_exr=args.exr, stats=args.stats, out_json=args.json,
+               gradients=_pairs(args.gradient, "--gradient"))
     return 0
 
 
@@ -83,7 +126,75 @@ def _gradients(args) -> int:
     from ..workflow.stages import gradient_stats
     if args.bins < 2:
         raise ValueError(f"--bins {args.bins}: expected at least 2")
-    gradient_stats(args.store, args.field, args.out, bins=args.bins)
+    gradient_stats(args.store, args.field, args.out, bins=args.bins, cache_out=args.cache)
+    return 0
+
+
+def _spec(text: str) -> dict:
+    import json
+    from pathlib import Path
+    text = Path(text[1:]).read_text() if text.startswith("@") else text
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--spec: not valid JSON ({exc})") from None
+
+
+def _pairs(items, opt: str) -> dict:
+    out = {}
+    for it in items:
+        k, sep, v = it.partition("=")
+        if not sep or not k or not v:
+            raise ValueError(f"{opt} {it!r}: expected KEY=PATH")
+        out[k] = v
+    return out
+
+
+def _reference(args) -> int:
+    from ..workflow.stages import reference_job
+    if args.repeats < 1:
+        raise ValueError(f"--repeats: got {args.repeats}, expected an integer >= 1")
+    reference_job(_spec(args.spec), args.store, args.out, mapper=args.mapper,
+                  repeats=args.repeats, out_exr=args.exr, stats=args.stats, out_json=args.json)
+    return 0
+
+
+def _figures(args) -> int:
+    from ..workflow.stages import transfer_figures
+    figs = _pairs(args.figure, "--figure")
+    if not figs:
+        raise ValueError("--figure: give at least one tf:<field>=PATH or tf2d:<field>=PATH")
+    transfer_figures(_spec(args.spec), args.store, figs, stats=args.stats,
+                     gradient_json=_pairs(args.gradient_json, "--gradient-json"))
+    return 0
+
+
+def _colormap(args) -> int:
+    from ..workflow.stages import colormap_figure
+    colormap_figure(args.name, args.out, args.json)
+    return 0
+
+
+def _report(args) -> int:
+    import json
+    from pathlib import Path
+    from ..workflow import plan
+    from ..workflow.config import load_config, read_yaml
+    from ..workflow.report import report_job
+    if args.config.startswith(("@", "{")):
+        text = Path(args.config[1:]).read_text() if args.config.startswith("@") else args.config
+        try:
+            cfg = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"report: the validated config is not valid JSON ({exc})") from None
+        cfg_path = args.config_path
+    else:
+        cfg = load_config(read_yaml(args.config, what="config file"), configfiles=[args.config])
+        cfg_path = args.config_path or args.config
+    out = args.out or plan.report_path(cfg)
+    man = args.manifest or str(Path(out).with_name("manifest.json"))
+    report_job(cfg, out, manifest_out=man, config_path=cfg_path, embed=args.embed or None)
+    print(f"wrote {out}", file=sys.stderr)
     return 0
 
 
@@ -99,6 +210,12 @@ def _check(args) -> int:
     for s in cfg["scenes"]:
         n = sum(len(plan.frame_paths(cfg, s, r)) for r in plan.scene_runs(cfg, s))
         print(f"  scene {s}: {n} frames over runs {plan.scene_runs(cfg, s)}")
+        cmp = {r: plan.compare_ids(cfg, s, r) for r in plan.scene_runs(cfg, s)}
+        if any(cmp.values()):
+            print(f"    compared with VTK ({', '.join(plan.compare_settings(cfg, s)['mappers'])}) "
+                  f"at {cmp}")
+    if cfg["report"]["enabled"]:
+        print(f"  report: {plan.report_path(cfg)}")
     return 0
 
 

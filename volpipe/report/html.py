@@ -1,10 +1,11 @@
 """One self-contained HTML page per config: images relative to the page or embedded.
 
 The page has a fixed section order (ids in brackets, for links and tests): contents,
-per scene [``scene-<name>``] the thumbnails over timesteps, the animation and the
+per scene and run [``scene-<name>-<run>``] the thumbnails over timesteps, the animation and the
 contact sheet, the comparisons (volpipe | each VTK mapper side by side, the ΔE00
-heatmaps, the metrics table), the transfer functions and colormaps; then the timings
-[``timings``] and provenance [``provenance``]. No scripts, no external style sheets.
+heatmaps, the metrics table), the transfer functions and colormaps; then the sweeps
+[``sweeps``, when given], the timings [``timings``] and provenance [``provenance``].
+No scripts, no external style sheets.
 """
 from __future__ import annotations
 
@@ -31,6 +32,7 @@ figure img,figure video{display:block;max-width:100%}
 figcaption{font-size:12px;color:#555;text-align:center;padding-top:2px}
 .thumb img{width:140px}
 .side{display:grid;grid-template-columns:repeat(auto-fit,minmax(220px,1fr));gap:8px}
+.cmp img,figure video{width:100%;image-rendering:pixelated}
 table{border-collapse:collapse;margin:.5em 0;background:#fff}
 th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}
 th{background:#eef}td.l,th.l{text-align:left}
@@ -125,6 +127,11 @@ def _timings_rows(manifest: dict) -> list[str]:
     return rows
 
 
+def _scene_id(sc: dict) -> str:
+    """``scene-<name>`` or ``scene-<name>-<run>``: unique when a scene shows several runs."""
+    return _e(f"scene-{sc['name']}" + (f"-{sc['run']}" if sc.get("run") else ""))
+
+
 def render_html(manifest: dict, page: str | os.PathLike, *, provenance: dict,
                 embed: bool = False) -> str:
     """The HTML text of the report page for a checked manifest (see
@@ -139,15 +146,18 @@ def render_html(manifest: dict, page: str | os.PathLike, *, provenance: dict,
     if cfg.get("name") or cfg.get("path"):
         parts.append(f'<p class="note">config {_e(cfg.get("name", ""))} '
                      f'{_e(cfg.get("path", ""))}</p>')
-    toc = [f'<li><a href="#scene-{_e(s["name"])}">{_e(s["name"])}'
+    toc = [f'<li><a href="#{_scene_id(s)}">{_e(s["name"])}'
            f'{" · " + _e(s["run"]) if s["run"] else ""}</a></li>' for s in manifest["scenes"]]
+    if manifest.get("sweeps"):
+        toc.append('<li><a href="#sweeps">Sweeps</a></li>')
     toc += ['<li><a href="#timings">Timings</a></li>',
             '<li><a href="#provenance">Provenance</a></li>']
     parts.append(f'<nav id="contents"><ul>{"".join(toc)}</ul></nav>')
 
     for sc in manifest["scenes"]:
         label = sc["name"] + (f" · {sc['run']}" if sc["run"] else "")
-        parts.append(f'<section id="scene-{_e(sc["name"])}"><h2>{_e(label)}</h2>')
+        sid = _scene_id(sc)
+        parts.append(f'<section id="{sid}"><h2>{_e(label)}</h2>')
         if sc["thumbnails"]:
             thumbs = "".join(media.img(t["image"], f"t = {t['timestep']}", cls="thumb")
                              for t in sc["thumbnails"])
@@ -160,8 +170,8 @@ def render_html(manifest: dict, page: str | os.PathLike, *, provenance: dict,
                 parts.append(media.img(sc["contact_sheet"], "contact sheet"))
             parts.append("</div>")
         for cmp in sc["comparisons"]:
-            parts.append(f'<h3 id="cmp-{_e(sc["name"])}-{cmp["timestep"]}">volpipe vs pyvista, '
-                         f't = {cmp["timestep"]}</h3><div class="side">')
+            parts.append(f'<h3 id="cmp-{sid[6:]}-{cmp["timestep"]}">volpipe vs pyvista, '
+                         f't = {cmp["timestep"]}</h3><div class="side cmp">')
             parts.append(media.img(cmp["volpipe"]["image"], "volpipe"))
             for ref in cmp["references"]:
                 parts.append(media.img(ref["image"], f"pyvista {ref['mapper']}"))
@@ -187,6 +197,18 @@ def render_html(manifest: dict, page: str | os.PathLike, *, provenance: dict,
                     parts.append(f'<table class="verifier"><thead><tr><th class="l">'
                                  f'{_e(cm["name"])}</th><th>value</th></tr></thead>'
                                  f"<tbody>{rows}</tbody></table>")
+        parts.append("</section>")
+
+    if manifest.get("sweeps"):
+        parts.append('<section id="sweeps"><h2>Sweeps: speed against accuracy</h2>')
+        for sw in manifest["sweeps"]:
+            parts.append(f'<h3 id="sweep-{_e(sw["name"])}">{_e(sw["name"])}</h3>')
+            if sw["figures"]:
+                parts.append('<div class="side">' + "".join(
+                    media.img(f["image"], f["caption"] or sw["name"]) for f in sw["figures"])
+                    + "</div>")
+            if sw["table"] is not None:
+                parts.append(f"<pre>{_e(Path(sw['table']).read_text(encoding='utf-8'))}</pre>")
         parts.append("</section>")
 
     parts.append('<section id="timings"><h2>Timings</h2>')

@@ -7,6 +7,10 @@ Paths are relative to ``base`` (the manifest file's directory) or absolute. Shap
     config: {name: str, path: str, text: str}    # optional; text: the config as written
     provenance: {key: value, ...}                # optional; merged over the gathered one
     timings_plot: path                           # optional (the sweep's speed-accuracy plot)
+    sweeps:                                      # optional: finished sweeps (reports/sweeps/*/)
+      - name: str
+        figures: [{caption: str, image: path}, ...]
+        table: path                              # optional, the sweep's table.md (shown as text)
     scenes:                                      # list, may be empty
       - name: str
         run: str                                 # optional
@@ -157,6 +161,21 @@ def check_manifest(data: Any, *, base: str | os.PathLike = ".", source: str | No
     out["config"] = {k: str(cfg[k]) for k in ("name", "path", "text") if cfg.get(k) is not None}
     out["provenance"] = dict(_need(data, "provenance", top, dict, optional=True) or {})
     out["timings_plot"] = _file(data, "timings_plot", top, base, optional=True)
+    out["sweeps"] = []
+    for i, sw in enumerate(_need(data, "sweeps", top, list, optional=True) or []):
+        w = f"sweeps[{i}]"
+        if not isinstance(sw, dict):
+            raise ManifestError(f"{w}: got {sw!r}, expected {{name, figures, table}}")
+        figs = []
+        for j, fg in enumerate(_need(sw, "figures", w, list, optional=True) or []):
+            wj = f"{w}.figures[{j}]"
+            if not isinstance(fg, dict):
+                raise ManifestError(f"{wj}: got {fg!r}, expected {{caption, image}}")
+            figs.append({"caption": _need(fg, "caption", wj, str, optional=True) or "",
+                         "image": _file(fg, "image", wj, base)})
+        out["sweeps"].append({"name": _need(sw, "name", w, str), "figures": figs,
+                              "table": _file(sw, "table", w, base, (".md", ".txt"),
+                                             optional=True)})
     scenes = _need(data, "scenes", top, list, optional=True) or []
     out["scenes"] = []
     for i, sc in enumerate(scenes):

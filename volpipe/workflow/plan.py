@@ -34,7 +34,10 @@ __all__ = ["TIMESTEP_FMT", "stable_hash", "run_ids", "input_path", "input_files"
            "scene_base", "scene_runs", "scene_ids", "scene_cameras", "scene_fields",
            "job_spec", "frame_path", "frame_paths", "sheet_path", "animation_path",
            "stats_percentiles", "grid_points", "mem_mb_convert", "mem_mb_render",
-           "synth_ids", "gradient_fields", "gradient_fields_for_run", "gradient_stats_path"]
+           "synth_ids", "gradient_fields", "gradient_fields_for_run", "gradient_stats_path",
+           "compare_settings", "compare_ids", "compare_camera", "compare_path", "compare_targets",
+           "figure_timestep", "transfer_fields", "figure_paths", "colormap_names", "colormap_path",
+           "gradient_cache_path", "report_path"]
 
 TIMESTEP_FMT = "{:05d}"
 _DIGITS = re.compile(r"(\d+)(?!.*\d)")
@@ -345,3 +348,127 @@ def mem_mb_render(cfg: Mapping, sname: str, run: str) -> int:
     vol = 4.0 * stored * (len(scene["fields"]) + 3 * len(gradient_fields(cfg, sname)))
     image = 4.0 * 6 * w * h * ss * ss
     return _mem(cfg, vol + image + 300e6)
+
+
+# ----------------------------------------------------------------------------- compare / report
+
+_COMPARE_KEYS = ("enabled", "timesteps", "mappers")
+
+
+def compare_settings(cfg: Mapping, sname: str) -> dict:
+    """The config's ``compare`` section with the scene's own non-null overrides applied."""
+    out = dict(cfg.get("compare") or {})
+    out.setdefault("enabled", True)
+    out.setdefault("timesteps", "middle")
+    out.setdefault("mappers", ["gpu", "fixed_point"])
+    out.setdefault("repeats", 3)
+    out.setdefault("ppd", None)
+    own = cfg["scenes"][sname].get("compare") or {}
+    for k in _COMPARE_KEYS:
+        if own.get(k) is not None:
+            out[k] = own[k]
+    return out
+
+
+def compare_ids(cfg: Mapping, sname: str, run: str) -> list[int]:
+    """Timesteps of ``run`` compared with VTK for scene ``sname`` ([] when disabled).
+
+    ``'middle'`` is the middle one of the scene's timesteps (the later of two), so one
+    comparison per run and scene keeps the default study small.
+    """
+    st = compare_settings(cfg, sname)
+    if not st["enabled"]:
+        return []
+    ids = scene_ids(cfg, sname, run)
+    sel = st["timesteps"]
+    if not ids:
+        return []
+    if sel == "middle":
+        return [ids[len(ids) // 2]]
+    if sel == "first":
+        return [ids[0]]
+    if sel == "last":
+        return [ids[-1]]
+    if sel == "all":
+        return list(ids)
+    missing = [t for t in sel if t not in ids]
+    if missing:
+        where = (f"scenes.{sname}.compare.timesteps"
+                 if (cfg["scenes"][sname].get("compare") or {}).get("timesteps") is not None
+                 else "compare.timesteps")
+        raise ConfigError(f"config key '{where}': timesteps {missing} are not rendered for scene "
+                          f"{sname!r} and run {run!r}; expected some of {ids}")
+    return [int(t) for t in sel]
+
+
+def compare_camera(cfg: Mapping, sname: str) -> int | None:
+    """The camera compared for an orbiting scene (camera 0), else None."""
+    return 0 if scene_cameras(cfg, sname) else None
+
+
+def compare_path(cfg: Mapping, sname: str, run: str, tid: int, mapper: str, what: str) -> str:
+    """``what``: 'png', 'exr', 'json' (the VTK render and its sidecar), 'metrics'
+    (``volpipe compare --save`` JSON) or 'heatmap' (ΔE00 map PNG)."""
+    stem = f"{TIMESTEP_FMT.format(tid)}_{mapper}"
+    name = {"png": f"{stem}.png", "exr": f"{stem}.exr", "json": f"{stem}.json",
+            "metrics": f"{stem}_metrics.json", "heatmap": f"{stem}_de2000.png"}[what]
+    return os.path.join(_scene_dir(cfg, sname, run), "compare", name)
+
+
+def compare_targets(cfg: Mapping) -> list[str]:
+    """Every reference render and metrics/heatmap file the config asks for."""
+    out = []
+    for s in cfg["scenes"]:
+        mappers = compare_settings(cfg, s)["mappers"]
+        for r in scene_runs(cfg, s):
+            for t in compare_ids(cfg, s, r):
+                for m in mappers:
+                    out += [compare_path(cfg, s, r, t, m, w)
+                            for w in ("png", "exr", "json", "metrics", "heatmap")]
+    return out
+
+
+def figure_timestep(cfg: Mapping, sname: str, run: str) -> int:
+    """The timestep whose transfer functions the report draws: the first compared one,
+    else the middle one of the scene's timesteps."""
+    ids = compare_ids(cfg, sname, run) or scene_ids(cfg, sname, run)
+    return ids[0] if compare_ids(cfg, sname, run) else ids[len(ids) // 2]
+
+
+def transfer_fields(cfg: Mapping, sname: str) -> list[str]:
+    return list((scene_base(cfg, sname).get("transfer") or {}))
+
+
+def figure_paths(cfg: Mapping, sname: str, run: str) -> dict:
+    """``{'tf:<field>': png, 'tf2d:<field>': png}``: the transfer functions over the
+    field's histogram (every transfer entry) and over the (value, |∇f|) histogram
+    (every field with a gradient)."""
+    d = os.path.join(_scene_dir(cfg, sname, run), "figures")
+    out = {f"tf:{f}": os.path.join(d, f"tf_{f}.png") for f in transfer_fields(cfg, sname)}
+    out.update({f"tf2d:{f}": os.path.join(d, f"tf2d_{f}.png") for f in gradient_fields(cfg, sname)})
+    return out
+
+
+def colormap_names(cfg: Mapping) -> dict:
+    """``{file-safe name: colormap name}`` of the colormaps the scenes' transfer entries use."""
+    out = {}
+    for s in cfg["scenes"]:
+        for tf in (scene_base(cfg, s).get("transfer") or {}).values():
+            name = (tf or {}).get("colormap")
+            if isinstance(name, str):
+                out[re.sub(r"[^A-Za-z0-9_-]", "_", name)] = name
+    return out
+
+
+def colormap_path(cfg: Mapping, safe: str, ext: str) -> str:
+    return os.path.join(cfg["reports_dir"], cfg["name"], "colormaps", f"{safe}.{ext}")
+
+
+def gradient_cache_path(cfg: Mapping, run: str, tid: int, field: str) -> str:
+    """The cached gradient (3, nz, ny, nx) float32 of a store entry's field."""
+    return store_file(cfg, run, tid, field, "grad.npy")
+
+
+def report_path(cfg: Mapping, what: str = "html") -> str:
+    base = os.path.join(cfg["reports_dir"], cfg["name"])
+    return os.path.join(base, {"html": "index.html", "manifest": "manifest.json"}[what])

@@ -10,7 +10,9 @@ from typing import Mapping
 from . import plan
 
 __all__ = ["synth_runs", "synth_fields", "convert_options", "render_inputs", "render_spec",
-           "render_outputs", "render_extra", "labels", "products_meta", "stats_entries"]
+           "render_outputs", "render_extra", "labels", "products_meta", "stats_entries",
+           "compare_spec", "compared_frame", "compare_background", "figure_inputs", "figure_spec",
+           "report_inputs", "all_targets", "gradient_outputs"]
 
 
 def synth_runs(cfg: Mapping) -> list[str]:
@@ -38,13 +40,17 @@ def stats_entries(cfg: Mapping):
     return f
 
 
-def render_inputs(cfg: Mapping):
-    """The timestep's store entry, and the run's stats when a range is 'global'."""
+def render_inputs(cfg: Mapping, *, gradients: bool = False):
+    """The timestep's store entry, the run's stats when a range is 'global' and (with
+    ``gradients`` and ``gradients.cache`` on) the cached gradients of the scene's fields."""
     def f(w):
         ranges = cfg["scenes"][w.scene].get("ranges", {})
         out = {"store": plan.store_file(cfg, w.run, int(w.tid), "timestep", "json")}
         if any(r["mode"] == "global" for r in ranges.values()):
             out["stats"] = plan.stats_path(cfg, w.run)
+        if gradients and (cfg.get("gradients") or {}).get("cache", True):
+            for fld in plan.gradient_fields(cfg, w.scene):
+                out[f"grad_{fld}"] = plan.gradient_cache_path(cfg, w.run, int(w.tid), fld)
         return out
     return f
 
@@ -55,6 +61,13 @@ def render_spec(cfg: Mapping):
         cam = int(w.cam) if "cam" in w.keys() else None
         return json.dumps(plan.job_spec(cfg, w.scene, w.run, int(w.tid), cam), sort_keys=True)
     return f
+
+
+def gradient_outputs(cfg: Mapping, stem: str) -> dict:
+    out = {"json": f"{stem}.gradient.json"}
+    if (cfg.get("gradients") or {}).get("cache", True):
+        out["cache"] = f"{stem}.grad.npy"
+    return out
 
 
 def render_outputs(cfg: Mapping, stem: str) -> dict:
@@ -70,6 +83,9 @@ def render_extra(w, input, output) -> str:
         parts += ["--exr", output.exr]
     if "stats" in input.keys():
         parts += ["--stats", input.stats]
+    for k in input.keys():
+        if k.startswith("grad_"):
+            parts += ["--gradient", f"{k[5:]}={input[k]}"]
     return " ".join(parts)
 
 
@@ -106,3 +122,78 @@ def products_meta(cfg: Mapping):
                            "frames_hash": plan.stable_hash(hashes),
                            "volpipe": versions()["volpipe"]}, sort_keys=True)
     return f
+
+
+def compare_spec(cfg: Mapping):
+    """The job spec of the compared frame (camera 0 for an orbit), as canonical JSON."""
+    def f(w):
+        cam = plan.compare_camera(cfg, w.scene)
+        return json.dumps(plan.job_spec(cfg, w.scene, w.run, int(w.tid), cam), sort_keys=True)
+    return f
+
+
+def compared_frame(cfg: Mapping, ext: str):
+    """volpipe's frame (``ext`` 'exr' or 'png') that a comparison uses."""
+    def f(w):
+        return plan.frame_path(cfg, w.scene, w.run, int(w.tid), plan.compare_camera(cfg, w.scene),
+                               ext)
+    return f
+
+
+def compare_background(cfg: Mapping):
+    """The scene's background (linear RGB) as ``R,G,B`` for ``volpipe compare``."""
+    def f(w):
+        from ..scene import Scene
+        spec = plan.job_spec(cfg, w.scene, w.run, int(w.tid))
+        bg = Scene.from_dict(spec["scene"], source=f"scene {w.scene!r}").image["background"]
+        return ",".join(f"{float(c):.9g}" for c in bg[:3])
+    return f
+
+
+def figure_spec(cfg: Mapping):
+    """The job spec at the timestep the report draws transfer functions for."""
+    def f(w):
+        t = plan.figure_timestep(cfg, w.scene, w.run)
+        return json.dumps(plan.job_spec(cfg, w.scene, w.run, t, plan.compare_camera(cfg, w.scene)),
+                          sort_keys=True)
+    return f
+
+
+def figure_inputs(cfg: Mapping, kind: str):
+    """Store entry and stats (and, for 2-D figures, the gradient statistics) of the
+    figure timestep."""
+    def f(w):
+        t = plan.figure_timestep(cfg, w.scene, w.run)
+        out = {"store": plan.store_file(cfg, w.run, t, "timestep", "json"),
+               "stats": plan.stats_path(cfg, w.run)}
+        if kind == "tf2d":
+            out["gradient"] = plan.gradient_stats_path(cfg, w.run, t, w.field)
+        return out
+    return f
+
+
+def report_inputs(cfg: Mapping) -> list[str]:
+    """Everything the report page shows (so it is remade when any of it changes)."""
+    out = []
+    for s in cfg["scenes"]:
+        cam = plan.compare_camera(cfg, s)
+        for r in plan.scene_runs(cfg, s):
+            out += plan.frame_paths(cfg, s, r, first_camera_only=True)
+            out += [plan.frame_path(cfg, s, r, t, cam, "json") for t in plan.compare_ids(cfg, s, r)]
+            if cfg["animate"]["enabled"]:
+                out += [plan.animation_path(cfg, s, r, f) for f in cfg["animate"]["formats"]]
+            if cfg["contact_sheet"]["enabled"]:
+                out.append(plan.sheet_path(cfg, s, r))
+            out += list(plan.figure_paths(cfg, s, r).values())
+    out += plan.compare_targets(cfg)
+    for safe in plan.colormap_names(cfg):
+        out += [plan.colormap_path(cfg, safe, "png"), plan.colormap_path(cfg, safe, "json")]
+    return list(dict.fromkeys(out))
+
+
+def all_targets(cfg: Mapping) -> list[str]:
+    """The comparison and report targets of ``all`` (besides frames, animations, sheets)."""
+    out = plan.compare_targets(cfg)
+    if (cfg.get("report") or {}).get("enabled", True):
+        out.append(plan.report_path(cfg, "html"))
+    return out

@@ -24,8 +24,9 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["convert_timestep", "run_stats", "gradient_stats", "render_job", "versions",
-           "write_json_atomic"]
+__all__ = ["convert_timestep", "run_stats", "gradient_stats", "render_job", "job_scene",
+           "load_gradient_cache", "reference_job", "transfer_figures", "colormap_figure",
+           "versions", "write_json_atomic"]
 
 
 def versions() -> dict:
@@ -217,7 +218,8 @@ def run_stats(entries: Sequence[str | os.PathLike], out: str | os.PathLike, *, f
 # ----------------------------------------------------------------------------- gradients
 
 def gradient_stats(entry: str | os.PathLike, field: str, out: str | os.PathLike, *,
-                   bins: int = 128, percentiles: Sequence[float] = (50, 90, 99, 99.9, 100)) -> dict:
+                   bins: int = 128, percentiles: Sequence[float] = (50, 90, 99, 99.9, 100),
+                   cache_out: str | os.PathLike | None = None) -> dict:
     """Gradient-magnitude statistics of one field of a store entry → JSON.
 
     ``|∇f|`` in value units per world unit (central differences, volpipe.gradient).
@@ -225,25 +227,38 @@ def gradient_stats(entry: str | os.PathLike, field: str, out: str | os.PathLike,
     (value, |∇f|) — ``bins`` × ``bins`` counts over [min f, max f] × [0, 99.9th
     percentile of |∇f|] (larger magnitudes go to the last row) — the plane on which
     Levoy and 2-D triangle transfer functions are drawn.
+
+    With ``cache_out`` (``<entry>/<field>.grad.npy``) the gradient itself, (3, nz, ny,
+    nx) float32, components (x, y, z) in value units per world unit, is written too
+    (atomically), so render jobs reuse it instead of computing it again.
     """
     from tqdm import tqdm
-    from ..gradient import gradient_magnitude
+    from ..gradient import gradient
     from ..io import read_store
+    from ..io._common import atomic_path
 
     bar = tqdm(total=3, desc=f"gradient {field} {Path(entry).name}", unit="step", file=sys.stderr)
     ts = read_store(entry, fields=[field])
     vol = ts[field]
     bar.update()
     t0 = time.perf_counter()
-    gm = gradient_magnitude(vol)
+    grad = gradient(vol, dtype=np.float32)
     grad_s = time.perf_counter() - t0
+    if cache_out is not None:
+        with atomic_path(cache_out) as tmp:
+            with open(tmp, "wb") as fh:  # np.save on a name would append '.npy'
+                np.save(fh, grad)
+            os.chmod(tmp, 0o644)
+    gm = np.sqrt(np.einsum("i...,i...->...", grad, grad, dtype=np.float64))
+    del grad
     bar.update()
     v = np.asarray(vol.data, dtype=np.float64).reshape(-1)
     g = np.asarray(gm, dtype=np.float64).reshape(-1)
     ok = np.isfinite(v) & np.isfinite(g)
     res = {"field": field, "timestep": ts.timestep, "run": ts.run, "entry": str(entry),
            "units": f"({vol.units}) per world unit" if vol.units else "per world unit",
-           "finite": int(ok.sum()), "gradient_s": grad_s, "versions": versions()}
+           "finite": int(ok.sum()), "gradient_s": grad_s,
+           "cache": str(cache_out) if cache_out is not None else None, "versions": versions()}
     if ok.any():
         v, g = v[ok], g[ok]
         qs = sorted(set(float(q) for q in percentiles) | {99.9})
@@ -265,9 +280,61 @@ def gradient_stats(entry: str | os.PathLike, field: str, out: str | os.PathLike,
 
 # ----------------------------------------------------------------------------- render
 
+def job_scene(spec: Mapping, store_dir: str | os.PathLike, *, stats=None, progress=None):
+    """The concrete :class:`~volpipe.scene.Scene` of a job spec for its timestep.
+
+    Validates the spec's scene, reads only its fields from the store entry, resolves
+    the range modes (``stats``: the run's ``stats.json`` path, for 'global' ranges) and
+    turns an orbit camera. Returns ``(scene, timestep, used_ranges)``.
+    """
+    from ..io import read_store
+    from ..scene import Scene
+    from .ranges import apply_ranges
+
+    where = f"scene {spec['scene_name']!r}"
+    # Validate (and complete with defaults) before touching ranges: clear errors first.
+    scene_d = Scene.from_dict(spec["scene"], source=where).to_dict()
+    ts = read_store(store_dir, fields=list(scene_d["fields"]))
+    if progress is not None:
+        progress.update()
+    st = json.loads(Path(stats).read_text()) if stats else None
+    scene_d, used = apply_ranges(scene_d, spec.get("ranges") or {}, stats=st, timestep=ts)
+    scene = Scene.from_dict(scene_d, source=where)
+    orbit = spec.get("orbit")
+    if orbit:
+        scene = scene.with_overrides({"camera.azimuth": scene.camera.get("azimuth", 0.0)
+                                      + orbit["azimuth_offset"]})
+    return scene, ts, used
+
+
+def load_gradient_cache(path: str | os.PathLike, volume) -> np.ndarray:
+    """Memory-map a cached gradient and check it fits ``volume`` (shape (3, nz, ny, nx))."""
+    g = np.load(path, mmap_mode="r")
+    want = (3,) + tuple(volume.data.shape)
+    if g.shape != want or g.dtype != np.float32:
+        raise ValueError(f"gradient cache {str(path)!r}: shape {g.shape} dtype {g.dtype}; expected "
+                         f"{want} float32 for field {volume.name!r} (rerun the gradients stage)")
+    return g
+
+
+def _cached_gradients(render_fn, paths: Mapping, ts) -> dict:
+    """``{'gradients': {field: array}}`` when the renderer takes cached gradients, else {}."""
+    import inspect
+    try:
+        takes = "gradients" in inspect.signature(render_fn).parameters
+    except (TypeError, ValueError):
+        takes = False
+    if not takes:
+        print("gradient cache: this renderer computes its own gradients (no 'gradients=' "
+              "keyword); the cached ones are not used", file=sys.stderr)
+        return {}
+    return {"gradients": {f: load_gradient_cache(p, ts[f]) for f, p in paths.items()}}
+
+
 def render_job(spec: Mapping, store_dir: str | os.PathLike, out_png: str | os.PathLike, *,
                out_exr: str | os.PathLike | None = None, stats: str | os.PathLike | None = None,
-               out_json: str | os.PathLike | None = None) -> dict:
+               out_json: str | os.PathLike | None = None,
+               gradients: Mapping[str, str | os.PathLike] | None = None) -> dict:
     """Render one frame from a job spec.
 
     Parameters
@@ -283,6 +350,11 @@ def render_job(spec: Mapping, store_dir: str | os.PathLike, out_png: str | os.Pa
         The run's ``stats.json`` (needed for 'global' ranges).
     out_json : path, optional
         A sidecar with the resolved ranges, render statistics and provenance.
+    gradients : {field: path}, optional
+        Cached gradients (``<field>.grad.npy`` of the store entry, written by
+        :func:`gradient_stats` with ``cache_out``), memory mapped and handed to the
+        renderer when it accepts them (``volpipe.render(..., gradients=)``); otherwise
+        the renderer computes its own.
 
     Returns
     -------
@@ -291,28 +363,18 @@ def render_job(spec: Mapping, store_dir: str | os.PathLike, out_png: str | os.Pa
     """
     from tqdm import tqdm
     from .. import render as render_mod
-    from ..io import read_store
     from ..io.images import write_exr, write_png
-    from ..scene import Scene
-    from .ranges import apply_ranges
 
     bar = tqdm(total=4, desc=f"render {spec['scene_name']} {spec['run']} {spec['timestep']:05d}",
                unit="step", file=sys.stderr)
     t0 = time.perf_counter()
-    where = f"scene {spec['scene_name']!r}"
-    # Validate (and complete with defaults) before touching ranges: clear errors first.
-    scene_d = Scene.from_dict(spec["scene"], source=where).to_dict()
-    ts = read_store(store_dir, fields=list(scene_d["fields"]))
-    bar.update()
-    st = json.loads(Path(stats).read_text()) if stats else None
-    scene_d, used = apply_ranges(scene_d, spec.get("ranges") or {}, stats=st, timestep=ts)
-    scene = Scene.from_dict(scene_d, source=where)
+    scene, ts, used = job_scene(spec, store_dir, stats=stats, progress=bar)
     orbit = spec.get("orbit")
-    if orbit:
-        scene = scene.with_overrides({"camera.azimuth": scene.camera.get("azimuth", 0.0)
-                                      + orbit["azimuth_offset"]})
     bar.update()
-    result = render_mod.render(scene, ts)
+    kw = {}
+    if gradients:
+        kw = _cached_gradients(render_mod.render, gradients, ts)
+    result = render_mod.render(scene, ts, **kw)
     bar.update()
     meta = dict(result.metadata)
     meta.update({"volpipe:config": spec["config"], "volpipe:config_hash": spec["hash"],
@@ -331,7 +393,8 @@ def render_job(spec: Mapping, store_dir: str | os.PathLike, out_png: str | os.Pa
             "scene_name": spec["scene_name"], "run": spec["run"], "timestep": spec["timestep"],
             "camera": orbit["camera"] if orbit else None, "ranges": used,
             "stats": {k: v for k, v in result.stats.items() if isinstance(v, (int, float, str))},
-            "job_s": time.perf_counter() - t0, "versions": versions()}
+            "job_s": time.perf_counter() - t0, "gradients_cached": sorted(kw.get("gradients", {})),
+            "versions": versions()}
     side["stats"] = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                      for k, v in side["stats"].items()}
     if out_json:
@@ -340,3 +403,123 @@ def render_job(spec: Mapping, store_dir: str | os.PathLike, out_png: str | os.Pa
           f"(kernel {result.stats.get('render_s', float('nan')):.2f} s, "
           f"compile/load {result.stats.get('compile_s', float('nan')):.2f} s)", file=sys.stderr)
     return side
+
+
+# ----------------------------------------------------------------------------- reference
+
+def reference_job(spec: Mapping, store_dir: str | os.PathLike, out_png: str | os.PathLike, *,
+                  mapper: str = "gpu", repeats: int = 3, out_exr: str | os.PathLike | None = None,
+                  stats: str | os.PathLike | None = None,
+                  out_json: str | os.PathLike | None = None) -> dict:
+    """Render a job spec's frame through pyvista/VTK (:func:`volpipe.reference.reference_render`).
+
+    The same concrete scene as :func:`render_job` (overrides, keyframes, resolved
+    ranges, orbit camera). Writes the sRGB PNG over the scene background, the linear
+    premultiplied EXR and a JSON sidecar with the VTK timings and notes.
+    """
+    from ..io.images import write_exr, write_png
+    from ..reference import reference_render
+
+    t0 = time.perf_counter()
+    scene, ts, used = job_scene(spec, store_dir, stats=stats)
+    res = reference_render(scene, ts, mapper=mapper, repeats=repeats)
+    meta = dict(res.metadata, scene_name=spec["scene_name"], run=spec["run"],
+                timestep=spec["timestep"], config=spec["config"], config_hash=spec["hash"],
+                ranges=used, input=str(store_dir))
+    attrs = {"volpipe:reference_mapper": mapper, "volpipe:vtk_version": meta["vtk_version"],
+             "volpipe:scene_hash": meta["scene_hash"], "volpipe:config": spec["config"],
+             "volpipe:config_hash": spec["hash"],
+             "volpipe:vtk_render_ms_median": f"{meta['render_ms_median']:.4f}"}
+    if out_exr:
+        write_exr(res.rgba, out_exr, metadata=attrs)
+    write_png(res.rgba, out_png, background=scene.image["background"], metadata=attrs)
+    meta["job_s"] = time.perf_counter() - t0
+    if out_json:
+        write_json_atomic(out_json, meta)
+    print(f"{mapper} ({meta['mapper_class']}): median {meta['render_ms_median']:.1f} ms over "
+          f"{repeats} renders -> {out_png}", file=sys.stderr)
+    for note in meta.get("notes", []):
+        print(f"note: {note}", file=sys.stderr)
+    return meta
+
+
+# ----------------------------------------------------------------------------- report figures
+
+def transfer_figures(spec: Mapping, store_dir: str | os.PathLike, outputs: Mapping[str, str], *,
+                     stats: str | os.PathLike, gradient_json: Mapping[str, str] | None = None
+                     ) -> dict:
+    """The report's transfer-function figures for one job spec's timestep.
+
+    ``outputs``: ``{'tf:<field>': png}`` — the 1-D transfer function of that entry
+    over its field's histogram pooled over the run (``stats.json``; the log10
+    histogram for ``scale: log10``); ``{'tf2d:<field>': png}`` — the (value, |∇f|)
+    histogram of that timestep (``gradient_json[field]``, the gradients stage's JSON)
+    with the entry's Levoy / triangle widgets drawn over it.
+    """
+    from ..commands.tf2d import write_histogram_png
+    from ..report.figures import plot_transfer_function
+    from ..transfer2d import scene_tf2d
+
+    scene, ts, used = job_scene(spec, store_dir, stats=stats)
+    st = json.loads(Path(stats).read_text())
+    grid = ts.grid
+    tfs = scene.transfer_functions(grid)
+    t2 = None
+    title_t = f"t = {spec['timestep']:05d}"
+    for key, path in outputs.items():
+        kind, _, field = key.partition(":")
+        if kind == "tf":
+            if field not in tfs:
+                raise ValueError(f"transfer figure {key!r}: scene {spec['scene_name']!r} has no "
+                                 f"transfer entry {field!r} (it has {sorted(tfs)})")
+            tf = tfs[field]
+            fs = st["fields"].get(field) or {}
+            hist = fs.get("histogram_positive") if tf.scale == "log10" else fs.get("histogram")
+            hist = hist or fs.get("histogram")
+            kw = {}
+            if hist:
+                kw = {"counts": hist["counts"], "edges": hist["edges"], "binning": hist["binning"]}
+            plot_transfer_function(tf, path, title=f"{field} ({spec['scene_name']}, {title_t}; "
+                                   f"histogram over the run)", **kw)
+        elif kind == "tf2d":
+            src = (gradient_json or {}).get(field)
+            if src is None:
+                raise ValueError(f"transfer figure {key!r}: no gradient statistics given for "
+                                 f"field {field!r}")
+            g = json.loads(Path(src).read_text())
+            h = g.get("histogram2d")
+            if h is None:
+                raise ValueError(f"{src}: no 'histogram2d' (field {field!r} has no finite values)")
+            if t2 is None:
+                t2 = scene_tf2d(scene, grid)
+            write_histogram_png(np.asarray(h["counts"], dtype=np.float64),
+                                np.asarray(h["value_edges"]), np.asarray(h["gradient_edges"]),
+                                path, tf2d=t2.get(field), field=field,
+                                units=ts[field].units)
+        else:
+            raise ValueError(f"transfer figure key {key!r}: expected 'tf:<field>' or "
+                             "'tf2d:<field>'")
+    return {"timestep": spec["timestep"], "ranges": used, "figures": dict(outputs)}
+
+
+def colormap_figure(name: str, out_png: str | os.PathLike, out_json: str | os.PathLike) -> dict:
+    """Verify a colormap (:func:`volpipe.colormaps.verify`), draw its report figure and
+    write the verifier's numbers: ``{'name', 'kind', 'passed', 'summary', 'numbers'}``
+    where ``numbers`` flattens the normal-vision metrics and each CVD type's ΔE CV."""
+    from ..colormaps import plot_report, verify
+
+    rep = verify(name)
+    plot_report(rep, out_png)
+    d = rep.as_dict()
+    numbers = {"passed": bool(d["passed"]), "kind": d["kind"]}
+    for k, v in d["metrics"].get("normal", {}).items():
+        numbers[k] = v
+    for cvd, m in d["metrics"].items():
+        if cvd != "normal" and isinstance(m, dict):
+            for k in ("lightness_monotone", "deltaE_cv"):
+                if k in m:
+                    numbers[f"{cvd} {k}"] = m[k]
+    out = {"name": name, "kind": d["kind"], "passed": bool(d["passed"]),
+           "failures": list(rep.failures()), "summary": rep.summary(), "numbers": numbers}
+    write_json_atomic(out_json, out)
+    return out

@@ -65,19 +65,22 @@ rule stats:
 
 
 # Gradient statistics (|grad f| percentiles, (value, |grad f|) histogram) per timestep, only
-# for the fields some scene shades or gives a gradient-based transfer function. The renderer
-# computes the gradients it shades with itself (in memory, once per field and job).
+# for the fields some scene shades or gives a gradient-based transfer function; with
+# gradients.cache (default) also the gradient itself, <field>.grad.npy in the store entry,
+# which the render jobs of every scene over that field reuse (computed once per field and step).
 rule gradients:
     input:
         lambda w: plan.store_file(CFG, w.run, int(w.tid), "timestep", "json"),
     output:
-        f"{DATA}/{{run}}/store/{VARIANT}/{{tid}}/{{field}}.gradient.json",
+        **rf.gradient_outputs(CFG, f"{DATA}/{{run}}/store/{VARIANT}/{{tid}}/{{field}}"),
     params:
         entry=lambda w, input: os.path.dirname(input[0]),
+        bins=CFG["gradients"]["bins"],
+        cache=lambda w, output: f"--cache {output.cache}" if "cache" in output.keys() else "",
     log:
         f"{LOGS}/gradients/{{run}}_{{tid}}_{{field}}.log",
     resources:
         mem_mb=lambda w: plan.mem_mb_convert(CFG, w.run),
     shell:
         "python -m volpipe.cli workflow gradients --store {params.entry} --field {wildcards.field} "
-        "--out {output:q} > {log} 2>&1"
+        "--bins {params.bins} {params.cache} --out {output.json:q} > {log} 2>&1"

@@ -5,7 +5,7 @@
 
 rule render:
     input:
-        unpack(rf.render_inputs(CFG)),
+        unpack(rf.render_inputs(CFG, gradients=True)),
     output:
         **rf.render_outputs(CFG, f"{REPORTS}/{{scene}}/{{run}}/frames/{{tid}}"),
     params:
