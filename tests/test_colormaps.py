@@ -234,18 +234,85 @@ def test_lut_bad_input():
             lut("viridis", bad)
     with pytest.raises(ValueError, match="non-empty string"):
         lut("")
-    try:
-        import colorcet  # noqa: F401
-    except ImportError:   # optional package absent: its names are unknown, said clearly
-        with pytest.raises(ValueError, match="unknown colormap 'cet_fire'"):
-            lut("cet_fire")
+    for bad, pattern in (("cet_CET_L99", r"unknown colorcet colormap 'cet_CET_L99'.*cet_CET_L9"),
+                         ("cet_fyre", r"unknown colorcet colormap 'cet_fyre'.*closest: cet_fire"),
+                         ("cmo.thermall", r"unknown cmocean colormap 'cmo.thermall'.*cmo.thermal")):
+        with pytest.raises(ValueError, match=pattern):
+            lut(bad)
+
+
+def _eotf(srgb):
+    """The sRGB EOTF written out (IEC 61966-2-1), independent of volpipe's _srgb."""
+    srgb = np.asarray(srgb, dtype=np.float64)
+    return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
+
+
+def test_lut_colorcet_matches_package_srgb():
+    colorcet = pytest.importorskip("colorcet")
+    # CET_L20's own float sRGB table (256 × 3) under its descriptive name.
+    assert "linear_kbgoy_20_95_c57" in colorcet.get_aliases("CET_L20")
+    ref = np.asarray(colorcet.linear_kbgoy_20_95_c57, dtype=np.float64)
+    t = lut("cet_CET_L20", 256)
+    assert t.shape == (256, 3) and t.dtype == np.float64
+    np.testing.assert_allclose(t, _eotf(ref), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(lut("cet_CET_L20_r", 256), _eotf(ref[::-1]), rtol=0, atol=1e-9)
+    # Other sizes interpolate the sRGB entries: the ends stay exact, the midpoint of
+    # entries i and i+1 (n = 511) is the mean of their encoded values.
+    t511 = lut_srgb("cet_CET_L20", 511)
+    np.testing.assert_allclose(t511[::2], ref, atol=1e-9)
+    np.testing.assert_allclose(t511[1::2], 0.5 * (ref[:-1] + ref[1:]), atol=1e-9)
+    # fire is CET_L3: one map under two names
+    np.testing.assert_allclose(lut("cet_fire", 256), lut("cet_CET_L3", 256), atol=0)
+
+
+def test_lut_cmocean_matches_package_srgb():
+    cmocean = pytest.importorskip("cmocean")
+    from pathlib import Path
+    ref = np.loadtxt(Path(cmocean.__file__).parent / "rgb" / "thermal-rgb.txt")
+    assert ref.shape == (256, 3)
+    t = lut("cmo.thermal", 256)
+    assert t.shape == (256, 3) and t.dtype == np.float64
+    np.testing.assert_allclose(t, _eotf(ref), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(lut("cmo.thermal_r", 256), _eotf(ref[::-1]), rtol=0, atol=1e-9)
+
+
+def test_package_names_and_kinds():
+    pytest.importorskip("colorcet")
+    pytest.importorskip("cmocean")
+    from volpipe.colormaps.verifier import default_kind
+    assert "cet_CET_L20" in names("colorcet") and "cmo.deep" in names("cmocean")
+    assert all(n.startswith("cet_") for n in names("colorcet"))
+    kinds = {n: default_kind(n) for n in ("cet_CET_D1A", "cet_coolwarm", "cet_CET_I1",
+                                           "cet_fire", "cet_CET_L20_r", "cmo.balance",
+                                           "cmo.curl_r", "cmo.thermal", "viridis")}
+    assert kinds == {"cet_CET_D1A": "diverging", "cet_coolwarm": "diverging",
+                     "cet_CET_I1": "isoluminant", "cet_fire": "sequential",
+                     "cet_CET_L20_r": "sequential", "cmo.balance": "diverging",
+                     "cmo.curl_r": "diverging", "cmo.thermal": "sequential",
+                     "viridis": "sequential"}
+    # verify() picks the declared kind up, so a CET diverging map is checked as one
+    assert verify("cet_CET_D1A").kind == "diverging"
+    assert verify("cmo.deep").passed and verify("cmo.deep").kind == "sequential"
+
+
+def test_missing_package_is_named(monkeypatch):
+    import builtins
+    real_import = builtins.__import__
+
+    def fake(name, *a, **k):
+        if name == "colorcet":
+            raise ImportError("no colorcet")
+        return real_import(name, *a, **k)
+    monkeypatch.setattr(builtins, "__import__", fake)
+    with pytest.raises(ValueError, match="'cet_CET_L99' is a colorcet name, but colorcet is not installed"):
+        lut("cet_CET_L99")
 
 
 def test_names():
     assert names() == VOLPIPE
     alln = names("all")
     assert set(VOLPIPE) <= set(alln) and "viridis" in alln and "cividis" in alln
-    with pytest.raises(ValueError, match="source='cet'"):
+    with pytest.raises(ValueError, match="source='cet'.*'colorcet'"):
         names("cet")
 
 

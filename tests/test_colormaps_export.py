@@ -77,6 +77,19 @@ def test_cli_verify(tmp_path, capsys):
     assert "unknown colormap 'volpipe:nope'" in capsys.readouterr().err
 
 
+def test_cli_colorcet_cmocean(capsys):
+    pytest.importorskip("colorcet")
+    pytest.importorskip("cmocean")
+    assert main(["colormap", "verify", "cmo.ice"]) == 0
+    assert "PASS" in capsys.readouterr().out
+    # CET_D1A is checked as diverging without @diverging (kind from colorcet's alias)
+    assert main(["colormap", "compare", "cet_CET_L8", "cet_CET_D1A", "--markdown"]) in (0, 1)
+    out = capsys.readouterr().out
+    assert "| cet_CET_L8 | sequential |" in out and "| cet_CET_D1A | diverging |" in out
+    assert main(["colormap", "verify", "cet_CET_L99"]) == 2
+    assert "unknown colorcet colormap 'cet_CET_L99'" in capsys.readouterr().err
+
+
 def test_cli_design(tmp_path, capsys):
     out = tmp_path / "m.npy"
     assert main(["colormap", "design", "--point", "20,19,262", "--point", "#f0f8ff",

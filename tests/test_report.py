@@ -62,7 +62,9 @@ def produced(tmp_path_factory):
     (out / "water" / "yA31" / "water_yA31.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42")
     metrics = compare(paths["24095"], paths["ref_gpu"], heatmap=frames / "diff_gpu.png")
     (frames / "metrics_gpu.json").write_text(json.dumps({**metrics, "psnr_db": "inf"}))
-    (frames / "ref_gpu.json").write_text(json.dumps({"render_ms_median": 12.5}))
+    (frames / "ref_gpu.json").write_text(json.dumps({
+        "render_ms_median": 12.5,
+        "notes": ["2 fields rendered as 2 separate VTK volumes: they do not mix"]}))
     manifest = {
         "title": "tiny report",
         "config": {"name": "tiny", "text": "name: tiny\nruns: {}\n"},
@@ -103,6 +105,14 @@ def test_report_links_every_file_relative_to_the_page(produced):
     assert "0.25" in cells and "0.4" in cells  # VTK/volpipe time ratios 12.5/50, 20/50
     assert {"date (UTC)", "numpy", "vtk", "pyvista", "machine"} <= set(cells)  # provenance
     assert not list(out.glob(".index.html*"))
+
+
+def test_report_states_how_vtk_differs(produced):
+    """The reference's notes (what VTK could not match) are on the page, per mapper."""
+    out, manifest, _ = produced
+    page = write_report(manifest, out / "notes.html", base=out)
+    text = page.read_text(encoding="utf-8")
+    assert "pyvista gpu: 2 fields rendered as 2 separate VTK volumes: they do not mix" in text
 
 
 def test_embedded_report_needs_no_other_file(produced, tmp_path):

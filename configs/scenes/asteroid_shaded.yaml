@@ -19,5 +19,5 @@ transfer:
     opacity: [[0.0, 0.0], [0.05, 0.0], [0.3, 0.4], [1.0, 0.8]]
   tev:
     range: [0.02, 0.7]
-    colormap: inferno
+    colormap: "volpipe:heat"
     opacity: [[0.0, 0.0], [0.05, 0.0], [0.7, 0.3]]

@@ -9,7 +9,7 @@ transfer:
   prs:
     range: [3.4e4, 1.3e9]
     scale: log10
-    colormap: viridis
+    colormap: "volpipe:pressure"
     primitives:
       - {type: gaussian, center: 1.0e6, width: 0.25, height: 0.02}
       - {type: ramp, start: 1.0e8, end: 1.3e9, height: 0.05}

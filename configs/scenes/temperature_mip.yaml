@@ -9,5 +9,5 @@ render: {mode: mip, step: 0.5, interpolation: trilinear, precision: float32}
 transfer:
   tev:
     range: [0.02, 0.7]
-    colormap: inferno
+    colormap: "volpipe:heat"
     opacity: [[0.02, 1.0], [0.7, 1.0]]

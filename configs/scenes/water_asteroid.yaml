@@ -21,9 +21,9 @@ render:
 transfer:
   v02:
     range: [0.0, 1.0]
-    color: [0.10, 0.30, 0.85]
+    colormap: "volpipe:water"     # volpipe's own sequential blues (docs/colormaps.md)
     opacity: [[0.0, 0.0], [0.1, 0.0], [0.5, 0.02], [1.0, 0.05]]
   v03:
     range: [0.0, 1.0]
-    color: [0.45, 0.22, 0.08]
+    colormap: "volpipe:asteroid"  # warm grey to ochre, distinct from the water
     opacity: [[0.0, 0.0], [0.05, 0.0], [0.3, 0.4], [1.0, 0.8]]

@@ -1,7 +1,8 @@
 """Perceptual colormaps: lookup tables, a designer, a verifier and exports.
 
 * :func:`lut` / :func:`lut_srgb` — (n, 3) tables, linear or sRGB-encoded, for
-  ``"volpipe:<map>"`` names and any matplotlib colormap name.
+  ``"volpipe:<map>"`` names, any matplotlib colormap name, and colorcet (``cet_…``) and
+  cmocean (``cmo.…``) names.
 * :func:`design` — build a map from control points in CAM16-UCS, CIELab or Oklab.
 * :func:`verify` — lightness, uniformity, CVD and greyscale checks.
 * :func:`to_vtk_ctf`, :func:`to_paraview_json`, :func:`register_matplotlib` — exports.

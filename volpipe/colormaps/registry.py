@@ -1,12 +1,16 @@
 """Colormap names → linear-RGB lookup tables (volpipe's own maps and matplotlib's).
 
-A name is either ``"volpipe:<map>"`` (designed here, see :mod:`volpipe.colormaps.maps`) or
-any matplotlib colormap name (``"viridis"``, ``"magma_r"``, …). Either may end in ``_r`` for
-the reversed map. Tables are float64 **linear** sRGB in [0, 1], shape (n, 3).
+A name is ``"volpipe:<map>"`` (designed here, see :mod:`volpipe.colormaps.maps`), any
+matplotlib colormap name (``"viridis"``, ``"magma_r"``, …), a colorcet name as colorcet
+registers it with matplotlib (``"cet_CET_L20"``, ``"cet_fire"``, ``"cet_bmy"``) or a cmocean
+name (``"cmo.thermal"``, ``"cmo.deep"``). Any may end in ``_r`` for the reversed map.
+Tables are float64 **linear** sRGB in [0, 1], shape (n, 3).
 """
 from __future__ import annotations
 
+import difflib
 import functools
+import warnings
 
 import numpy as np
 
@@ -27,12 +31,24 @@ def names(source: str = "volpipe") -> list[str]:
 
     Parameters
     ----------
-    source : {"volpipe", "matplotlib", "all"}
+    source : {"volpipe", "matplotlib", "colorcet", "cmocean", "all"}
         ``"volpipe"``: volpipe's maps (``volpipe:water`` …); ``"matplotlib"``: every map
-        registered with matplotlib (reversed ``_r`` forms included); ``"all"``: both.
+        registered with matplotlib (reversed ``_r`` forms included, and colorcet's and
+        cmocean's once imported); ``"colorcet"`` / ``"cmocean"``: that package's names
+        (``cet_…`` / ``cmo.…``; importing it); ``"all"``: volpipe's and matplotlib's.
     """
+    if source in ("colorcet", "cmocean"):
+        prefix = {v: k for k, v in PACKAGES.items()}[source]
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", DeprecationWarning)  # see _matplotlib_srgb
+                __import__(source)
+        except ImportError:
+            raise ValueError(f"names(source={source!r}): {source} is not installed") from None
+        return _package_names(prefix)
     if source not in ("volpipe", "matplotlib", "all"):
-        raise ValueError(f"names(source={source!r}): expected 'volpipe', 'matplotlib' or 'all'")
+        raise ValueError(f"names(source={source!r}): expected 'volpipe', 'matplotlib', "
+                         "'colorcet', 'cmocean' or 'all'")
     out: list[str] = []
     if source in ("volpipe", "all"):
         out += [PREFIX + k for k in _volpipe_specs()]
@@ -42,7 +58,27 @@ def names(source: str = "volpipe") -> list[str]:
     return out
 
 
+#: Name prefixes of the colormap packages whose maps register with matplotlib on import.
+PACKAGES = {"cet_": "colorcet", "cmo.": "cmocean"}
+
+
+def _package_names(prefix: str) -> list[str]:
+    import matplotlib
+    return sorted(n for n in matplotlib.colormaps if n.startswith(prefix))
+
+
 def _unknown(name: str) -> ValueError:
+    for prefix, module in PACKAGES.items():
+        if name.startswith(prefix):
+            known = _package_names(prefix)
+            close = difflib.get_close_matches(name, known, n=4, cutoff=0.6)
+            hint = f"; closest: {', '.join(close)}" if close else ""
+            example = "cet_CET_L20, cet_fire, cet_CET_D1A" if module == "colorcet" \
+                else "cmo.thermal, cmo.deep, cmo.balance"
+            return ValueError(
+                f"unknown {module} colormap {name!r}: expected one of the {len(known)} names "
+                f"{module} registers with matplotlib, which start with {prefix!r} "
+                f"(e.g. {example}){hint}")
     return ValueError(
         f"unknown colormap {name!r}; volpipe's maps are {', '.join(names('volpipe'))} "
         "(each also as <name>_r), and any matplotlib colormap name works "
@@ -81,12 +117,17 @@ def _matplotlib_srgb(name: str, n: int) -> np.ndarray | None:
     if name not in matplotlib.colormaps:
         # colorcet ("cet_…") and cmocean ("cmo.…") register their maps with matplotlib on
         # import; they are optional and not dependencies of volpipe.
-        for prefix, module in (("cet_", "colorcet"), ("cmo.", "cmocean")):
+        for prefix, module in PACKAGES.items():
             if name.startswith(prefix):
                 try:
-                    __import__(module)
+                    with warnings.catch_warnings():
+                        # cmocean 3.0 registers with a ListedColormap argument that
+                        # matplotlib 3.11 deprecates; harmless, and not the user's to fix
+                        warnings.simplefilter("ignore", DeprecationWarning)
+                        __import__(module)
                 except ImportError:
-                    pass
+                    raise ValueError(f"colormap {name!r} is a {module} name, but {module} is "
+                                     f"not installed (pip install {module})") from None
     try:
         cmap = matplotlib.colormaps[name]
     except KeyError:
@@ -133,8 +174,9 @@ def lut(name: str, n: int = 1024) -> np.ndarray:
     Parameters
     ----------
     name : str
-        ``"volpipe:<map>"`` (see :func:`names`) or any matplotlib colormap name; a trailing
-        ``_r`` reverses the map.
+        ``"volpipe:<map>"`` (see :func:`names`), any matplotlib colormap name, a colorcet
+        name (``"cet_CET_L20"``, ``"cet_fire"``) or a cmocean name (``"cmo.thermal"``); a
+        trailing ``_r`` reverses the map. colorcet and cmocean are imported on first use.
     n : int, default 1024
         Number of entries (>= 2); entry i is the colour at i / (n − 1).
 

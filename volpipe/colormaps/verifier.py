@@ -208,15 +208,46 @@ def _table(colormap, n: int) -> tuple[str, np.ndarray]:
     return "<table>", arr
 
 
+#: cmocean's diverging maps (its documentation's "diverging" group); the rest are sequential
+#: or cyclic, which the verifier checks as sequential.
+_CMOCEAN_DIVERGING = frozenset({"balance", "delta", "curl", "diff", "tarn"})
+
+
 def default_kind(name: str) -> str:
-    """The design kind of a volpipe map; "sequential" for any other name."""
+    """The design kind a name declares; "sequential" when it declares none.
+
+    A volpipe map carries its kind. A colorcet name's kind comes from its descriptive
+    alias (``cet_CET_D1A`` is ``diverging_bwr_20_95_c54``, ``cet_CET_I1`` is
+    ``isoluminant_cgo_70_c39``); a cmocean name is diverging for balance, delta, curl,
+    diff and tarn. Everything else (matplotlib's maps included) is checked as sequential.
+    """
     from .maps import MAPS
     from .registry import PREFIX
-    if isinstance(name, str) and name.startswith(PREFIX):
+    if not isinstance(name, str):
+        return "sequential"
+    if name.startswith(PREFIX):
         key = name[len(PREFIX):]
         key = key[:-2] if key not in MAPS and key.endswith("_r") else key
         if key in MAPS:
             return MAPS[key].kind
+    elif name.startswith("cet_"):
+        key = name[4:-2] if name.endswith("_r") else name[4:]
+        try:
+            import colorcet
+            aliases = colorcet.get_aliases(key)
+        except Exception:  # colorcet absent or name unknown: lut() reports that clearly
+            return "sequential"
+        words = [a.strip() for a in aliases.split(",")]
+        if any(a.startswith("diverging") for a in words):
+            return "diverging"
+        if any(a.startswith("isoluminant") for a in words):
+            return "isoluminant"
+    elif name.startswith("cmo."):
+        key = name[4:]
+        while key.endswith(("_r", "_i")):
+            key = key[:-2]
+        if key in _CMOCEAN_DIVERGING:
+            return "diverging"
     return "sequential"
 
 
@@ -229,7 +260,9 @@ def verify(colormap, *, kind: Kind | None = None, n: int = 256) -> Report:
         A name accepted by :func:`volpipe.colormaps.lut` (volpipe's maps, any matplotlib
         map), or a linear-RGB table.
     kind : {"sequential", "diverging", "isoluminant"}, optional
-        The design to check against; default: the volpipe map's own kind, else sequential.
+        The design to check against; default: the kind the name declares (a volpipe map's,
+        a colorcet or cmocean diverging/isoluminant map's; see :func:`default_kind`), else
+        sequential.
     n : int, default 256
         Entries to sample.
 

@@ -182,6 +182,10 @@ def render_html(manifest: dict, page: str | os.PathLike, *, provenance: dict,
                     media.img(r["heatmap"], f"ΔE00 volpipe vs {r['mapper']}") for r in heat)
                     + "</div>")
             parts.append(_metrics_table(cmp))
+            notes = [(r["mapper"], n) for r in cmp["references"] for n in r.get("notes", [])]
+            if notes:  # how and why VTK's render differs (e.g. no mixing of several volumes)
+                parts.append('<ul class="note vtk-notes">' + "".join(
+                    f"<li>pyvista {_e(m)}: {_e(n)}</li>" for m, n in notes) + "</ul>")
         if sc["transfer_functions"]:
             parts.append('<h3>Transfer functions</h3><div class="side">' + "".join(
                 media.img(t["figure"], f"{t['field']}") for t in sc["transfer_functions"])

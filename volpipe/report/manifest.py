@@ -28,6 +28,7 @@ Paths are relative to ``base`` (the manifest file's directory) or absolute. Shap
                 heatmap: path                                 # optional
                 metrics: {rmse: .., ...} or path to a JSON    # volpipe compare --save
                 render_ms: float or path to reference JSON    # optional
+                notes: [str, ...]    # optional; else the reference JSON's notes
 """
 from __future__ import annotations
 
@@ -137,6 +138,14 @@ def _render_ms(v, where: str, base: Path) -> float | None:
     return float(v)
 
 
+def _notes(v, where: str, base: Path) -> list[str]:
+    """What the reference could not match (``notes`` of a `volpipe reference` JSON sidecar)."""
+    if not isinstance(v, (str, os.PathLike)):
+        return []
+    notes = _metrics(v, where, base).get("notes") or []
+    return [str(n) for n in notes] if isinstance(notes, list) else [str(notes)]
+
+
 def check_manifest(data: Any, *, base: str | os.PathLike = ".", source: str | None = None) -> dict:
     """Validate a manifest and resolve its paths against ``base``.
 
@@ -229,7 +238,9 @@ def check_manifest(data: Any, *, base: str | os.PathLike = ".", source: str | No
                     "heatmap": _file(ref, "heatmap", wk, base, optional=True),
                     "metrics": _metrics(ref["metrics"], f"{wk}.metrics", base)
                     if ref.get("metrics") is not None else {},
-                    "render_ms": _render_ms(ref.get("render_ms"), f"{wk}.render_ms", base)})
+                    "render_ms": _render_ms(ref.get("render_ms"), f"{wk}.render_ms", base),
+                    "notes": [str(n) for n in ref.get("notes") or []]
+                    or _notes(ref.get("render_ms"), f"{wk}.render_ms", base)})
             s["comparisons"].append(c)
         out["scenes"].append(s)
     return out
