@@ -322,8 +322,6 @@ def test_nonfinite_voxels_are_skipped_by_the_other_ray_functions(mode):
     assert np.all((r.rgba[..., 3] >= 0) & (r.rgba[..., 3] <= 1))
 
 
-@pytest.mark.xfail(strict=True, reason="issue 8: RenderResult.stats does not report the count of "
-                   "non-finite voxels per field yet (expected stats['nonfinite'] = {field: count})")
 def test_nonfinite_voxel_count_is_reported():
     ts, bad = _nonfinite_columns()
     ts_count = ts["f"].stats.nonfinite  # 3 columns × (2 × 5) voxels
@@ -332,13 +330,46 @@ def test_nonfinite_voxel_count_is_reported():
     assert r.stats.get("nonfinite") == {"f": 30}, r.stats
 
 
-@pytest.mark.xfail(strict=True, reason="issue 8: the scene schema has no `strict` key yet "
-                   "(non-finite voxels should then be an error naming the field and count)")
 def test_strict_scene_rejects_nonfinite_voxels():
     ts, _ = _nonfinite_columns()
     s = _scene(ts.grid, extra={"strict": True})
     with pytest.raises(ValueError, match=r"f.*30"):
         volpipe.render(s, ts)
+
+
+def test_strict_error_names_field_source_and_count_and_finite_data_passes():
+    from volpipe import Timestep, Volume
+    ts, _ = _nonfinite_columns()
+    src = "/data/run/pv_insitu_00042.vti"
+    ts = Timestep({"f": Volume(ts["f"].data, ts.grid, name="f", source=src)}, source=src)
+    s = _scene(ts.grid, extra={"strict": True})
+    with pytest.raises(ValueError, match=r"strict: field 'f' of /data/run/pv_insitu_00042\.vti "
+                                         r"has 30 non-finite voxel\(s\) \(10 NaN, 20 Inf\)"):
+        volpipe.render(s, ts)
+    ok = _ts(np.full((3, 3, 3), 0.5))
+    r = volpipe.render(_scene(ok.grid, extra={"strict": True}), ok)
+    assert r.stats["nonfinite"] == {"f": 0} and r.rgba[0, 0, 3] > 0
+    with pytest.raises(ValueError, match=r"strict: got 'yes', expected|strict"):
+        _scene(ok.grid, extra={"strict": "yes"})
+
+
+def test_memory_estimate_names_the_image_keys_and_gradients(monkeypatch):
+    """The estimate (RGBA + depth in the working precision, 3 float32 components per
+    shaded field) is checked against the available memory before anything is allocated."""
+    from volpipe.render import api
+    ts = _const()
+    s = _scene(ts.grid, width=100, height=50, precision="float64",
+               extra={"shading": {"model": "phong"}})
+    monkeypatch.setattr(api, "available_memory", lambda: 100 * 50 * 5 * 8 - 1)
+    with pytest.raises(ValueError, match=r"image.width/image.height: 100x50 .*image.supersample 1.*"
+                                         r"200000 bytes.*gradient volume"):
+        volpipe.render(s, ts)
+    grad_b = 3 * int(np.prod(ts.grid.shape)) * 4
+    monkeypatch.setattr(api, "available_memory", lambda: 100 * 50 * 5 * 8 + grad_b)
+    assert volpipe.render(s, ts).rgba.shape == (50, 100, 4)  # exactly enough is enough
+    assert api.available_memory.__name__ == "<lambda>"
+    monkeypatch.undo()
+    assert 0 < api.available_memory() < 1 << 50
 
 
 # --------------------------------------------------------------------------- shading, Levoy
@@ -517,8 +548,6 @@ _HUGE = textwrap.dedent("""
 """)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 8: the renderer has no memory estimate before "
-                   "allocating its image buffers (16384² float64 RGBA+depth ≈ 10.7 GB)")
 def test_image_larger_than_the_memory_is_a_clear_error_before_allocating():
     env = dict(os.environ, NUMBA_NUM_THREADS="1")
     p = subprocess.run([sys.executable, "-c", _HUGE], capture_output=True, text=True,

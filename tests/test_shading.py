@@ -289,6 +289,58 @@ def test_shading_none_equals_no_shading_key():
     assert b.stats["gradient_fields"] == []  # no gradient computed when nothing needs it
 
 
+@pytest.mark.parametrize("mode", ["mip", "minip", "average"])
+def test_value_modes_with_shading_compute_no_gradients(mode):
+    """MIP / MinIP / average neither shade nor use 2-D TFs: shading on (and a Levoy entry)
+    computes no gradient and gives the very same image as shading off."""
+    import volpipe
+    from volpipe import Scene
+    ts = _smooth_timestep()
+    tr = {"f": dict(TRANSFER_2["f"], levoy=[{"value": 0.5, "radius": 1.0, "opacity": 0.5,
+                                            "color": [1.0, 0.0, 0.0]}])}
+    d = _composite_scene({}, tr, mode=mode).to_dict()
+    d["fields"] = ["f"]
+    on = volpipe.render(Scene.from_dict(d), ts)
+    d["shading"] = {"model": "none"}
+    off = volpipe.render(Scene.from_dict(d), ts)
+    assert on.stats["gradient_fields"] == [] and on.stats["shading"] == "phong"
+    assert on.rgba[..., 3].max() > 0.1  # something to see
+    np.testing.assert_array_equal(on.rgba, off.rgba)
+    np.testing.assert_array_equal(on.depth, off.depth)
+
+
+def test_preallocated_gradients_equal_volpipe_gradient():
+    """The renderer's gradients (written in place into one (G, 3, nz, ny, nx) array) are
+    volpipe.gradient's, field by field; the isosurface needs only its own field's."""
+    from volpipe.render import api
+    ts = _smooth_timestep()
+    g = api._gradients(ts, ["f", "g"])
+    assert g.shape == (2, 3) + ts["f"].data.shape and g.dtype == np.float32
+    np.testing.assert_array_equal(g[0], gradient(ts["f"]))
+    np.testing.assert_array_equal(g[1], gradient(ts["g"]))
+    assert api._gradients(ts, ["f", "g"]) is g  # cached per timestep
+    scene = _composite_scene({}, TRANSFER_2, mode="isosurface", isovalue=0.5)
+    tfs = scene.transfer_functions(ts.grid)
+    assert api.gradient_fields(scene, tfs, True, {"f": [], "g": []}) == ["f"]
+    assert api.gradient_fields(scene, tfs, False, {"f": [], "g": []}) == []
+
+
+def test_given_gradients_are_used_and_checked():
+    """render(..., gradients={field: g}) (the workflow's cache) gives the same image as
+    computing them; a wrong shape is an error naming the field; unused ones are ignored."""
+    import volpipe
+    ts = _smooth_timestep()
+    scene = _composite_scene({}, TRANSFER_2)
+    want = volpipe.render(scene, ts)
+    given = {"f": gradient(ts["f"]), "g": gradient(ts["g"]), "unused": np.zeros(3)}
+    got = volpipe.render(scene, ts, gradients=given)
+    np.testing.assert_array_equal(got.rgba, want.rgba)
+    half = {"f": np.zeros((3,) + ts["f"].data.shape, np.float32)}  # a visibly wrong gradient
+    assert not np.array_equal(volpipe.render(scene, ts, gradients=half).rgba, want.rgba)
+    with pytest.raises(ValueError, match=r"gradients\['g'\]: got shape \(3, 2\), expected \(3, 9, 8, 10\)"):
+        volpipe.render(scene, ts, gradients={"g": np.zeros((3, 2))})
+
+
 @pytest.mark.parametrize("shading, match", [
     ({"model": "gouraud"}, r"shading.model"),
     ({"ambient": -1}, r"shading.ambient"),

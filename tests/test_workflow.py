@@ -188,7 +188,7 @@ def test_report_page_references_only_existing_files(tiny):
                    "water/yA31/water_yA31_sheet.png", "water/yA31/compare/49978_gpu.png",
                    "water/yA31/compare/49978_fixed_point_de2000.png",
                    "pressure/yA31/figures/tf2d_prs.png", "water/yA31/figures/tf_v03.png",
-                   "colormaps/viridis.png"):
+                   "colormaps/volpipe_pressure.png", "colormaps/volpipe_water.png"):
         assert needed in refs, needed
     for sid in ('id="scene-water-yA31"', 'id="cmp-pressure-yA31-49978"', 'id="timings"',
                 'id="provenance"', "ΔE00 mean", "pyvista fixed_point", "config sha256",

@@ -12,8 +12,6 @@ import os
 from pathlib import Path
 from typing import Sequence
 
-import numpy as np
-
 from ._frames import _font, png_text, read_frame
 
 __all__ = ["contact_sheet", "grid_shape"]

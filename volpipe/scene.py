@@ -309,6 +309,11 @@ class Scene:
         return self._d["shading"]
 
     @property
+    def strict(self) -> bool:
+        """Non-finite voxels in a used field are an error (True) or empty (False)."""
+        return bool(self._d.get("strict", False))
+
+    @property
     def name(self) -> str:
         return self._d.get("name", "")
 

@@ -42,23 +42,11 @@ class TransferError(ValueError):
 
 
 def colormap_lut(name: str, n: int = LUT_SIZE) -> np.ndarray:
-    """``(n, 3)`` float64 linear RGB table of a colormap (volpipe's or matplotlib's)."""
-    try:
-        from volpipe.colormaps import lut
-    except ImportError:
-        try:
-            from volpipe.colormaps.registry import lut
-        except ImportError:  # pragma: no cover - colormaps package absent
-            lut = None
-    if lut is not None:
-        return np.asarray(lut(name, n), dtype=np.float64)
-    import matplotlib  # pragma: no cover
-    try:
-        cmap = matplotlib.colormaps[name]
-    except KeyError:
-        raise ValueError(f"unknown colormap {name!r}") from None
-    srgb = cmap(np.linspace(0, 1, n))[:, :3]
-    return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
+    """``(n, 3)`` float64 linear RGB table of a colormap (volpipe's, matplotlib's, colorcet's
+    or cmocean's; see :func:`volpipe.colormaps.lut`)."""
+    from volpipe.colormaps import lut  # colour-science loads only when a map is designed
+
+    return np.asarray(lut(name, n), dtype=np.float64)
 
 
 def _err(key: str, value, expected: str) -> TransferError:

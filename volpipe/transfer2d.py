@@ -108,6 +108,13 @@ def tf2d_eval(levoy, tris, f, gm):
     -------
     (r, g, b, a) : straight linear colour and opacity per opacity unit.
     """
+    return tf2d_eval_rows(levoy, 0, levoy.shape[0], tris, 0, tris.shape[0], f, gm)
+
+
+@njit(cache=True, inline="always")
+def tf2d_eval_rows(levoy, l0, l1, tris, t0, t1, f, gm):
+    """:func:`tf2d_eval` over rows ``levoy[l0:l1]`` and ``tris[t0:t1]`` without slicing:
+    a per-sample array view costs reference-count atomics that threads contend for."""
     f = np.float64(f)
     gm = np.float64(gm)
     tau = 0.0
@@ -118,7 +125,7 @@ def tf2d_eval(levoy, tris, f, gm):
     orr = 0.0
     og = 0.0
     ob = 0.0
-    for i in range(levoy.shape[0]):
+    for i in range(l0, l1):
         a = levoy_opacity(f, gm, levoy[i, L_VALUE], levoy[i, L_RADIUS], levoy[i, L_OPACITY])
         if a > 0.0:
             if a >= 1.0:
@@ -132,7 +139,7 @@ def tf2d_eval(levoy, tris, f, gm):
                 sr += t * levoy[i, L_R]
                 sg += t * levoy[i, L_G]
                 sb += t * levoy[i, L_B]
-    for i in range(tris.shape[0]):
+    for i in range(t0, t1):
         a = triangle_opacity(f, gm, tris[i, T_VALUE], tris[i, T_WIDTH], tris[i, T_GTOP],
                              tris[i, T_GMIN], tris[i, T_GMAX], tris[i, T_OPACITY],
                              tris[i, T_FALLOFF])

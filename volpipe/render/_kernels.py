@@ -3,8 +3,9 @@
 Everything here is prepared and validated by :mod:`volpipe.render.api`; nothing
 here raises for user input. One source serves float32 and float64: every
 floating scalar and array except the volume data (always float32) arrives in the
-working precision, and constants are made with :func:`_ft` so arithmetic never
-silently widens float32 to float64.
+working precision and constants are made with :func:`_ft`; the per-ray state is
+nonetheless float64 in both (see the comment at ``one`` in :func:`_ray`: the
+extremes tests rely on it).
 
 The sample model (the same in ``tests/naive.py``)
 --------------------------------------------------
@@ -52,7 +53,7 @@ from numba.extending import overload
 from ..macrocells import cell_exit_t, cell_of, steps_to_skip
 from ..shading import P_MODEL, MODEL_NONE, lighting_terms
 from ..transfer import SIGMA_MAX
-from ..transfer2d import tf2d_eval
+from ..transfer2d import tf2d_eval_rows
 
 # Mode and option codes shared with api.py and tests/naive.py.
 MODE_COMPOSITE, MODE_MIP, MODE_MINIP, MODE_AVERAGE, MODE_ISO = 0, 1, 2, 3, 4
@@ -170,21 +171,34 @@ def sample_field(flat, nx, ny, nz, f, gx, gy, gz, interp):
     views per sample costs reference-count atomics that threads fight over.
     """
     if interp == INTERP_NEAREST:
-        return _ft(flat[((f * nz + _nearest(gz, nz)) * ny + _nearest(gy, ny)) * nx
-                        + _nearest(gx, nx)], gx)
+        return _ft(flat[np.uint64(((f * nz + _nearest(gz, nz)) * ny + _nearest(gy, ny)) * nx
+                                  + _nearest(gx, nx))], gx)
+    b, fx, fy, fz = _corners(gx, gy, gz, nx, ny, nz)
+    return _trilerp(flat, f * nz * ny * nx + b, 1, nx, nx * ny, fx, fy, fz, gx)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _corners(gx, gy, gz, nx, ny, nz):
+    """Voxel index of the lower corner of the trilinear stencil and the three fractions."""
     x0, fx = _axis(gx, nx)
     y0, fy = _axis(gy, ny)
     z0, fz = _axis(gz, nz)
-    b = ((f * nz + z0) * ny + y0) * nx + x0
-    sz = nx * ny
-    c000 = _ft(flat[b], gx)
-    c001 = _ft(flat[b + 1], gx)
-    c010 = _ft(flat[b + nx], gx)
-    c011 = _ft(flat[b + nx + 1], gx)
-    c100 = _ft(flat[b + sz], gx)
-    c101 = _ft(flat[b + sz + 1], gx)
-    c110 = _ft(flat[b + sz + nx], gx)
-    c111 = _ft(flat[b + sz + nx + 1], gx)
+    return (z0 * ny + y0) * nx + x0, fx, fy, fz
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _trilerp(flat, b, sx, sy, sz, fx, fy, fz, ref):
+    """Trilinear mix of the 8 values at element offsets b + {0, sx} + {0, sy} + {0, sz}."""
+    # unsigned indices (all are >= 0): numba then omits the negative-index wraparound
+    # compare-and-select on each of the 8 loads
+    c000 = _ft(flat[np.uint64(b)], ref)
+    c001 = _ft(flat[np.uint64(b + sx)], ref)
+    c010 = _ft(flat[np.uint64(b + sy)], ref)
+    c011 = _ft(flat[np.uint64(b + sy + sx)], ref)
+    c100 = _ft(flat[np.uint64(b + sz)], ref)
+    c101 = _ft(flat[np.uint64(b + sz + sx)], ref)
+    c110 = _ft(flat[np.uint64(b + sz + sy)], ref)
+    c111 = _ft(flat[np.uint64(b + sz + sy + sx)], ref)
     c00 = c000 + fx * (c001 - c000)
     c01 = c010 + fx * (c011 - c010)
     c10 = c100 + fx * (c101 - c100)
@@ -192,6 +206,35 @@ def sample_field(flat, nx, ny, nz, f, gx, gy, gz, interp):
     c0 = c00 + fy * (c01 - c00)
     c1 = c10 + fy * (c11 - c10)
     return c0 + fz * (c1 - c0)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def sample_vox(flat, nf, nx, ny, nz, f, gx, gy, gz, interp):
+    """Field ``f`` of the flat C-order buffer of voxel-interleaved ``data[z, y, x, f]``
+    (``nf`` fields) at continuous index (gx, gy, gz): the same numbers as
+    :func:`sample_field` on ``data[f, z, y, x]``."""
+    if interp == INTERP_NEAREST:
+        return _ft(flat[np.uint64(((_nearest(gz, nz) * ny + _nearest(gy, ny)) * nx
+                                   + _nearest(gx, nx)) * nf + f)], gx)
+    b, fx, fy, fz = _corners(gx, gy, gz, nx, ny, nz)
+    return _trilerp(flat, b * nf + f, nf, nx * nf, nx * ny * nf, fx, fy, fz, gx)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def sample_all(flat, nf, nx, ny, nz, gx, gy, gz, interp, vals):
+    """Every field of voxel-interleaved ``data[z, y, x, f]`` at (gx, gy, gz) into
+    ``vals[:nf]``: one stencil computation, and the fields of a corner share a cache line."""
+    if interp == INTERP_NEAREST:
+        b = ((_nearest(gz, nz) * ny + _nearest(gy, ny)) * nx + _nearest(gx, nx)) * nf
+        for f in range(nf):
+            vals[f] = _ft(flat[np.uint64(b + f)], gx)
+        return
+    b, fx, fy, fz = _corners(gx, gy, gz, nx, ny, nz)
+    b *= nf
+    sy = nx * nf
+    sz = nx * ny * nf
+    for f in range(nf):
+        vals[f] = _trilerp(flat, b + f, nf, sy, sz, fx, fy, fz, gx)
 
 
 @njit(cache=True, inline="always")
@@ -255,6 +298,11 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
          ch_wu, vals, out):
     """March one ray; writes (r, g, b, a, depth, skipped) into ``out``; returns samples taken."""
     zero = step - step
+    # float32 + int64 unifies to float64 in numba: `one`, and with it the ray state (s, T,
+    # A, the colour sums and the grid position, hence the trilinear weights), is float64
+    # in both precisions. That is relied upon: a truly float32 state fails the extremes
+    # suite (1e6-step transmittance, 1e-4-voxel steps, values near float32 max). The LUT
+    # rows, the baked alpha_step and the outputs stay in the working precision.
     one = zero + 1
     t0, t1 = _chord(ox, oy, oz, dx, dy, dz, box_lo, box_hi)
     for c in range(4):
@@ -347,11 +395,10 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
             # one field: keep the value in a register (a store to `vals` that may alias the
             # LUT loads costs as much again as the sample)
             if nf == 1:
-                v0 = sample_field(flat, nx, ny, nz, 0, gx, gy, gz, interp)
+                v0 = sample_vox(flat, 1, nx, ny, nz, 0, gx, gy, gz, interp)
             else:
                 v0 = zero
-                for f in range(nf):
-                    vals[f] = sample_field(flat, nx, ny, nz, f, gx, gy, gz, interp)
+                sample_all(flat, nf, nx, ny, nz, gx, gy, gz, interp, vals)
             # Full steps use the LUT's per-step opacity (no exp per sample); the first
             # (jittered) and last segments use their true length through sigma.
             full = (k > 0 or j == one) and s_next < t1
@@ -391,8 +438,8 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
                 if has2d:
                     # exact 2-D primitives over (value, |grad f|): one more medium
                     gm = math.sqrt(gxv * gxv + gyv * gyv + gzv * gzv)
-                    r2, g2, b2, a2 = tf2d_eval(levoy[lspan[c, 0]:lspan[c, 1]],
-                                               tris[tspan[c, 0]:tspan[c, 1]], v, gm)
+                    r2, g2, b2, a2 = tf2d_eval_rows(levoy, lspan[c, 0], lspan[c, 1],
+                                                    tris, tspan[c, 0], tspan[c, 1], v, gm)
                     if a2 > 0:
                         s2 = SIGMA_MAX
                         if a2 < 1:
@@ -437,7 +484,7 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
                 if et < one and A >= et:
                     break
         else:  # one field: the first transfer entry's
-            v = sample_field(flat, nx, ny, nz, ch_field[0], gx, gy, gz, interp)
+            v = sample_vox(flat, nf, nx, ny, nz, ch_field[0], gx, gy, gz, interp)
             if math.isfinite(v):
                 if mode == MODE_MIP:
                     if v > best:
@@ -457,7 +504,7 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
                         a_low = prev_v < iso
                         for _ in range(ISO_BISECTIONS):
                             m_t = (a_t + b_t) * _ft(0.5, step)
-                            mv = sample_field(flat, nx, ny, nz, ch_field[0], gx0 + m_t * gdx,
+                            mv = sample_vox(flat, nf, nx, ny, nz, ch_field[0], gx0 + m_t * gdx,
                                               gy0 + m_t * gdy, gz0 + m_t * gdz, interp)
                             if (mv < iso) == a_low:
                                 a_t = m_t
@@ -537,7 +584,8 @@ def render_image(mode, interp, projection, cam, width, height, ss,
         perspective or parallel_scale for orthographic.
     width, height, ss : int
         Image size and supersampling (ss × ss strata per pixel).
-    data : float32 ndarray (F, nz, ny, nx)
+    data : float32 ndarray (nz, ny, nx, F)
+        The fields interleaved voxel by voxel (one gather fetches every field).
     box_lo, box_hi, inv_sp : ndarray (3,)
         Box of grid points (x, y, z) and reciprocal spacing.
     ch_field, ch_cfield : int64 ndarray (K,)
@@ -595,9 +643,9 @@ def render_image(mode, interp, projection, cam, width, height, ss,
     nty = (height + TILE - 1) // TILE
     ntiles = ntx * nty
     nb = out_samples.shape[0]
-    nf, nz, ny, nx = data.shape[0], data.shape[1], data.shape[2], data.shape[3]
+    nz, ny, nx, nf = data.shape[0], data.shape[1], data.shape[2], data.shape[3]
     for band in prange(nb):
-        flat = data.reshape(nf * nz * ny * nx)  # one view per thread (see sample_field)
+        flat = data.reshape(nz * ny * nx * nf)  # one view per thread (see sample_field)
         gflat = grads.reshape(grads.size)
         vals = np.empty(nf, dtype=box_lo.dtype)
         out = np.empty(6, dtype=box_lo.dtype)

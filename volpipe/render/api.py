@@ -7,6 +7,7 @@ for the exact sample model.
 """
 from __future__ import annotations
 
+import os
 import time
 import weakref
 from dataclasses import dataclass, field
@@ -46,7 +47,9 @@ class RenderResult:
         ((taken + skipped) / render_s), ``empty_cells`` (fraction of macrocells
         skipped), ``skip_build_s`` (min/max grid and classification time),
         ``shading`` (model), ``gradient_fields`` (fields whose gradient was
-        needed), ``gradient_s`` (gradient computation, 0 when cached).
+        needed), ``gradient_s`` (gradient computation, 0 when cached),
+        ``nonfinite`` ({field: count of NaN/Inf voxels} of the fields used; such
+        voxels are empty: a sample whose interpolation stencil touches one is skipped).
     scene : Scene
     camera : Camera
     grid : Grid
@@ -77,6 +80,7 @@ class Prepared:
     shading: str = "none"
     gradient_fields: list = field(default_factory=list)
     gradient_s: float = 0.0
+    nonfinite: dict = field(default_factory=dict)
 
 
 def _camera_array(cam: Camera, dtype) -> tuple[int, np.ndarray]:
@@ -89,7 +93,8 @@ def _camera_array(cam: Camera, dtype) -> tuple[int, np.ndarray]:
 
 
 def _field_data(timestep: Timestep, names: list[str]) -> np.ndarray:
-    """``(F, nz, ny, nx)`` float32; a view (no copy) for one field."""
+    """``(nz, ny, nx, F)`` float32, the fields interleaved voxel by voxel (a sample's
+    stencil then touches the same cache lines for every field); a view (no copy) for one."""
     arrays = []
     for n in names:
         try:
@@ -97,12 +102,14 @@ def _field_data(timestep: Timestep, names: list[str]) -> np.ndarray:
         except KeyError as exc:
             raise SceneError(f"fields: {exc.args[0]}") from None
     if len(arrays) == 1:
-        return arrays[0][None]
-    return np.stack(arrays)
+        return arrays[0][..., None]
+    return np.stack(arrays, axis=-1)
 
 
-def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None) -> Prepared:
-    """Validate ``scene`` against ``timestep`` and build the kernel arguments."""
+def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
+            gradients=None) -> Prepared:
+    """Validate ``scene`` against ``timestep`` and build the kernel arguments
+    (``gradients``: see :func:`render`)."""
     if not isinstance(scene, Scene):
         raise TypeError(f"render: scene must be a volpipe.Scene, got {type(scene).__name__}")
     if not isinstance(timestep, Timestep):
@@ -117,6 +124,14 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None) -
     used = [n for n in scene.fields if n in tfs or any(
         scene.transfer[t].get("color_field") == n for t in tfs)]
     index = {n: i for i, n in enumerate(used)}
+    from ..shading import Shading
+    from ..transfer2d import pack, scene_tf2d
+    sh = scene.shading
+    shading = Shading.from_config(sh if sh["model"] != "none" else None)
+    t2 = scene_tf2d(scene, grid)
+    nonfinite = _check_nonfinite(scene, timestep, used)
+    gnames = gradient_fields(scene, tfs, shading.enabled, t2)
+    check_memory(scene, grid, dtype, len(gnames), n_fields=len(used))  # before any allocation
     data = _field_data(timestep, used)
     step = r["step"] * grid.min_spacing
     lut, ch_norm, ch_log, ch_diffnorm = channel_luts(scene, tfs, step)
@@ -128,15 +143,8 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None) -
     lo = np.asarray(grid.origin, dtype=np.float64)
     hi = lo + (np.asarray(grid.dims) - 1) * np.asarray(grid.spacing)
     iso = r["isovalue"] if r["isovalue"] is not None else 0.0
-    from ..shading import Shading
-    from ..transfer2d import pack, scene_tf2d
-    sh = scene.shading
-    shading = Shading.from_config(sh if sh["model"] != "none" else None)
-    t2 = scene_tf2d(scene, grid)
     t = time.perf_counter()
-    gnames = [n for n in tfs if shading.enabled or t2[n]]  # only what needs a gradient
-    grads = (np.stack([_gradient(timestep[n]) for n in gnames]) if gnames
-             else np.zeros((0, 3, 1, 1, 1), dtype=np.float32))
+    grads = _gradients(timestep, gnames, gradients)
     gradient_s = time.perf_counter() - t
     ch_grad = np.array([gnames.index(n) if n in gnames else -1 for n in tfs], dtype=np.int64)
     levoy, lspan, tris, tspan = pack([t2[n] for n in tfs])
@@ -158,24 +166,134 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None) -
             empty, cellval, int(block), grads, ch_grad, shading.to_array(), levoy, lspan, tris, tspan, ch_wu)
     return Prepared(args, int(img["width"]), int(img["height"]), dtype, cam, grid, tfs,
                     skip_build_s, skip_fraction,
-                    shading.model, gnames, gradient_s)
+                    shading.model, gnames, gradient_s, nonfinite)
+
+
+def gradient_fields(scene: Scene, tfs: dict, shaded: bool, t2: dict) -> list[str]:
+    """The transfer entries whose field gradient the kernel reads (nothing else is computed).
+
+    composite: entries that are shaded or carry 2-D primitives; isosurface: the first
+    entry's field when shaded (its normal); mip / minip / average: none (they neither
+    shade nor use 2-D transfer functions).
+    """
+    mode = scene.render["mode"]
+    if mode == "composite":
+        return [n for n in tfs if shaded or t2[n]]
+    if mode == "isosurface" and shaded:
+        return [next(iter(tfs))]
+    return []
+
+
+def _check_nonfinite(scene: Scene, timestep: Timestep, used: list[str]) -> dict:
+    """``{field: NaN/Inf voxel count}`` of the used fields (``Volume.stats``, cached; the
+    store reader fills it from the sidecar). Non-finite voxels are empty to the kernels;
+    with ``strict: true`` any is an error naming the field, its source and the count."""
+    counts = {}
+    for n in used:
+        try:
+            vol = timestep[n]
+        except KeyError as exc:
+            raise SceneError(f"fields: {exc.args[0]}") from None
+        st = vol.stats
+        counts[n] = int(st.nonfinite)
+        if scene.strict and st.nonfinite:
+            src = vol.source or timestep.source or "<in memory>"
+            raise SceneError(f"strict: field {n!r} of {src} has {st.nonfinite} non-finite voxel(s) "
+                             f"({st.nan} NaN, {st.inf} Inf); expected none with strict: true "
+                             "(set strict: false to render them as empty)")
+    return counts
+
+
+def available_memory() -> int:
+    """Bytes this process can still allocate: the machine's available memory, lowered by
+    an address-space limit (``ulimit -v``, RLIMIT_AS) when one is set."""
+    try:
+        import psutil
+        avail = int(psutil.virtual_memory().available)
+    except Exception:  # pragma: no cover - psutil is a snakemake dependency
+        avail = int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    try:
+        import resource
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        if soft != resource.RLIM_INFINITY:
+            with open("/proc/self/statm") as fh:
+                used = int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+            avail = min(avail, max(0, soft - used))
+    except (OSError, ValueError, ImportError):  # pragma: no cover - non-Linux
+        pass
+    return avail
+
+
+def _fmt_bytes(n: float) -> str:
+    return f"{n / 2**30:.2f} GiB ({int(n)} bytes)"
+
+
+def check_memory(scene: Scene, grid: Grid, dtype, n_gradients: int, *, n_fields: int = 1) -> int:
+    """Estimate the bytes a render allocates (image RGBA + depth in the working precision,
+    float32 gradient volumes, the interleaved copy of several fields) and raise a clear
+    ``ValueError`` *before* allocating when they exceed :func:`available_memory`.
+    Returns the estimate in bytes."""
+    img = scene.image
+    w, h = int(img["width"]), int(img["height"])
+    itemsize = np.dtype(dtype).itemsize
+    image_b = w * h * 5 * itemsize  # rgba (4) + depth (1); supersampling adds no buffer
+    nvox = int(np.prod(grid.shape))
+    grad_b = n_gradients * 3 * nvox * 4
+    fields_b = n_fields * nvox * 4 if n_fields > 1 else 0  # one field is used in place
+    need = image_b + grad_b + fields_b
+    avail = available_memory()
+    if need > avail:
+        where = f"{scene.source}: " if scene.source else ""
+        raise SceneError(
+            f"{where}image.width/image.height: {w}x{h} (image.supersample "
+            f"{img['supersample']}, precision {scene.render['precision']}) needs about "
+            f"{_fmt_bytes(image_b)} for the image buffers"
+            + (f" plus {_fmt_bytes(grad_b)} for {n_gradients} gradient volume(s)" if grad_b else "")
+            + (f" plus {_fmt_bytes(fields_b)} for {n_fields} interleaved fields" if fields_b else "")
+            + f", but only {_fmt_bytes(avail)} of memory is available; expected a smaller image "
+            "(or float32 precision, or fewer shaded fields)")
+    return need
 
 
 _GRAD_CACHE: dict = {}  # id(array) -> (weakref, gradient): once per field and timestep
 
 
-def _gradient(vol) -> np.ndarray:
-    """(3, nz, ny, nx) float32 world-unit gradient of a Volume (volpipe.gradient), cached."""
+def _gradients(timestep: Timestep, names: list[str], given=None) -> np.ndarray:
+    """(G, 3, nz, ny, nx) float32 world-unit gradients of the named fields, written by
+    ``volpipe.gradient.gradient(..., out=)`` into one preallocated array (no stacking
+    copy: peak memory is the result itself); the last few results are cached.
+    ``given`` ({field: (3, nz, ny, nx) array}, e.g. the workflow's memory-mapped gradient
+    cache) is copied in instead of computing those fields."""
+    if not names:
+        return np.zeros((0, 3, 1, 1, 1), dtype=np.float32)
     from ..gradient import gradient
-    key = id(vol.data)
+    vols = [timestep[n] for n in names]
+    given = {n: g for n, g in (given or {}).items() if n in names}
+    for n, g in given.items():
+        want = (3,) + timestep[n].data.shape
+        if getattr(g, "shape", None) != want:
+            raise ValueError(f"gradients[{n!r}]: got shape {getattr(g, 'shape', type(g).__name__)}, "
+                             f"expected {want} (x, y, z components of field {n!r}, world units)")
+    if given:
+        out = np.empty((len(vols), 3) + vols[0].data.shape, dtype=np.float32)
+        for i, (n, v) in enumerate(zip(names, vols)):
+            if n in given:
+                out[i] = given[n]
+            else:
+                gradient(v, out=out[i])
+        return out
+    key = tuple(id(v.data) for v in vols)
     hit = _GRAD_CACHE.get(key)
-    if hit is not None and hit[0]() is vol.data and hit[2] == vol.grid.spacing:
+    if hit is not None and all(r() is v.data for r, v in zip(hit[0], vols)) \
+            and hit[2] == vols[0].grid.spacing:
         return hit[1]
-    g = gradient(vol)
-    if len(_GRAD_CACHE) > 4:
-        _GRAD_CACHE.clear()
-    _GRAD_CACHE[key] = (weakref.ref(vol.data), g, vol.grid.spacing)
-    return g
+    if len(_GRAD_CACHE) > 2:
+        _GRAD_CACHE.clear()  # drop old gradients before allocating new ones
+    out = np.empty((len(vols), 3) + vols[0].data.shape, dtype=np.float32)
+    for i, v in enumerate(vols):
+        gradient(v, out=out[i])
+    _GRAD_CACHE[key] = (tuple(weakref.ref(v.data) for v in vols), out, vols[0].grid.spacing)
+    return out
 
 
 _MINMAX_CACHE: dict = {}  # id(array) -> (weakref, block, mn, mx): built once per field and step
@@ -315,7 +433,8 @@ def run_kernel(prep: Prepared) -> tuple[np.ndarray, np.ndarray, int, int, float,
     return rgba, depth, int(samples.sum()), int(skipped.sum()), render_s, compile_s
 
 
-def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None) -> RenderResult:
+def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
+           gradients=None) -> RenderResult:
     """Render one timestep with a scene.
 
     Parameters
@@ -325,6 +444,10 @@ def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None) ->
         Must hold every field the scene's transfer functions use.
     camera : Camera, optional
         Overrides the scene's camera (e.g. for an orbit animation).
+    gradients : dict {field: ndarray (3, nz, ny, nx)}, optional
+        Precomputed ``volpipe.gradient.gradient`` results (the workflow's gradient cache,
+        memory-mapped) used instead of computing them; only fields whose gradient the
+        scene needs are read (``stats['gradient_fields']``).
 
     Returns
     -------
@@ -332,7 +455,7 @@ def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None) ->
         ``rgba`` float32 (height, width, 4) linear premultiplied, ``depth`` float32
         (height, width), ``stats``.
     """
-    prep = prepare(scene, timestep, camera=camera)
+    prep = prepare(scene, timestep, camera=camera, gradients=gradients)
     rgba, depth, samples, skipped, render_s, compile_s = run_kernel(prep)
     ss = scene.image["supersample"]
     rays = prep.width * prep.height * ss * ss
@@ -344,7 +467,7 @@ def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None) ->
              "effective_samples_per_s": (samples + skipped) / render_s if render_s > 0 else float("nan"),
              "empty_cells": prep.empty_fraction, "skip_build_s": prep.skip_build_s,
              "shading": prep.shading, "gradient_fields": list(prep.gradient_fields),
-             "gradient_s": prep.gradient_s}
+             "gradient_s": prep.gradient_s, "nonfinite": dict(prep.nonfinite)}
     from .. import __version__
     meta = {"volpipe:version": __version__, "volpipe:scene_hash": scene.hash(),
             "volpipe:render_s": f"{render_s:.6f}", "volpipe:samples": str(samples),
