@@ -400,12 +400,28 @@ def test_constant_field_with_levoy_weighting():
 
 
 # --------------------------------------------------------------------------- degenerate volumes
+@pytest.mark.parametrize("precision", PRECISIONS)
 @pytest.mark.parametrize("shape", [(1, 1, 1), (1, 6, 6), (6, 1, 6), (6, 6, 1)])
-def test_volumes_with_a_single_point_along_an_axis_are_a_clear_error(shape):
-    """The renderer's stated rule: a box needs two points per axis (no chord otherwise)."""
-    ts = _ts(np.ones(shape))
-    with pytest.raises(ValueError, match=r"at least 2 points per axis"):
-        volpipe.render(_scene(ts.grid), ts)
+def test_volumes_with_a_single_point_along_an_axis_are_slabs_one_spacing_thick(shape, precision):
+    """The renderer's stated rule (``volpipe.render.api.thicken``): a lone point along an axis
+    is a slab one spacing thick centred on it, so the closed form holds with that thickness."""
+    spacing = (2.0, 3.0, 5.0)
+    ts = _ts(np.full(shape, 0.5), spacing=spacing)
+    nz, ny, nx = shape
+    unit = min(spacing)
+    lengths = {"z": spacing[2] if nz == 1 else (nz - 1) * spacing[2],
+               "x": spacing[0] if nx == 1 else (nx - 1) * spacing[0]}
+    c = ts.grid.center
+    along_x = {"projection": "orthographic", "position": [c[0] + 100.0, c[1], c[2]],
+               "focal_point": list(c), "view_up": [0.0, 1.0, 0.0], "parallel_scale": 0.5}
+    for axis, cam in (("z", _down_z(ts.grid)), ("x", along_x)):
+        r = volpipe.render(_scene(ts.grid, camera=cam, precision=precision), ts)
+        assert np.all(np.isfinite(r.rgba))
+        np.testing.assert_allclose(r.rgba[0, 0, 3], _closed(0.1, lengths[axis], unit),
+                                   rtol=RTOL[precision], err_msg=f"{shape} along {axis}")
+    mip = volpipe.render(_scene(ts.grid, mode="mip", rng=(0.0, 1.0), opacity=[[0, 1], [1, 1]],
+                                precision=precision), ts)
+    np.testing.assert_allclose(mip.rgba[0, 0, 3], 1.0)  # the ray meets the value 0.5: opaque
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)

@@ -18,7 +18,7 @@ from numba import get_num_threads
 from ..camera import Camera
 from ..scene import Scene, SceneError
 from ..transfer import LUT_SIZE, SIGMA_MAX, TransferFunction
-from ..volume import Grid, Timestep
+from ..volume import Grid, Timestep, Volume
 from . import _kernels as K
 
 __all__ = ["render", "RenderResult", "prepare", "channel_luts"]
@@ -106,6 +106,27 @@ def _field_data(timestep: Timestep, names: list[str]) -> np.ndarray:
     return np.stack(arrays, axis=-1)
 
 
+def thicken(timestep: Timestep) -> Timestep:
+    """The stated rule for axes with a single point (1×1×1, 1×N×N volumes).
+
+    A lone point along an axis stands for a slab one spacing thick, centred on it, with the
+    value constant across the slab: the axis gets two points at ``origin ∓ spacing / 2``
+    holding the same values. The chord through it, the closed-form transmittance
+    ``(1 − a)^(L / unit)`` and a zero gradient across the slab then hold as for any box.
+    """
+    g = timestep.grid
+    reps = tuple(2 if n == 1 else 1 for n in reversed(g.dims))  # [z, y, x] order
+    dims = tuple(2 if n == 1 else n for n in g.dims)
+    origin = tuple(o - s / 2 if n == 1 else o for o, s, n in zip(g.origin, g.spacing, g.dims))
+    grid = Grid(dims, origin, g.spacing)
+    fields = {}
+    for name, v in timestep.fields.items():
+        vol = Volume(np.tile(v.data, reps), grid, name=v.name, units=v.units, source=v.source)
+        vol._stats = v._stats  # same values, same statistics
+        fields[name] = vol
+    return Timestep(fields, timestep=timestep.timestep, run=timestep.run, source=timestep.source)
+
+
 def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
             gradients=None) -> Prepared:
     """Validate ``scene`` against ``timestep`` and build the kernel arguments
@@ -114,10 +135,10 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
         raise TypeError(f"render: scene must be a volpipe.Scene, got {type(scene).__name__}")
     if not isinstance(timestep, Timestep):
         raise TypeError(f"render: timestep must be a volpipe.Timestep, got {type(timestep).__name__}")
+    if min(timestep.grid.dims) < 2:
+        timestep = thicken(timestep)
+        gradients = None  # computed for the thickened grid (zero across the slab)
     grid = timestep.grid
-    if min(grid.dims) < 2:
-        raise ValueError(f"render: grid dims {grid.dims} (x, y, z) need at least 2 points per axis "
-                         f"(source: {timestep.source})")
     r, img = scene.render, scene.image
     dtype = np.float32 if r["precision"] == "float32" else np.float64
     tfs = scene.transfer_functions(grid)
