@@ -325,9 +325,8 @@ def test_render_input_errors():
     ts = const_ts()
     with pytest.raises(ValueError, match="fields"):
         volpipe.render(scene(fields=["g"], transfer={"g": {"range": [0, 1]}}), ts)
-    flat = Grid((5, 5, 1))
-    with pytest.raises(ValueError, match="at least 2"):
-        volpipe.render(scene(), const_ts(grid=flat))
+    flat = Grid((5, 5, 1))  # a single-point axis is a slab one spacing thick (api.thicken)
+    assert volpipe.render(scene(), const_ts(grid=flat)).grid.dims == (5, 5, 2)
     with pytest.raises(TypeError, match="Scene"):
         volpipe.render({"fields": ["f"]}, ts)
 

@@ -275,8 +275,9 @@ def _lut_idx(p, n):
 
 @njit(cache=True, inline="always")
 def _lerp(lut, k, i, f, col):
-    a = lut[k, i, col]
-    return a + f * (lut[k, i + 1, col] - a)
+    iu = np.uint64(i)  # i >= 0: no negative-index wrap-around select (as in _trilerp)
+    a = lut[k, iu, col]
+    return a + f * (lut[k, iu + np.uint64(1), col] - a)
 
 
 @njit(cache=True, inline="always")
@@ -289,6 +290,15 @@ def _lut_at(lut, k, p, col):
 @njit(cache=True, inline="always")
 def _bad(p):
     return p < 0
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _over(T, A, cr, cg, cb, alpha, sig, sr, sg, sb):
+    """One segment composited front to back: opacity ``alpha`` of a mix of extinction
+    ``sig`` and extinction-weighted colour sums ``(sr, sg, sb)``; returns T, A, cr, cg, cb."""
+    ta = T * alpha
+    w = ta / sig
+    return T * (1.0 - alpha), A + ta, cr + w * sr, cg + w * sg, cb + w * sb
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -321,6 +331,16 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
         ((mode == MODE_MIP or mode == MODE_MINIP) and cellval.size > 1)
     recheck = -_ft(np.inf, step)  # ray parameter from which the macrocell must be looked up
     shaded = shade[P_MODEL] != MODEL_NONE
+    # The common composite case (one field and channel, colour by the opacity field's
+    # position, no shading, no 2-D primitives) takes a short branch of the same sample
+    # loop: the same helpers and the same arithmetic as the general classification
+    # below with its per-channel tests and loads hoisted (the image is unchanged).
+    simple = (mode == MODE_COMPOSITE and nf == 1 and ch_field.shape[0] == 1 and not shaded
+              and ch_cfield[0] == ch_field[0] and ch_diffnorm[0] == 0
+              and not lspan[0, 1] > lspan[0, 0] and not tspan[0, 1] > tspan[0, 0])
+    lo0 = ch_norm[0, 0]
+    inv0 = ch_norm[0, 1]
+    log0 = ch_log[0, 0]
     gxv = zero
     gyv = zero
     gzv = zero
@@ -391,7 +411,26 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
             s_next = t0 + (j + _ft(k, step)) * step
         seg = (s_next if s_next < t1 else t1) - s
         nsamp += 1
-        if mode == MODE_COMPOSITE:
+        if simple:
+            v0 = sample_vox(flat, 1, nx, ny, nz, 0, gx, gy, gz, interp)
+            p = _lut_pos64(v0, lo0, inv0, log0, n)
+            if not _bad(p):
+                li, lf = _lut_idx(p, n)
+                sc = _lerp(lut, 0, li, lf, L_SIGMA)
+                if sc > 0:
+                    if (k > 0 or j == one) and s_next < t1:  # full step: baked opacity
+                        alpha = one * _lerp(lut, 0, li, lf, L_ASTEP)
+                    else:
+                        alpha = -math.expm1(-sc * seg)
+                    T, A, cr, cg, cb = _over(T, A, cr, cg, cb, alpha, sc,
+                                             sc * _lerp(lut, 0, li, lf, L_R),
+                                             sc * _lerp(lut, 0, li, lf, L_G),
+                                             sc * _lerp(lut, 0, li, lf, L_B))
+                    if depth == _ft(np.inf, step) and A >= _ft(0.5, step):
+                        depth = s
+                    if et < one and A >= et:
+                        break
+        elif mode == MODE_COMPOSITE:
             # one field: keep the value in a register (a store to `vals` that may alias the
             # LUT loads costs as much again as the sample)
             if nf == 1:
@@ -472,13 +511,7 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
                     alpha = astep
                 else:
                     alpha = -math.expm1(-sig * seg)
-                ta = T * alpha
-                w = ta / sig
-                cr += w * sr
-                cg += w * sg
-                cb += w * sb
-                A += ta
-                T = T * (one - alpha)
+                T, A, cr, cg, cb = _over(T, A, cr, cg, cb, alpha, sig, sr, sg, sb)
                 if depth == _ft(np.inf, step) and A >= _ft(0.5, step):
                     depth = s
                 if et < one and A >= et:
