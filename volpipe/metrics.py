@@ -89,34 +89,14 @@ def load_image(path: str | os.PathLike) -> tuple[np.ndarray, str]:
     ValueError
         When OpenImageIO cannot read it (the message names the file).
     """
-    import OpenImageIO as oiio
+    from volpipe.io.images import read_image
 
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"image {str(path)!r} not found")
-    config = oiio.ImageSpec()
-    # OIIO premultiplies PNG alpha on read (in encoded space) unless told not to.
-    config.attribute("oiio:UnassociatedAlpha", 1)
-    inp = oiio.ImageInput.open(str(path), config)
-    if inp is None:
-        raise ValueError(f"image {str(path)!r}: OpenImageIO cannot read it ({oiio.geterror()})")
-    try:
-        spec = inp.spec()
-        pixels = inp.read_image(0, 0, 0, spec.nchannels, oiio.FLOAT)
-    finally:
-        inp.close()
-    if pixels is None:
-        raise ValueError(f"image {str(path)!r}: reading the pixels failed ({oiio.geterror()})")
-    pixels = np.asarray(pixels, dtype=np.float64)
-    if pixels.ndim == 2:
-        pixels = pixels[:, :, None]
+    pixels, meta = read_image(path)
     if pixels.ndim != 3:  # a volume image (depth > 1)
         raise ValueError(f"image {str(path)!r}: expected a 2-D image, got pixel array shape "
                          f"{pixels.shape}")
-    pixels = pixels[:, :, _colour_channels(list(spec.channelnames), path)]
-    fmt = spec.format.basetype
-    space = "linear" if fmt in (oiio.FLOAT, oiio.HALF, oiio.DOUBLE) else "srgb"
-    return pixels, space
+    pixels = pixels[:, :, _colour_channels(meta["channels"], path)].astype(np.float64)
+    return pixels, ("linear" if meta["float"] else "srgb")
 
 
 def _colour_channels(names: list[str], path) -> list[int]:
@@ -396,15 +376,11 @@ DIVERGING_COLORMAP = "volpipe:diverging"
 
 
 def _heatmap_cmap(name: str = HEATMAP_COLORMAP):
-    """A matplotlib colormap of volpipe's colormap ``name`` (viridis when volpipe's
-    colormaps are not installed)."""
-    import matplotlib
+    """A matplotlib colormap of volpipe's colormap ``name``."""
     from matplotlib.colors import ListedColormap
 
-    try:
-        from volpipe.colormaps import lut_srgb
-    except ImportError:  # pragma: no cover - colormaps package absent
-        return matplotlib.colormaps["viridis"]
+    from volpipe.colormaps import lut_srgb
+
     # lut_srgb is sRGB-encoded, which is what matplotlib draws.
     return ListedColormap(np.clip(np.asarray(lut_srgb(name, 256)), 0, 1), name=name)
 

@@ -28,11 +28,7 @@ def run(args) -> int:
     host = check_host(args.host, allow_remote=args.allow_remote)
     if not 0 <= args.port <= 65535:
         raise ValueError(f"--port {args.port}: expected 0..65535")
-    try:
-        import uvicorn
-    except ImportError:  # pragma: no cover
-        raise ValueError("volpipe explore needs starlette, uvicorn and websockets: "
-                         "pip install 'starlette' 'uvicorn' 'websockets'") from None
+    import uvicorn
     explorer = Explorer(args.input, scene_path=args.scene)
     config = uvicorn.Config(create_app(explorer), host=host, port=args.port, log_level="warning",
                             ws="websockets-sansio", lifespan="off")

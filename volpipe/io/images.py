@@ -20,7 +20,7 @@ from volpipe.colormaps._srgb import linear_to_srgb
 __all__ = ["write_png", "write_exr", "read_image", "to_srgb8", "ImageError"]
 
 
-class ImageError(OSError):
+class ImageError(OSError, ValueError):
     """An image that cannot be written or read (the message names the file)."""
 
 
@@ -113,21 +113,32 @@ def write_exr(result, path, *, metadata=None) -> Path:
 def read_image(path) -> tuple[np.ndarray, dict]:
     """Read an image: ``(pixels float32 (H, W, C), metadata)``.
 
-    Pixels are as stored: PNG values are the sRGB-encoded codes / 255; EXR values
-    are linear (premultiplied RGBA, then Z when present). ``metadata`` holds the
-    file's attributes plus ``channels`` (the channel names).
+    Pixels are as stored: PNG values are the sRGB-encoded codes / 255 with straight
+    alpha (never premultiplied on reading); EXR values are linear (premultiplied RGBA,
+    then Z when present). ``metadata`` holds the file's attributes plus ``channels``
+    (the channel names) and ``float`` (whether the file stores floating-point values).
     """
     import OpenImageIO as oiio
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"image {str(p)!r} not found")
-    buf = oiio.ImageBuf(str(p))
-    if buf.has_error:
-        raise ImageError(f"cannot read image {str(p)!r}: {buf.geterror()}")
-    spec = buf.spec()
-    px = np.asarray(buf.get_pixels(oiio.FLOAT), dtype=np.float32)
+    config = oiio.ImageSpec()
+    # OIIO premultiplies PNG alpha on read (in encoded space) unless told not to.
+    config.attribute("oiio:UnassociatedAlpha", 1)
+    inp = oiio.ImageInput.open(str(p), config)
+    if inp is None:
+        raise ImageError(f"image {str(p)!r}: OpenImageIO cannot read it ({oiio.geterror()})")
+    try:
+        spec = inp.spec()
+        px = inp.read_image(0, 0, 0, spec.nchannels, oiio.FLOAT)
+    finally:
+        inp.close()
+    if px is None:
+        raise ImageError(f"image {str(p)!r}: reading the pixels failed ({oiio.geterror()})")
+    px = np.asarray(px, dtype=np.float32)
     if px.ndim == 2:
         px = px[..., None]
     meta = {a.name: a.value for a in spec.extra_attribs}
     meta["channels"] = list(spec.channelnames)
+    meta["float"] = spec.format.basetype in (oiio.FLOAT, oiio.HALF, oiio.DOUBLE)
     return px, meta

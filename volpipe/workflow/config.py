@@ -19,6 +19,8 @@ from typing import Any, Mapping
 
 import yaml
 
+from ..scene import yaml_load
+
 __all__ = ["ConfigError", "SCHEMA_PATH", "schema", "validate_config", "fill_defaults",
            "load_config", "read_yaml", "config_name", "format_path"]
 
@@ -179,11 +181,7 @@ def read_yaml(path: str | Path, *, what: str = "file") -> dict:
         raise ConfigError(f"{what} {str(path)!r} not found")
     try:
         text = path.read_text(encoding="utf-8")
-        try:  # the renderer's loader: YAML 1.2 floats, so 3.4e4 is a number, not a string
-            from ..scene import yaml_load
-        except ImportError:
-            yaml_load = yaml.safe_load
-        data = yaml_load(text)
+        data = yaml_load(text)  # YAML 1.2 floats: 3.4e4 is a number, not a string
     except yaml.YAMLError as exc:
         raise ConfigError(f"{what} {str(path)!r} is not valid YAML: {exc}") from None
     if data is None:
@@ -197,10 +195,7 @@ def read_yaml(path: str | Path, *, what: str = "file") -> dict:
 def _check_scene(cfg: Mapping, sname: str, scene: dict, path: str) -> None:
     """Validate the scene after the config's overrides and at every keyframe, with the
     renderer's own schema, so a bad scene stops the run before any job starts."""
-    try:
-        from ..scene import Scene
-    except ImportError:  # renderer not installed: checked when the job runs
-        return
+    from ..scene import Scene
     from .keyframes import KeyframeError, apply_overrides, scene_at
     sc = cfg["scenes"][sname]
     where = f"scene file {path!r} (config 'scenes.{sname}')"
