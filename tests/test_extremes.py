@@ -683,3 +683,26 @@ def test_property_empty_space_skipping_does_not_change_the_image(seed, lo, step,
     a, b = volpipe.render(on, ts), volpipe.render(off, ts)
     np.testing.assert_allclose(a.rgba, b.rgba, rtol=0, atol=1e-6)
     assert a.stats["samples"] <= b.stats["samples"]
+
+
+# --------------------------------------------------------------------------- MIP seed and ties
+@pytest.mark.parametrize("mode, sign", [("mip", 1.0), ("minip", -1.0)])
+def test_mip_seed_keeps_the_first_of_equal_extremes(mode, sign):
+    """The seed samples the most promising macrocell first: here the back one, whose
+    voxel maximum 5 lies off the ray, so its samples reach only the plateau value 1
+    that the front slab holds too. The depth must still be the front slab's (the first
+    sample along the ray with the extreme), as without skipping."""
+    d = np.zeros((17, 17, 17), np.float32)
+    d[12:15] = 1.0  # met first by a ray down -z
+    d[2:5] = 1.0
+    d[3, 8, 9] = 5.0  # in the ray's macrocell (block 4), weight 0 on the ray x = 8
+    ts = _ts(sign * d)
+    rng = (-5.0, 0.0) if sign < 0 else (0.0, 5.0)
+    kw = dict(mode=mode, rng=rng, opacity=[[rng[0], 1.0], [rng[1], 1.0]], precision="float32",
+              render_extra={"macrocell": 4})
+    on = volpipe.render(_scene(ts.grid, **kw), ts)
+    off = volpipe.render(_scene(ts.grid, **kw, extra={}).with_overrides(
+        {"render.empty_space_skipping": False}), ts)
+    assert np.array_equal(on.rgba, off.rgba) and np.array_equal(on.depth, off.depth)
+    assert on.depth[0, 0] == pytest.approx(100.0 + 16 - 14)  # camera 100 above z = 16
+    assert on.stats["samples"] + on.stats["samples_skipped"] == off.stats["samples"]

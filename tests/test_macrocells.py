@@ -11,8 +11,9 @@ from hypothesis import strategies as st
 
 from volpipe.gradient import gradient
 from volpipe.macrocells import (SKIP_MARGIN, FieldCells, build_gradient_max, build_minmax,
-                                cell_exit_t, cell_of, empty_cells, lut_empty, n_cells,
-                                range_max, range_max_table, steps_to_skip)
+                                cell_exit_t, cell_of, cell_runs, cube_exit_t, dilate_max,
+                                empty_cells, lut_empty, n_cells, range_max, range_max_table,
+                                steps_to_skip)
 from volpipe.transfer2d import LevoySurface, TransferFunction2D, Triangle, evaluate
 
 from naive_shading import lut_opacity, trilinear
@@ -212,6 +213,98 @@ def test_skip_keeps_lattice_and_never_leaves_the_cell(o, d, ds, block, t0):
             q = idx(t0 + (k + j) * ds)
             assert cell_of(*q, block, *nc) == c, (k, j, n)
         k += n
+
+
+@given(o=st.tuples(st.floats(0, 20), st.floats(0, 12), st.floats(0, 9)),
+       d=st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)),
+       ds=st.floats(0.01, 3), block=st.integers(1, 4), r=st.integers(0, 3))
+@HYP
+def test_cube_skip_never_leaves_the_cube(o, d, ds, block, r):
+    """Samples skipped from sample k by a cube of Chebyshev radius r all lie in cells
+    within radius r of k's cell (clipped to the grid)."""
+    dims = (21, 13, 10)  # nx, ny, nz
+    nrm = math.sqrt(sum(x * x for x in d))
+    if nrm < 1e-3:
+        return
+    di = tuple(x / nrm / s for x, s in zip(d, (1.0, 0.5, 2.0)))
+    nc = tuple(n_cells(n, block) for n in dims)
+
+    def idx(t):
+        return tuple(o[a] + t * di[a] for a in range(3))
+
+    def inside(p):
+        return all(0 <= p[a] <= dims[a] - 1 for a in range(3))
+
+    k = 0
+    while k < 400 and inside(idx(k * ds)):
+        p = idx(k * ds)
+        c = cell_of(*p, block, *nc)
+        n = steps_to_skip(cube_exit_t(*p, *di, *c, r, block, *nc, *dims), ds)
+        assert n >= 1
+        for j in range(1, n):
+            q = cell_of(*idx((k + j) * ds), block, *nc)
+            assert max(abs(q[a] - c[a]) for a in range(3)) <= r, (k, j, n, q, c)
+        k += n
+
+
+def test_cube_exit_of_radius_zero_is_the_cell_exit():
+    args = (3.3, 2.2, 1.1, 0.6, -0.3, 0.74)
+    for c in [(0, 0, 0), (1, 1, 0), (2, 3, 1)]:
+        assert cube_exit_t(*args, *c, 0, 4, 6, 4, 3, 21, 13, 10) == \
+            cell_exit_t(*args, *c, 4, 6, 4, 3, 21, 13, 10)
+    # radius 2 around cell 1 along +x with block 4: cells 0..3 end at x = 16
+    assert cube_exit_t(0.5, 1.0, 1.0, 1.0, 0.0, 0.0, 1, 0, 0, 2, 4, 6, 4, 3, 25, 13, 10) == \
+        pytest.approx(16 - SKIP_MARGIN - 0.5)
+    # ... and the last cell ends at the last grid point (x = 20 of 21 points)
+    assert cube_exit_t(0.5, 1.0, 1.0, 1.0, 0.0, 0.0, 1, 0, 0, 9, 4, 5, 4, 3, 21, 13, 10) == \
+        pytest.approx(20 - SKIP_MARGIN - 0.5)
+
+
+def _brute_runs(e):
+    nz, ny, nx = e.shape
+    out = np.empty(e.shape, dtype=np.int64)
+    cap = max(e.shape)
+    for z in range(nz):
+        for y in range(ny):
+            for x in range(nx):
+                r = 1
+                while r < cap:  # grow the cube while every cell in it is of this kind
+                    blk = e[max(z - r, 0): z + r + 1, max(y - r, 0): y + r + 1,
+                            max(x - r, 0): x + r + 1]
+                    if not np.all(blk == e[z, y, x]):
+                        break
+                    r += 1
+                out[z, y, x] = r if e[z, y, x] else -r
+    return out
+
+
+@pytest.mark.parametrize("seed, shape, p", [(0, (5, 6, 7), 0.5), (1, (9, 4, 11), 0.9),
+                                            (2, (3, 3, 3), 0.1), (3, (1, 8, 8), 0.7)])
+def test_cell_runs_match_brute_force(seed, shape, p):
+    e = np.random.default_rng(seed).random(shape) < p
+    np.testing.assert_array_equal(cell_runs(e), _brute_runs(e))
+
+
+def test_cell_runs_of_uniform_grids_and_bad_input():
+    assert np.all(cell_runs(np.ones((2, 3, 4), bool)) == 4)
+    assert np.all(cell_runs(np.zeros((2, 3, 4), bool)) == -4)
+    with pytest.raises(ValueError, match="3-D"):
+        cell_runs(np.ones((3, 3), bool))
+
+
+def test_dilate_max_matches_brute_force():
+    v = np.random.default_rng(5).normal(size=(6, 7, 9))
+    v[2, 3, 4] = np.inf
+    d = dilate_max(v, levels=3)
+    assert d.shape == (3,) + v.shape
+    np.testing.assert_array_equal(d[0], v)
+    for lev, r in [(1, 1), (2, 3)]:
+        for z, y, x in np.ndindex(v.shape):
+            want = v[max(z - r, 0): z + r + 1, max(y - r, 0): y + r + 1,
+                     max(x - r, 0): x + r + 1].max()
+            assert d[lev, z, y, x] == want
+    with pytest.raises(ValueError, match="levels"):
+        dilate_max(v, levels=0)
 
 
 def test_skip_count_on_an_axis_ray():

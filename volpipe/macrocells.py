@@ -40,7 +40,7 @@ from numba import njit, prange
 
 __all__ = ["n_cells", "build_minmax", "build_gradient_max", "range_max_table", "range_max",
            "lut_empty", "tf2d_box_empty", "FieldCells", "empty_cells", "cell_of", "cell_exit_t",
-           "steps_to_skip", "SKIP_MARGIN", "VALUE_SLACK", "INDEX_SLACK", "SCALE_LINEAR", "SCALE_LOG10"]
+           "steps_to_skip", "cube_exit_t", "cell_runs", "dilate_max", "SKIP_MARGIN", "VALUE_SLACK", "INDEX_SLACK", "SCALE_LINEAR", "SCALE_LOG10"]
 
 SKIP_MARGIN = 1e-3  # index units kept between a skipped sample and the cell's exit plane
 VALUE_SLACK = 1e-5  # relative widening of a cell's value / |grad| range before the emptiness test
@@ -192,9 +192,8 @@ def _lut_coord(v, lo, hi, n, scale):
 def _widen(lo, hi):
     # A float32 trilinear sample can exceed its corners' range by a few ulps, and the
     # kernel maps values to LUT positions in its own precision: widen before testing.
-    # A constant cell needs no widening: c + f·(c − c) is exactly c.
-    if not (hi > lo):
-        return lo, hi
+    # A constant cell too: the kernel's weight form c·(1 − f) + c·f is c only to an ulp
+    # (except c = 0, whose widening is 0).
     e = VALUE_SLACK * max(abs(lo), abs(hi))
     return lo - e, hi + e
 
@@ -394,20 +393,28 @@ def empty_cells(fields) -> np.ndarray:
 @njit(cache=True, inline="always")
 def cell_of(ix, iy, iz, block, ncx, ncy, ncz):
     """Cell (cx, cy, cz) of a sample at continuous index coordinates (x, y, z order)."""
-    cx = min(max(int(math.floor(ix)), 0) // block, ncx - 1)
-    cy = min(max(int(math.floor(iy)), 0) // block, ncy - 1)
-    cz = min(max(int(math.floor(iz)), 0) // block, ncz - 1)
-    return cx, cy, cz
+    return (_cell1(ix, block, ncx), _cell1(iy, block, ncy), _cell1(iz, block, ncz))
 
 
 @njit(cache=True, inline="always")
-def _axis_exit(p, d, c, block, nc, n):
-    # parameter distance along one axis to the cell's (margin-shrunk) exit plane
+def _cell1(p, block, nc):
+    # floor(max(floor(p), 0) / block) without a 64-bit integer division (the costly part
+    # of a look-up): (i + 0.5) / block is at least 0.5 / block from an integer, so
+    # rounding (or a reciprocal multiply, hoisted out of the ray loop) cannot cross one.
+    # int() truncates toward zero: for p < 0 both forms clamp to cell 0.
+    i = max(int(p), 0)
+    return min(int((i + 0.5) / block), nc - 1)
+
+
+@njit(cache=True, inline="always")
+def _axis_exit(p, d, c, r, block, nc, n):
+    # parameter distance along one axis to the (margin-shrunk) exit plane of the run of
+    # cells c - r … c + r (clipped to the grid)
     if d > 0.0:
-        hi = (c + 1) * block if c < nc - 1 else n - 1
+        hi = (c + r + 1) * block if c + r < nc - 1 else n - 1
         return (hi - SKIP_MARGIN - p) / d
     if d < 0.0:
-        lo = c * block
+        lo = (c - r) * block if c > r else 0
         return (lo + SKIP_MARGIN - p) / d
     return math.inf
 
@@ -422,10 +429,82 @@ def cell_exit_t(ix, iy, iz, dix, diy, diz, cx, cy, cz, block, ncx, ncy, ncz, nx,
     the same parameter as the renderer's t. Can be ≤ 0 near the exit plane. The
     last cell along an axis ends at the last grid point.
     """
-    tx = _axis_exit(ix, dix, cx, block, ncx, nx)
-    ty = _axis_exit(iy, diy, cy, block, ncy, ny)
-    tz = _axis_exit(iz, diz, cz, block, ncz, nz)
+    return cube_exit_t(ix, iy, iz, dix, diy, diz, cx, cy, cz, 0, block, ncx, ncy, ncz, nx, ny, nz)
+
+
+@njit(cache=True, inline="always")
+def cube_exit_t(ix, iy, iz, dix, diy, diz, cx, cy, cz, r, block, ncx, ncy, ncz, nx, ny, nz):
+    """:func:`cell_exit_t` for the cube of cells within Chebyshev radius ``r`` of cell
+    (cx, cy, cz), clipped to the grid (``r = 0``: the cell itself)."""
+    tx = _axis_exit(ix, dix, cx, r, block, ncx, nx)
+    ty = _axis_exit(iy, diy, cy, r, block, ncy, ny)
+    tz = _axis_exit(iz, diz, cz, r, block, ncz, nz)
     return min(tx, min(ty, tz))
+
+
+def dilate_max(cellval, *, levels: int = 4) -> np.ndarray:
+    """Maxima of a cell grid over growing cubes, for skipping many cells at once.
+
+    Parameters
+    ----------
+    cellval : array (ncz, ncy, ncx)
+    levels : int
+        Number of levels ``L`` (>= 1).
+
+    Returns
+    -------
+    float64 array (L, ncz, ncy, ncx): level ``l`` is the maximum over the cells
+    within Chebyshev radius ``2^l - 1`` (clipped to the grid); level 0 is
+    ``cellval`` itself.
+    """
+    from scipy.ndimage import maximum_filter
+    v = np.asarray(cellval, dtype=np.float64)
+    if v.ndim != 3:
+        raise ValueError(f"dilate_max: expected a 3-D cell grid, got shape {v.shape}")
+    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
+        raise ValueError(f"dilate_max: levels must be an integer >= 1, got {levels!r}")
+    out = np.empty((int(levels),) + v.shape)
+    out[0] = v
+    for lev in range(1, int(levels)):
+        out[lev] = maximum_filter(v, size=2 * (2 ** lev - 1) + 1, mode="constant", cval=-np.inf)
+    return out
+
+
+def cell_runs(empty) -> np.ndarray:
+    """Signed Chebyshev run lengths of an emptiness grid, for skipping whole cubes.
+
+    ``runs[c] = r >= 1`` for an empty cell: every cell within Chebyshev radius
+    ``r - 1`` of ``c`` (in the grid) is empty, so a ray may jump to the exit of that
+    cube (:func:`cube_exit_t`); ``runs[c] = -r <= -1`` for a visible cell: every cell
+    within radius ``r - 1`` is visible, so the ray needs no look-up before leaving
+    that cube. ``r`` is the chessboard distance to the nearest cell of the other
+    kind (cells outside the grid count as neither), capped at the grid's largest
+    dimension.
+
+    Parameters
+    ----------
+    empty : bool array (ncz, ncy, ncx)
+
+    Returns
+    -------
+    int32 array (ncz, ncy, ncx)
+    """
+    from scipy.ndimage import distance_transform_cdt
+    e = np.asarray(empty, dtype=bool)
+    if e.ndim != 3:
+        raise ValueError(f"cell_runs: expected a 3-D emptiness grid, got shape {e.shape}")
+    cap = max(e.shape)
+    out = np.empty(e.shape, dtype=np.int32)
+    for kind, sign in ((True, 1), (False, -1)):
+        sel = e == kind
+        if not sel.any():
+            continue
+        if sel.all():
+            out[sel] = sign * cap
+            continue
+        d = distance_transform_cdt(sel, metric="chessboard")
+        out[sel] = sign * np.minimum(d[sel], cap)
+    return out
 
 
 @njit(cache=True, inline="always")

@@ -48,9 +48,9 @@ import math
 
 import numpy as np
 from numba import njit, prange, types
-from numba.extending import overload
+from numba.extending import intrinsic, overload
 
-from ..macrocells import cell_exit_t, cell_of, steps_to_skip
+from ..macrocells import cell_of, cube_exit_t, steps_to_skip
 from ..shading import P_MODEL, MODEL_NONE, lighting_terms
 from ..transfer import SIGMA_MAX
 from ..transfer2d import tf2d_eval_rows
@@ -82,6 +82,23 @@ def _ft_overload(x, ref):
     if dt == types.float32:
         return lambda x, ref: np.float32(x)
     return lambda x, ref: np.float64(x)
+
+
+@intrinsic
+def _borrow(typingctx, arr):
+    """A view of array ``arr`` without its memory-info pointer (NULL), valid while
+    ``arr`` is alive: passing it to a function costs no reference-count atomics."""
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context, builder, sig, args):
+        aryty = sig.args[0]
+        src = context.make_array(aryty)(context, builder, value=args[0])
+        dst = context.make_array(aryty)(context, builder)
+        context.populate_array(dst, data=src.data, shape=src.shape, strides=src.strides,
+                               itemsize=src.itemsize, meminfo=None, parent=None)
+        return dst._getvalue()
+    return arr(arr), codegen
 
 
 @njit(cache=True, inline="always")
@@ -140,15 +157,9 @@ def _axis(g, n):
     ``int()`` truncates, which equals floor for g >= 0; a g slightly below 0
     (rounding at the entry face) gives cell 0 with the fraction clamped to 0.
     """
-    i = int(g)
-    if i > n - 2:
-        i = n - 2
-    f = g - _ft(i, g)
-    if f < 0:
-        f = g - g
-    elif f > 1:
-        f = g - g + 1
-    return i, f
+    i = min(int(g), n - 2)
+    # min/max (not branches) compile to minsd/maxsd
+    return i, min(max(g - _ft(i, g), g - g), g - g + 1)
 
 
 @njit(cache=True, inline="always")
@@ -162,9 +173,9 @@ def _nearest(g, n):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def sample_field(flat, nx, ny, nz, f, gx, gy, gz, interp):
+def sample_field(flat, nx, ny, nz, f, gx, gy, gz, interp, vt):
     """Field ``f`` of the flat C-order buffer of ``data[f, z, y, x]`` at continuous
-    index (gx, gy, gz).
+    index (gx, gy, gz), in the float type of ``vt`` (the working precision).
 
     One base offset serves the 8 corners (base + {0, 1, nx, nx+1}, the same +
     nx·ny). The flat view is made once per thread by the caller: creating array
@@ -172,9 +183,9 @@ def sample_field(flat, nx, ny, nz, f, gx, gy, gz, interp):
     """
     if interp == INTERP_NEAREST:
         return _ft(flat[np.uint64(((f * nz + _nearest(gz, nz)) * ny + _nearest(gy, ny)) * nx
-                                  + _nearest(gx, nx))], gx)
+                                  + _nearest(gx, nx))], vt)
     b, fx, fy, fz = _corners(gx, gy, gz, nx, ny, nz)
-    return _trilerp(flat, f * nz * ny * nx + b, 1, nx, nx * ny, fx, fy, fz, gx)
+    return _trilerp(flat, f * nz * ny * nx + b, 1, nx, nx * ny, fx, fy, fz, vt)
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
@@ -187,54 +198,61 @@ def _corners(gx, gy, gz, nx, ny, nz):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def _trilerp(flat, b, sx, sy, sz, fx, fy, fz, ref):
-    """Trilinear mix of the 8 values at element offsets b + {0, sx} + {0, sy} + {0, sz}."""
+def _trilerp(flat, b, sx, sy, sz, fx, fy, fz, vt):
+    """Trilinear mix of the 8 values at element offsets b + {0, sx} + {0, sy} + {0, sz},
+    computed in the float type of ``vt``.
+
+    The weight form ``(1 - f) a + f b`` (as cheap as ``a + f (b - a)``) cannot
+    overflow: its result lies between a and b, whereas ``b - a`` of two values of
+    opposite sign near float32's maximum is infinite. So the float32 working
+    precision interpolates the float32 data in float32 (no conversions).
+    """
+    wx = _ft(fx, vt)
+    wy = _ft(fy, vt)
+    wz = _ft(fz, vt)
+    one = _ft(1.0, vt)
+    ux = one - wx
+    uy = one - wy
+    uz = one - wz
     # unsigned indices (all are >= 0): numba then omits the negative-index wraparound
     # compare-and-select on each of the 8 loads
-    c000 = _ft(flat[np.uint64(b)], ref)
-    c001 = _ft(flat[np.uint64(b + sx)], ref)
-    c010 = _ft(flat[np.uint64(b + sy)], ref)
-    c011 = _ft(flat[np.uint64(b + sy + sx)], ref)
-    c100 = _ft(flat[np.uint64(b + sz)], ref)
-    c101 = _ft(flat[np.uint64(b + sz + sx)], ref)
-    c110 = _ft(flat[np.uint64(b + sz + sy)], ref)
-    c111 = _ft(flat[np.uint64(b + sz + sy + sx)], ref)
-    c00 = c000 + fx * (c001 - c000)
-    c01 = c010 + fx * (c011 - c010)
-    c10 = c100 + fx * (c101 - c100)
-    c11 = c110 + fx * (c111 - c110)
-    c0 = c00 + fy * (c01 - c00)
-    c1 = c10 + fy * (c11 - c10)
-    return c0 + fz * (c1 - c0)
+    c00 = _ft(flat[np.uint64(b)], vt) * ux + _ft(flat[np.uint64(b + sx)], vt) * wx
+    c01 = _ft(flat[np.uint64(b + sy)], vt) * ux + _ft(flat[np.uint64(b + sy + sx)], vt) * wx
+    c10 = _ft(flat[np.uint64(b + sz)], vt) * ux + _ft(flat[np.uint64(b + sz + sx)], vt) * wx
+    c11 = _ft(flat[np.uint64(b + sz + sy)], vt) * ux + _ft(flat[np.uint64(b + sz + sy + sx)], vt) * wx
+    c0 = c00 * uy + c01 * wy
+    c1 = c10 * uy + c11 * wy
+    return c0 * uz + c1 * wz
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def sample_vox(flat, nf, nx, ny, nz, f, gx, gy, gz, interp):
+def sample_vox(flat, nf, nx, ny, nz, f, gx, gy, gz, interp, vt):
     """Field ``f`` of the flat C-order buffer of voxel-interleaved ``data[z, y, x, f]``
     (``nf`` fields) at continuous index (gx, gy, gz): the same numbers as
     :func:`sample_field` on ``data[f, z, y, x]``."""
     if interp == INTERP_NEAREST:
         return _ft(flat[np.uint64(((_nearest(gz, nz) * ny + _nearest(gy, ny)) * nx
-                                   + _nearest(gx, nx)) * nf + f)], gx)
+                                   + _nearest(gx, nx)) * nf + f)], vt)
     b, fx, fy, fz = _corners(gx, gy, gz, nx, ny, nz)
-    return _trilerp(flat, b * nf + f, nf, nx * nf, nx * ny * nf, fx, fy, fz, gx)
+    return _trilerp(flat, b * nf + f, nf, nx * nf, nx * ny * nf, fx, fy, fz, vt)
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def sample_all(flat, nf, nx, ny, nz, gx, gy, gz, interp, vals):
     """Every field of voxel-interleaved ``data[z, y, x, f]`` at (gx, gy, gz) into
-    ``vals[:nf]``: one stencil computation, and the fields of a corner share a cache line."""
+    ``vals[:nf]`` (whose dtype is the working precision): one stencil computation,
+    and the fields of a corner share a cache line."""
     if interp == INTERP_NEAREST:
         b = ((_nearest(gz, nz) * ny + _nearest(gy, ny)) * nx + _nearest(gx, nx)) * nf
         for f in range(nf):
-            vals[f] = _ft(flat[np.uint64(b + f)], gx)
+            vals[f] = flat[np.uint64(b + f)]
         return
     b, fx, fy, fz = _corners(gx, gy, gz, nx, ny, nz)
     b *= nf
     sy = nx * nf
     sz = nx * ny * nf
     for f in range(nf):
-        vals[f] = _trilerp(flat, b + f, nf, sy, sz, fx, fy, fz, gx)
+        vals[f] = _trilerp(flat, b + f, nf, sy, sz, fx, fy, fz, vals)
 
 
 @njit(cache=True, inline="always")
@@ -301,12 +319,145 @@ def _over(T, A, cr, cg, cb, alpha, sig, sr, sg, sb):
     return T * (1.0 - alpha), A + ta, cr + w * sr, cg + w * sg, cb + w * sb
 
 
+@njit(cache=True, inline="always")
+def _s_at(k, t0, j, step):
+    """Ray parameter of sample k (see the sample model in the module docstring)."""
+    if k == 0:
+        return t0 + 0.0
+    return t0 + (j + np.float64(k - 1)) * step
+
+
+@njit(cache=True, inline="always")
+def _last_k(k, t0, t1, j, step):
+    """The last sample index K >= k with s_K < t1 (given s_k < t1)."""
+    kl = int((t1 - t0) / step - j) + 1
+    if kl < k:
+        kl = k
+    while kl > k and not _s_at(kl, t0, j, step) < t1:
+        kl -= 1
+    while _s_at(kl + 1, t0, j, step) < t1:
+        kl += 1
+    return kl
+
+
+@njit(cache=True, inline="always")
+def _overlap(a, b, c, d):
+    """Number of integers in both [a, b] and [c, d]."""
+    n = min(b, d) - max(a, c) + 1
+    return n if n > 0 else 0
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _seed_range(gx0, gy0, gz0, gdx, gdy, gdz, t0, t1, j, step, cellval, block, ncx, ncy, ncz):
+    """Sample indices [lo, hi] spanning about one macrocell around the cell of largest
+    ``cellval`` among those met at one-cell intervals along the chord; (-1, -2) if
+    the chord is shorter than half a cell (a heuristic: any seed keeps MIP exact)."""
+    speed = math.sqrt(gdx * gdx + gdy * gdy + gdz * gdz)  # index units per unit t
+    if not speed > 0:
+        return -1, -2
+    dt = block / speed
+    tp = t0 + 0.5 * dt
+    top = -np.inf
+    tb = t0
+    while tp < t1:
+        cx, cy, cz = cell_of(gx0 + tp * gdx, gy0 + tp * gdy, gz0 + tp * gdz, block, ncx, ncy, ncz)
+        cv = cellval[0, cz, cy, cx]
+        if cv > top:
+            top = cv
+            tb = tp
+        tp += dt
+    if top == -np.inf:
+        return -1, -2
+    half = int(0.5 * dt / step) + 1
+    kc = int((tb - t0) / step - j) + 1
+    lo = kc - half
+    return (lo if lo > 0 else 0), kc + half
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _over1(T, A, cr, cg, cb, alpha, r, g, b):
+    """:func:`_over` for one medium of straight colour (r, g, b): no division."""
+    ta = T * alpha
+    return T * (1.0 - alpha), A + ta, cr + ta * r, cg + ta * g, cb + ta * b
+
+
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, box_hi, inv_sp,
-         ch_field, ch_cfield, ch_norm, ch_log, ch_diffnorm, lut,
-         step, et, iso, empty, cellval, block, gflat, ch_grad, shade, levoy, lspan, tris, tspan,
-         ch_wu, vals, out):
-    """March one ray; writes (r, g, b, a, depth, skipped) into ``out``; returns samples taken."""
+def _march_extreme(flat, nf, f0, nx, ny, nz, interp, is_max, finite, tie, gx0, gy0, gz0,
+                   gdx, gdy, gdz, t0, j, step, k, s, lim, seed_lo, best, best_t):
+    """MIP (``is_max``) / MinIP samples k, k+1, … at s, … of field ``f0`` until s >= lim
+    or k reaches ``seed_lo`` (at least one); returns k, s, best, best_t, samples taken.
+
+    ``finite``: the field has no NaN/Inf voxel, so no sample needs the test (a NaN
+    never compares true anyway; only an infinite sample must be kept out).
+    ``tie``: these samples precede the seed's (k < seed_lo), so one equal to the
+    extreme found by the seed is the first along the ray and takes its place.
+    """
+    ns = 0
+    while True:
+        ns += 1
+        v = sample_vox(flat, nf, nx, ny, nz, f0, gx0 + s * gdx, gy0 + s * gdy, gz0 + s * gdz,
+                       interp, step)
+        if finite or math.isfinite(v):
+            if (v > best) if is_max else (v < best):
+                best = v
+                best_t = s
+            elif tie and v == best and s < best_t:
+                best_t = s
+        k += 1
+        s = _s_at(k, t0, j, step)
+        if not s < lim or k == seed_lo:
+            return k, s, best, best_t, ns
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _march_simple(flat, nx, ny, nz, interp, gx0, gy0, gz0, gdx, gdy, gdz, t0, t1, j, step, et,
+                  k, s, lim, lut, lo0, inv0, log0, T, A, cr, cg, cb, depth):
+    """Composite samples k, k+1, … of the one field through channel 0 (no shading, no
+    2-D primitives) until s >= lim (at least one) or early termination; returns k, s,
+    T, A, cr, cg, cb, depth, samples taken, terminated."""
+    n = lut.shape[1]
+    one = j - j + 1
+    ns = 0
+    while True:
+        s_next = _s_at(k + 1, t0, j, step)
+        ns += 1
+        v0 = sample_vox(flat, 1, nx, ny, nz, 0, gx0 + s * gdx, gy0 + s * gdy, gz0 + s * gdz,
+                        interp, step)
+        p = _lut_pos64(v0, lo0, inv0, log0, n)
+        if not _bad(p):
+            li, lf = _lut_idx(p, n)
+            if (k > 0 or j == one) and s_next < t1:  # full step: baked opacity
+                alpha = one * _lerp(lut, 0, li, lf, L_ASTEP)
+            else:
+                alpha = -math.expm1(-_lerp(lut, 0, li, lf, L_SIGMA)
+                                    * ((s_next if s_next < t1 else t1) - s))
+            if alpha > 0:
+                T, A, cr, cg, cb = _over1(T, A, cr, cg, cb, alpha,
+                                          _lerp(lut, 0, li, lf, L_R),
+                                          _lerp(lut, 0, li, lf, L_G),
+                                          _lerp(lut, 0, li, lf, L_B))
+                if depth == np.inf and A >= 0.5:
+                    depth = s
+                if et < one and A >= et:
+                    return k, s, T, A, cr, cg, cb, depth, ns, True
+        k += 1
+        s = s_next
+        if not s < lim:
+            return k, s, T, A, cr, cg, cb, depth, ns, False
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, step, et, iso, vol, chans, cells, extra,
+         vals, out):
+    """March one ray; writes (r, g, b, a, depth, skipped) into ``out``; returns samples taken.
+
+    The arrays come grouped in tuples (``vol``, ``chans``, ``cells``, ``extra``; see
+    :func:`_tile`), borrowed (:func:`_borrow`).
+    """
+    flat, nf, nx, ny, nz, box_lo, box_hi, inv_sp, finite = vol
+    ch_field, ch_cfield, ch_norm, ch_log, ch_diffnorm, lut = chans
+    empty, cellval, block = cells
+    gflat, ch_grad, shade, levoy, lspan, tris, tspan, ch_wu = extra
     zero = step - step
     # float32 + int64 unifies to float64 in numba: `one`, and with it the ray state (s, T,
     # A, the colour sums and the grid position, hence the trilinear weights), is float64
@@ -324,7 +475,7 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
     if mode == MODE_COMPOSITE:
         ncz, ncy, ncx = empty.shape[0], empty.shape[1], empty.shape[2]
     else:
-        ncz, ncy, ncx = cellval.shape[0], cellval.shape[1], cellval.shape[2]
+        ncz, ncy, ncx = cellval.shape[1], cellval.shape[2], cellval.shape[3]
     # composite: skip cells transparent in every channel; MIP / MinIP: skip cells whose
     # (widened) max / -min, in `cellval`, cannot beat the extreme found so far
     skipping = (mode == MODE_COMPOSITE and empty.size > 1) or \
@@ -338,6 +489,8 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
     simple = (mode == MODE_COMPOSITE and nf == 1 and ch_field.shape[0] == 1 and not shaded
               and ch_cfield[0] == ch_field[0] and ch_diffnorm[0] == 0
               and not lspan[0, 1] > lspan[0, 0] and not tspan[0, 1] > tspan[0, 0])
+    extreme = mode == MODE_MIP or mode == MODE_MINIP
+    f0 = ch_field[0]  # the field of MIP / MinIP / average / isosurface
     lo0 = ch_norm[0, 0]
     inv0 = ch_norm[0, 1]
     log0 = ch_log[0, 0]
@@ -370,71 +523,104 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
     have_prev = False
     depth = _ft(np.inf, step)
     nsamp = 0
+    seed_lo = -1  # sample indices taken before the march (none)
+    seed_hi = -2
+    if skipping and (mode == MODE_MIP or mode == MODE_MINIP):
+        # Seed the extreme with the samples around the most promising cell on the ray,
+        # so that the march can skip every cell that cannot beat it from the start.
+        # Exact: the march still visits every cell that could hold a sample >= the
+        # seed (ties keep the first sample along the ray).
+        seed_lo, seed_hi = _seed_range(gx0, gy0, gz0, gdx, gdy, gdz, t0, t1, j, step,
+                                       cellval, block, ncx, ncy, ncz)
+        if seed_lo >= 0:
+            # through the march's own loop: the same arithmetic gives the same samples
+            s = _s_at(seed_lo, t0, j, step)
+            lim = _s_at(seed_hi + 1, t0, j, step)
+            if lim > t1:
+                lim = t1
+            if s < t1:
+                kk, s, best, best_t, ns = _march_extreme(
+                    flat, nf, f0, nx, ny, nz, interp, mode == MODE_MIP, finite, False, gx0, gy0,
+                    gz0, gdx, gdy, gdz, t0, j, step, seed_lo, s, lim, -1, best, best_t)
+                nsamp += ns
+                seed_hi = kk - 1
+            else:
+                seed_lo, seed_hi = -1, -2
     k = 0
     s = t0
+    done = False
     while s < t1:
-        gx = gx0 + s * gdx
-        gy = gy0 + s * gdy
-        gz = gz0 + s * gdz
         if skipping and s >= recheck:
+            gx = gx0 + s * gdx
+            gy = gy0 + s * gdy
+            gz = gz0 + s * gdz
             # Empty-space skipping (volpipe.macrocells): a sample in a cell whose value
             # range is transparent in every channel jumps a whole number of steps to the
-            # first sample not guaranteed inside the cell, never past the last sample.
-            # In a visible cell, the next look-up waits until the ray may have left it.
+            # first sample not guaranteed inside the cube of empty cells around it
+            # (`cell_runs`), never past the last sample. In a visible cell, the next
+            # look-up waits until the ray may have left the cube of visible cells.
             cx, cy, cz = cell_of(gx, gy, gz, block, ncx, ncy, ncz)
-            dist = cell_exit_t(gx, gy, gz, gdx, gdy, gdz, cx, cy, cz, block,
-                               ncx, ncy, ncz, nx, ny, nz)
+            rad = 0
             if mode == MODE_COMPOSITE:
-                skip = empty[cz, cy, cx] != 0
-            elif mode == MODE_MIP:
-                skip = cellval[cz, cy, cx] < best
+                run = empty[cz, cy, cx]
+                skip = run > 0
+                rad = (run if skip else -run) - 1
             else:
-                skip = cellval[cz, cy, cx] < -best
+                # MIP / MinIP: the largest cube (radius 2^L - 1) whose extreme cannot beat
+                # the one found so far
+                thr = best if mode == MODE_MIP else -best
+                skip = cellval[0, cz, cy, cx] < thr
+                if skip:
+                    for lev in range(1, cellval.shape[0]):
+                        if not cellval[lev, cz, cy, cx] < thr:
+                            break
+                        rad = (1 << lev) - 1
+            dist = cube_exit_t(gx, gy, gz, gdx, gdy, gdz, cx, cy, cz, rad, block,
+                               ncx, ncy, ncz, nx, ny, nz)
             if not skip:
                 recheck = s + dist
             else:
                 kn = k + steps_to_skip(dist, step)
-                sn = t0 + (j + _ft(kn - 1, step)) * step
-                while sn >= t1 and kn > k + 1:
-                    kn -= 1
-                    sn = t0 + (j + _ft(kn - 1, step)) * step
-                if sn < t1:
-                    nskipped += kn - k
+                sn = _s_at(kn, t0, j, step)
+                if sn >= t1:  # land on the last sample instead (it is always evaluated)
+                    kn = _last_k(k, t0, t1, j, step)
+                    sn = _s_at(kn, t0, j, step)
+                if kn > k:
+                    nskipped += kn - k - _overlap(k, kn - 1, seed_lo, seed_hi)
                     k = kn
                     s = sn
-                    gx = gx0 + s * gdx
-                    gy = gy0 + s * gdy
-                    gz = gz0 + s * gdz
-        if k == 0:
-            s_next = t0 + j * step
-        else:
-            s_next = t0 + (j + _ft(k, step)) * step
+                    continue  # look the landing sample's cell up too
+        if k >= seed_lo and k <= seed_hi:  # taken already by the MIP/MinIP seed
+            k = seed_hi + 1
+            s = _s_at(k, t0, j, step)
+            continue
+        # the samples up to the next look-up (or the end) in one tight loop
+        lim = recheck if skipping and recheck < t1 else t1
+        if extreme:
+            k, s, best, best_t, ns = _march_extreme(
+                flat, nf, f0, nx, ny, nz, interp, mode == MODE_MIP, finite, k < seed_lo, gx0, gy0,
+                gz0, gdx, gdy, gdz, t0, j, step, k, s, lim, seed_lo, best, best_t)
+            nsamp += ns
+            continue
+        if simple:
+            k, s, T, A, cr, cg, cb, depth, ns, done = _march_simple(
+                flat, nx, ny, nz, interp, gx0, gy0, gz0, gdx, gdy, gdz, t0, t1, j, step, et,
+                k, s, lim, lut, lo0, inv0, log0, T, A, cr, cg, cb, depth)
+            nsamp += ns
+            if done:
+                break
+            continue
+        gx = gx0 + s * gdx
+        gy = gy0 + s * gdy
+        gz = gz0 + s * gdz
+        s_next = _s_at(k + 1, t0, j, step)
         seg = (s_next if s_next < t1 else t1) - s
         nsamp += 1
-        if simple:
-            v0 = sample_vox(flat, 1, nx, ny, nz, 0, gx, gy, gz, interp)
-            p = _lut_pos64(v0, lo0, inv0, log0, n)
-            if not _bad(p):
-                li, lf = _lut_idx(p, n)
-                sc = _lerp(lut, 0, li, lf, L_SIGMA)
-                if sc > 0:
-                    if (k > 0 or j == one) and s_next < t1:  # full step: baked opacity
-                        alpha = one * _lerp(lut, 0, li, lf, L_ASTEP)
-                    else:
-                        alpha = -math.expm1(-sc * seg)
-                    T, A, cr, cg, cb = _over(T, A, cr, cg, cb, alpha, sc,
-                                             sc * _lerp(lut, 0, li, lf, L_R),
-                                             sc * _lerp(lut, 0, li, lf, L_G),
-                                             sc * _lerp(lut, 0, li, lf, L_B))
-                    if depth == _ft(np.inf, step) and A >= _ft(0.5, step):
-                        depth = s
-                    if et < one and A >= et:
-                        break
-        elif mode == MODE_COMPOSITE:
+        if mode == MODE_COMPOSITE:
             # one field: keep the value in a register (a store to `vals` that may alias the
             # LUT loads costs as much again as the sample)
             if nf == 1:
-                v0 = sample_vox(flat, 1, nx, ny, nz, 0, gx, gy, gz, interp)
+                v0 = sample_vox(flat, 1, nx, ny, nz, 0, gx, gy, gz, interp, step)
             else:
                 v0 = zero
                 sample_all(flat, nf, nx, ny, nz, gx, gy, gz, interp, vals)
@@ -471,9 +657,9 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
                 qb = _lerp(lut, c, li, lf, L_B)
                 gi = ch_grad[c]
                 if gi >= 0:  # gradient of this entry's field, sampled trilinearly (world units)
-                    gxv = sample_field(gflat, nx, ny, nz, 3 * gi, gx, gy, gz, interp)
-                    gyv = sample_field(gflat, nx, ny, nz, 3 * gi + 1, gx, gy, gz, interp)
-                    gzv = sample_field(gflat, nx, ny, nz, 3 * gi + 2, gx, gy, gz, interp)
+                    gxv = sample_field(gflat, nx, ny, nz, 3 * gi, gx, gy, gz, interp, step)
+                    gyv = sample_field(gflat, nx, ny, nz, 3 * gi + 1, gx, gy, gz, interp, step)
+                    gzv = sample_field(gflat, nx, ny, nz, 3 * gi + 2, gx, gy, gz, interp, step)
                 if has2d:
                     # exact 2-D primitives over (value, |grad f|): one more medium
                     gm = math.sqrt(gxv * gxv + gyv * gyv + gzv * gzv)
@@ -517,17 +703,9 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
                 if et < one and A >= et:
                     break
         else:  # one field: the first transfer entry's
-            v = sample_vox(flat, nf, nx, ny, nz, ch_field[0], gx, gy, gz, interp)
+            v = sample_vox(flat, nf, nx, ny, nz, f0, gx, gy, gz, interp, step)
             if math.isfinite(v):
-                if mode == MODE_MIP:
-                    if v > best:
-                        best = v
-                        best_t = s
-                elif mode == MODE_MINIP:
-                    if v < best:
-                        best = v
-                        best_t = s
-                elif mode == MODE_AVERAGE:
+                if mode == MODE_AVERAGE:
                     vsum += v * seg
                     lsum += seg
                 else:  # MODE_ISO: first sign change of v - iso between samples
@@ -538,7 +716,7 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
                         for _ in range(ISO_BISECTIONS):
                             m_t = (a_t + b_t) * _ft(0.5, step)
                             mv = sample_vox(flat, nf, nx, ny, nz, ch_field[0], gx0 + m_t * gdx,
-                                              gy0 + m_t * gdy, gz0 + m_t * gdz, interp)
+                                              gy0 + m_t * gdy, gz0 + m_t * gdz, interp, step)
                             if (mv < iso) == a_low:
                                 a_t = m_t
                             else:
@@ -584,9 +762,9 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
         gy = gy0 + best_t * gdy
         gz = gz0 + best_t * gdz
         gi = ch_grad[0]
-        m, sp = lighting_terms(shade, sample_field(gflat, nx, ny, nz, 3 * gi, gx, gy, gz, interp),
-                               sample_field(gflat, nx, ny, nz, 3 * gi + 1, gx, gy, gz, interp),
-                               sample_field(gflat, nx, ny, nz, 3 * gi + 2, gx, gy, gz, interp),
+        m, sp = lighting_terms(shade, sample_field(gflat, nx, ny, nz, 3 * gi, gx, gy, gz, interp, step),
+                               sample_field(gflat, nx, ny, nz, 3 * gi + 1, gx, gy, gz, interp, step),
+                               sample_field(gflat, nx, ny, nz, 3 * gi + 2, gx, gy, gz, interp, step),
                                dx, dy, dz)
         qr = _ft(qr * m + sp, step)
         qg = _ft(qg * m + sp, step)
@@ -599,11 +777,92 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz, box_lo, 
     return nsamp
 
 
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _tile(i0, i1, j0, j1, mode, interp, projection, cam, width, height, ss,
+          data, box_lo, box_hi, inv_sp, ch_field, ch_cfield, ch_norm, ch_log, ch_diffnorm, lut,
+          step, et, jitter, seed, iso, finite, empty, cellval, block, grads, ch_grad, shade,
+          levoy, lspan, tris, tspan, ch_wu, out_rgba, out_depth):
+    """Pixels [i0, i1) x [j0, j1) of :func:`render_image`; returns samples taken, skipped.
+
+    Every array goes to the ray march borrowed (:func:`_borrow`): a call that passes
+    an array increments and decrements its reference count, atomics on a count that
+    every thread shares, which per ray cost more than a short ray's samples.
+    """
+    aspect = _ft(width, step) / _ft(height, step)
+    scale = cam[12]
+    inv_n = _ft(1.0, step) / _ft(ss * ss, step)
+    nz, ny, nx, nf = data.shape[0], data.shape[1], data.shape[2], data.shape[3]
+    flat = data.reshape(nz * ny * nx * nf)  # one view per call (see sample_field)
+    gflat = grads.reshape(grads.size)
+    vals_ = np.empty(nf, dtype=box_lo.dtype)
+    out_ = np.empty(6, dtype=box_lo.dtype)
+    vals = _borrow(vals_)
+    out = _borrow(out_)
+    vol = (_borrow(flat), nf, nx, ny, nz, _borrow(box_lo), _borrow(box_hi), _borrow(inv_sp),
+           finite != 0)
+    chans = (_borrow(ch_field), _borrow(ch_cfield), _borrow(ch_norm), _borrow(ch_log),
+             _borrow(ch_diffnorm), _borrow(lut))
+    cells = (_borrow(empty), _borrow(cellval), block)
+    extra = (_borrow(gflat), _borrow(ch_grad), _borrow(shade), _borrow(levoy), _borrow(lspan),
+             _borrow(tris), _borrow(tspan), _borrow(ch_wu))
+    nsamp = 0
+    nskip = 0
+    for i in range(i0, i1):
+        for jcol in range(j0, j1):
+            r = step - step
+            g = r
+            b = r
+            a = r
+            dep = _ft(np.inf, step)
+            for sy in range(ss):
+                for sx in range(ss):
+                    uu = ((_ft(jcol, step) + (_ft(sx, step) + _ft(0.5, step)) / _ft(ss, step))
+                          * _ft(2.0, step) / _ft(width, step) - _ft(1.0, step)) * aspect
+                    vv = _ft(1.0, step) - (_ft(i, step) + (_ft(sy, step) + _ft(0.5, step)) / _ft(ss, step)) \
+                        * _ft(2.0, step) / _ft(height, step)
+                    if projection == PROJ_PERSPECTIVE:
+                        dx = cam[3] + scale * (uu * cam[6] + vv * cam[9])
+                        dy = cam[4] + scale * (uu * cam[7] + vv * cam[10])
+                        dz = cam[5] + scale * (uu * cam[8] + vv * cam[11])
+                        nrm = math.sqrt(dx * dx + dy * dy + dz * dz)
+                        dx /= nrm
+                        dy /= nrm
+                        dz /= nrm
+                        ox = cam[0]
+                        oy = cam[1]
+                        oz = cam[2]
+                    else:
+                        dx = cam[3]
+                        dy = cam[4]
+                        dz = cam[5]
+                        ox = cam[0] + scale * (uu * cam[6] + vv * cam[9])
+                        oy = cam[1] + scale * (uu * cam[7] + vv * cam[10])
+                        oz = cam[2] + scale * (uu * cam[8] + vv * cam[11])
+                    u = step - step
+                    if jitter:
+                        u = _ft(jitter_u(i * width + jcol, sy * ss + sx, seed), step)
+                    nsamp += _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, step, et, iso,
+                                  vol, chans, cells, extra, vals, out)
+                    nskip += int(out[5])
+                    r += out[0]
+                    g += out[1]
+                    b += out[2]
+                    a += out[3]
+                    if out[4] < dep:
+                        dep = out[4]
+            out_rgba[i, jcol, 0] = r * inv_n
+            out_rgba[i, jcol, 1] = g * inv_n
+            out_rgba[i, jcol, 2] = b * inv_n
+            out_rgba[i, jcol, 3] = a * inv_n
+            out_depth[i, jcol] = dep
+    return nsamp, nskip
+
+
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
 def render_image(mode, interp, projection, cam, width, height, ss,
                  data, box_lo, box_hi, inv_sp,
                  ch_field, ch_cfield, ch_norm, ch_log, ch_diffnorm, lut,
-                 step, et, jitter, seed, iso, empty, cellval, block,
+                 step, et, jitter, seed, iso, finite, empty, cellval, block,
                  grads, ch_grad, shade, levoy, lspan, tris, tspan, ch_wu,
                  out_rgba, out_depth, out_samples, out_skipped):
     """Render all pixels (parallel over rows).
@@ -640,14 +899,20 @@ def render_image(mode, interp, projection, cam, width, height, ss,
     jitter, seed : int
     iso : float
         Isovalue (isosurface mode).
+    finite : int
+        1 when no field has a NaN/Inf voxel (MIP / MinIP then test no sample).
     out_rgba : ndarray (height, width, 4); out_depth : (height, width);
-    empty : uint8 ndarray (ncz, ncy, ncx)
-        Macrocells transparent in every channel (composite only); shape (1, 1, 1)
-        with 0 disables skipping.
-    cellval : float64 ndarray (ncz, ncy, ncx)
+    empty : int32 ndarray (ncz, ncy, ncx)
+        ``volpipe.macrocells.cell_runs`` of the macrocells transparent in every
+        channel (composite only): > 0 empty, < 0 visible, the magnitude the Chebyshev
+        radius + 1 of the cube of cells of the same kind; shape (1, 1, 1) disables
+        skipping.
+    cellval : float64 ndarray (L, ncz, ncy, ncx)
         MIP: per-cell max widened up; MinIP: minus the per-cell min widened down;
-        shape (1, 1, 1) disables. A cell whose value cannot beat the ray's extreme so
-        far is skipped like an empty one (the result is unchanged).
+        level ``l`` holds the extreme over the cube of cells within Chebyshev radius
+        ``2^l - 1`` (``volpipe.macrocells.dilate_max``); shape (1, 1, 1, 1)
+        disables. A cube whose value cannot beat the ray's extreme so far is skipped
+        like an empty one (the result is unchanged).
     block : int
         Voxels per macrocell edge.
     grads : float32 ndarray (G, 3, nz, ny, nx)
@@ -665,10 +930,6 @@ def render_image(mode, interp, projection, cam, width, height, ss,
         Samples taken and skipped per band of tiles; ``nb`` (>= 1) sets how
         many interleaved bands the tiles are dealt into (the parallel grain).
     """
-    aspect = _ft(width, step) / _ft(height, step)
-    scale = cam[12]
-    nss = ss * ss
-    inv_n = _ft(1.0, step) / _ft(nss, step)
     # TILE x TILE pixel tiles (neighbouring rays reuse cached voxels), dealt out
     # interleaved (tile t to band t % nb) so the static schedule of prange gives
     # every thread a share of the busy middle of the image.
@@ -676,67 +937,19 @@ def render_image(mode, interp, projection, cam, width, height, ss,
     nty = (height + TILE - 1) // TILE
     ntiles = ntx * nty
     nb = out_samples.shape[0]
-    nz, ny, nx, nf = data.shape[0], data.shape[1], data.shape[2], data.shape[3]
     for band in prange(nb):
-        flat = data.reshape(nz * ny * nx * nf)  # one view per thread (see sample_field)
-        gflat = grads.reshape(grads.size)
-        vals = np.empty(nf, dtype=box_lo.dtype)
-        out = np.empty(6, dtype=box_lo.dtype)
         nsamp = 0
         nskip = 0
         for tile in range(band, ntiles, nb):
             ty = tile // ntx
             tx = tile - ty * ntx
-            for i in range(ty * TILE, min(height, ty * TILE + TILE)):
-                for jcol in range(tx * TILE, min(width, tx * TILE + TILE)):
-                    r = step - step
-                    g = r
-                    b = r
-                    a = r
-                    dep = _ft(np.inf, step)
-                    for sy in range(ss):
-                        for sx in range(ss):
-                            uu = ((_ft(jcol, step) + (_ft(sx, step) + _ft(0.5, step)) / _ft(ss, step))
-                                  * _ft(2.0, step) / _ft(width, step) - _ft(1.0, step)) * aspect
-                            vv = _ft(1.0, step) - (_ft(i, step) + (_ft(sy, step) + _ft(0.5, step)) / _ft(ss, step)) \
-                                * _ft(2.0, step) / _ft(height, step)
-                            if projection == PROJ_PERSPECTIVE:
-                                dx = cam[3] + scale * (uu * cam[6] + vv * cam[9])
-                                dy = cam[4] + scale * (uu * cam[7] + vv * cam[10])
-                                dz = cam[5] + scale * (uu * cam[8] + vv * cam[11])
-                                nrm = math.sqrt(dx * dx + dy * dy + dz * dz)
-                                dx /= nrm
-                                dy /= nrm
-                                dz /= nrm
-                                ox = cam[0]
-                                oy = cam[1]
-                                oz = cam[2]
-                            else:
-                                dx = cam[3]
-                                dy = cam[4]
-                                dz = cam[5]
-                                ox = cam[0] + scale * (uu * cam[6] + vv * cam[9])
-                                oy = cam[1] + scale * (uu * cam[7] + vv * cam[10])
-                                oz = cam[2] + scale * (uu * cam[8] + vv * cam[11])
-                            u = step - step
-                            if jitter:
-                                u = _ft(jitter_u(i * width + jcol, sy * ss + sx, seed), step)
-                            nsamp += _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, flat, nf, nx, ny, nz,
-                                          box_lo, box_hi,
-                                          inv_sp, ch_field, ch_cfield, ch_norm, ch_log, ch_diffnorm, lut,
-                                          step, et, iso, empty, cellval, block, gflat, ch_grad, shade,
-                                          levoy, lspan, tris, tspan, ch_wu, vals, out)
-                            nskip += int(out[5])
-                            r += out[0]
-                            g += out[1]
-                            b += out[2]
-                            a += out[3]
-                            if out[4] < dep:
-                                dep = out[4]
-                    out_rgba[i, jcol, 0] = r * inv_n
-                    out_rgba[i, jcol, 1] = g * inv_n
-                    out_rgba[i, jcol, 2] = b * inv_n
-                    out_rgba[i, jcol, 3] = a * inv_n
-                    out_depth[i, jcol] = dep
+            ns, nk = _tile(ty * TILE, min(height, ty * TILE + TILE), tx * TILE,
+                           min(width, tx * TILE + TILE), mode, interp, projection, cam, width,
+                           height, ss, data, box_lo, box_hi, inv_sp, ch_field, ch_cfield, ch_norm,
+                           ch_log, ch_diffnorm, lut, step, et, jitter, seed, iso, finite, empty,
+                           cellval, block, grads, ch_grad, shade, levoy, lspan, tris, tspan,
+                           ch_wu, out_rgba, out_depth)
+            nsamp += ns
+            nskip += nk
         out_samples[band] = nsamp
         out_skipped[band] = nskip

@@ -177,14 +177,14 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     if cellval.size > 1:
         block = vblock
     skip_build_s = time.perf_counter() - t
-    skip_fraction = float(empty.mean()) if empty.size > 1 else 0.0
+    skip_fraction = float((empty > 0).mean()) if empty.size > 1 else 0.0
     ft = dtype
     args = (K.MODES[r["mode"]], K.INTERPS[r["interpolation"]], proj, cam_arr,
             int(img["width"]), int(img["height"]), int(img["supersample"]), data,
             lo.astype(ft), hi.astype(ft), (1.0 / np.asarray(grid.spacing)).astype(ft),
             ch_field, ch_cfield, ch_norm, ch_log, ch_diffnorm, lut.astype(ft),
             ft(step), ft(r["early_termination"]), int(bool(r["jitter"])), int(r["seed"]), ft(iso),
-            empty, cellval, int(block), grads, ch_grad, shading.to_array(), levoy, lspan, tris, tspan, ch_wu)
+            int(not any(nonfinite.values())), empty, cellval, int(block), grads, ch_grad, shading.to_array(), levoy, lspan, tris, tspan, ch_wu)
     return Prepared(args, int(img["width"]), int(img["height"]), dtype, cam, grid, tfs,
                     skip_build_s, skip_fraction,
                     shading.model, gnames, gradient_s, nonfinite)
@@ -336,11 +336,15 @@ def _minmax(data: np.ndarray, block: int):
     return mn, mx
 
 
+MIP_LEVELS = 4  # cubes of 1, 3, 5... cells: radii 0, 1, 3, 7
+
+
 def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
-    """MIP/MinIP skip grid: per-cell max (or −min) widened so that no interpolated
-    sample of the cell can exceed it; (1, 1, 1) when off."""
+    """MIP/MinIP skip grids: per-cell max (or −min) widened so that no interpolated
+    sample of the cell can exceed it, and its maxima over cubes of cells
+    (``volpipe.macrocells.dilate_max``); (1, 1, 1, 1) when off."""
     r = scene.render
-    off = np.zeros((1, 1, 1))
+    off = np.zeros((1, 1, 1, 1))
     if r["mode"] not in ("mip", "minip") or not r["empty_space_skipping"]:
         return off, 1
     block = int(r["macrocell"])
@@ -353,17 +357,19 @@ def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
         e = 1e-5 * np.maximum(np.abs(mn), np.abs(mx)) + 1.2e-38
         v = mx + e if r["mode"] == "mip" else -(mn - e)
     v = np.where(np.isnan(v), np.inf, v)  # cells with NaN are never skipped
-    return np.ascontiguousarray(v, dtype=np.float64), block
+    from ..macrocells import dilate_max
+    return dilate_max(v, levels=MIP_LEVELS), block
 
 
 def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t2: dict,
                  grads: np.ndarray, gnames: list):
-    """uint8 (ncz, ncy, ncx) macrocells transparent in every channel; (1, 1, 1) zeros if off."""
+    """int32 (ncz, ncy, ncx) ``volpipe.macrocells.cell_runs`` of the macrocells transparent
+    in every channel (> 0 where empty); (1, 1, 1) zeros if off."""
     r = scene.render
-    off = np.zeros((1, 1, 1), dtype=np.uint8)
+    off = np.zeros((1, 1, 1), dtype=np.int32)
     if r["mode"] != "composite" or not r["empty_space_skipping"]:
         return off, 1
-    from ..macrocells import FieldCells, build_gradient_max, empty_cells
+    from ..macrocells import FieldCells, build_gradient_max, cell_runs, empty_cells
     block = int(r["macrocell"])
     cells = []
     for c, (name, tf) in enumerate(tfs.items()):
@@ -378,10 +384,10 @@ def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t
                                 gmax=gmax))
     if not cells:
         return off, 1  # nothing is visible anywhere; the rays find that out cheaply
-    empty = empty_cells(cells).astype(np.uint8)
+    empty = empty_cells(cells)
     if empty.size <= 1:
         return off, 1
-    return empty, block
+    return cell_runs(empty), block
 
 
 def channel_luts(scene: Scene, tfs: dict, step: float):
