@@ -838,6 +838,9 @@ def _tile(i0, i1, j0, j1, mode, interp, projection, cam, width, height, ss,
                         ox = cam[0] + scale * (uu * cam[6] + vv * cam[9])
                         oy = cam[1] + scale * (uu * cam[7] + vv * cam[10])
                         oz = cam[2] + scale * (uu * cam[8] + vv * cam[11])
+                    t0, t1 = _chord(ox, oy, oz, dx, dy, dz, box_lo, box_hi)
+                    if not t1 > t0:
+                        continue  # a miss costs no call (nothing to add: depth stays inf)
                     u = step - step
                     if jitter:
                         u = _ft(jitter_u(i * width + jcol, sy * ss + sx, seed), step)
