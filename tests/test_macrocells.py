@@ -183,11 +183,13 @@ def test_lut_empty_edges():
 
 @given(o=st.tuples(st.floats(0, 20), st.floats(0, 12), st.floats(0, 9)),
        d=st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)),
-       ds=st.floats(0.01, 3), block=st.integers(1, 8), t0=st.floats(0, 2))
+       ds=st.floats(0.01, 3), block=st.integers(1, 8), t0=st.floats(0, 2),
+       r=st.integers(0, 3))
 @HYP
-def test_skip_keeps_lattice_and_never_leaves_the_cell(o, d, ds, block, t0):
-    """Samples skipped from sample k all lie in k's cell; the landing sample is
-    k + n on the same lattice t0 + j·Δs."""
+def test_skip_keeps_lattice_and_never_leaves_the_cube(o, d, ds, block, t0, r):
+    """Samples skipped from sample k all lie in k's cell (``cell_exit_t``) or, for a cube
+    of Chebyshev radius r (``cube_exit_t``), in cells within r of it (clipped to the
+    grid); the landing sample is k + n on the same lattice t0 + j·Δs."""
     dims = (21, 13, 10)  # nx, ny, nz
     nrm = math.sqrt(sum(x * x for x in d))
     if nrm < 1e-3:
@@ -207,42 +209,12 @@ def test_skip_keeps_lattice_and_never_leaves_the_cell(o, d, ds, block, t0):
     while k < 400 and inside(idx(t0 + k * ds)):
         p = idx(t0 + k * ds)
         c = cell_of(*p, block, *nc)
-        n = steps_to_skip(cell_exit_t(*p, *di, *c, block, *nc, *dims), ds)
+        dist = (cell_exit_t(*p, *di, *c, block, *nc, *dims) if r == 0 else
+                cube_exit_t(*p, *di, *c, r, block, *nc, *dims))
+        n = steps_to_skip(dist, ds)
         assert n >= 1
         for j in range(1, n):
-            q = idx(t0 + (k + j) * ds)
-            assert cell_of(*q, block, *nc) == c, (k, j, n)
-        k += n
-
-
-@given(o=st.tuples(st.floats(0, 20), st.floats(0, 12), st.floats(0, 9)),
-       d=st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)),
-       ds=st.floats(0.01, 3), block=st.integers(1, 4), r=st.integers(0, 3))
-@HYP
-def test_cube_skip_never_leaves_the_cube(o, d, ds, block, r):
-    """Samples skipped from sample k by a cube of Chebyshev radius r all lie in cells
-    within radius r of k's cell (clipped to the grid)."""
-    dims = (21, 13, 10)  # nx, ny, nz
-    nrm = math.sqrt(sum(x * x for x in d))
-    if nrm < 1e-3:
-        return
-    di = tuple(x / nrm / s for x, s in zip(d, (1.0, 0.5, 2.0)))
-    nc = tuple(n_cells(n, block) for n in dims)
-
-    def idx(t):
-        return tuple(o[a] + t * di[a] for a in range(3))
-
-    def inside(p):
-        return all(0 <= p[a] <= dims[a] - 1 for a in range(3))
-
-    k = 0
-    while k < 400 and inside(idx(k * ds)):
-        p = idx(k * ds)
-        c = cell_of(*p, block, *nc)
-        n = steps_to_skip(cube_exit_t(*p, *di, *c, r, block, *nc, *dims), ds)
-        assert n >= 1
-        for j in range(1, n):
-            q = cell_of(*idx((k + j) * ds), block, *nc)
+            q = cell_of(*idx(t0 + (k + j) * ds), block, *nc)
             assert max(abs(q[a] - c[a]) for a in range(3)) <= r, (k, j, n, q, c)
         k += n
 

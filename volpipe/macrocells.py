@@ -20,7 +20,9 @@ nonzero entry the test missed) and, for 2-D transfer functions, over the
 wedges and triangles). The ``|∇f|`` bound holds because the renderer samples the
 gradient *vector* trilinearly and ``|Σ w_k g_k| ≤ max_k |g_k|``.
 
-Skipping (:func:`cell_exit_t`, :func:`steps_to_skip`): a ray at sample ``k``
+Skipping (:func:`cell_exit_t`, :func:`cube_exit_t`, :func:`steps_to_skip`; whole
+cubes of empty cells through :func:`cell_runs`, of cells that cannot beat a MIP
+extreme through :func:`dilate_max`): a ray at sample ``k``
 (``t_k = t0 + k·Δs``) in an empty cell jumps to sample ``k + steps_to_skip(...)``,
 an integer number of steps, so the samples it does take are exactly the ones it
 takes without skipping, and the image does not change. The skip stops ``1e-3``

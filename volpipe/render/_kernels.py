@@ -39,8 +39,14 @@ exact 2-D primitives (``volpipe.transfer2d.tf2d_eval`` over (value, |∇f|)) add
 one more medium to the channel (extinction added, colour extinction-weighted);
 shading (``volpipe.shading.lighting_terms``) turns the channel's straight colour
 ``c`` into ``c·m + s``; and in composite mode a macrocell grid
-(``volpipe.macrocells``) lets a ray jump a whole number of steps over cells that
-are transparent in every channel, which leaves the image unchanged.
+(``volpipe.macrocells``) lets a ray jump a whole number of steps over cubes of
+cells that are transparent in every channel, which leaves the image unchanged.
+MIP / MinIP jump cubes of cells whose extreme cannot beat the ray's so far, after
+a seed: the samples of the most promising cell on the ray, taken first.
+
+Structure: ``render_image`` (parallel over tiles) → ``_tile`` (one tile's rays) →
+``_ray`` (one ray) → ``_march_simple`` / ``_march_extreme`` (the common sample
+loops, up to the next macrocell look-up) or the general per-sample loop.
 """
 from __future__ import annotations
 
