@@ -489,9 +489,9 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, step, et, iso, vol, chans, cel
     recheck = -_ft(np.inf, step)  # ray parameter from which the macrocell must be looked up
     shaded = shade[P_MODEL] != MODEL_NONE
     # The common composite case (one field and channel, colour by the opacity field's
-    # position, no shading, no 2-D primitives) takes a short branch of the same sample
-    # loop: the same helpers and the same arithmetic as the general classification
-    # below with its per-channel tests and loads hoisted (the image is unchanged).
+    # position, no shading, no 2-D primitives) runs `_march_simple`: the same helpers and
+    # arithmetic as the general classification below, its per-channel tests and loads
+    # hoisted, compositing without the division (one medium).
     simple = (mode == MODE_COMPOSITE and nf == 1 and ch_field.shape[0] == 1 and not shaded
               and ch_cfield[0] == ch_field[0] and ch_diffnorm[0] == 0
               and not lspan[0, 1] > lspan[0, 0] and not tspan[0, 1] > tspan[0, 0])
@@ -531,7 +531,7 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, step, et, iso, vol, chans, cel
     nsamp = 0
     seed_lo = -1  # sample indices taken before the march (none)
     seed_hi = -2
-    if skipping and (mode == MODE_MIP or mode == MODE_MINIP):
+    if skipping and extreme:
         # Seed the extreme with the samples around the most promising cell on the ray,
         # so that the march can skip every cell that cannot beat it from the start.
         # Exact: the march still visits every cell that could hold a sample >= the
