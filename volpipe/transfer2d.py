@@ -112,6 +112,16 @@ def tf2d_eval(levoy, tris, f, gm):
 
 
 @njit(cache=True, inline="always")
+def _add_medium(a, r, g, b, tau, sr, sg, sb, nop, orr, og, ob):
+    """Fold one primitive of opacity ``a`` (> 0) and colour (r, g, b) into the mix sums:
+    opaque ones are averaged apart, the others add optical depth ``-ln(1 - a)``."""
+    if a >= 1.0:
+        return tau, sr, sg, sb, nop + 1.0, orr + r, og + g, ob + b
+    t = -math.log1p(-a)
+    return tau + t, sr + t * r, sg + t * g, sb + t * b, nop, orr, og, ob
+
+
+@njit(cache=True, inline="always")
 def tf2d_eval_rows(levoy, l0, l1, tris, t0, t1, f, gm):
     """:func:`tf2d_eval` over rows ``levoy[l0:l1]`` and ``tris[t0:t1]`` without slicing:
     a per-sample array view costs reference-count atomics that threads contend for."""
@@ -128,33 +138,15 @@ def tf2d_eval_rows(levoy, l0, l1, tris, t0, t1, f, gm):
     for i in range(l0, l1):
         a = levoy_opacity(f, gm, levoy[i, L_VALUE], levoy[i, L_RADIUS], levoy[i, L_OPACITY])
         if a > 0.0:
-            if a >= 1.0:
-                nop += 1.0
-                orr += levoy[i, L_R]
-                og += levoy[i, L_G]
-                ob += levoy[i, L_B]
-            else:
-                t = -math.log1p(-a)
-                tau += t
-                sr += t * levoy[i, L_R]
-                sg += t * levoy[i, L_G]
-                sb += t * levoy[i, L_B]
+            tau, sr, sg, sb, nop, orr, og, ob = _add_medium(
+                a, levoy[i, L_R], levoy[i, L_G], levoy[i, L_B], tau, sr, sg, sb, nop, orr, og, ob)
     for i in range(t0, t1):
         a = triangle_opacity(f, gm, tris[i, T_VALUE], tris[i, T_WIDTH], tris[i, T_GTOP],
                              tris[i, T_GMIN], tris[i, T_GMAX], tris[i, T_OPACITY],
                              tris[i, T_FALLOFF])
         if a > 0.0:
-            if a >= 1.0:
-                nop += 1.0
-                orr += tris[i, T_R]
-                og += tris[i, T_G]
-                ob += tris[i, T_B]
-            else:
-                t = -math.log1p(-a)
-                tau += t
-                sr += t * tris[i, T_R]
-                sg += t * tris[i, T_G]
-                sb += t * tris[i, T_B]
+            tau, sr, sg, sb, nop, orr, og, ob = _add_medium(
+                a, tris[i, T_R], tris[i, T_G], tris[i, T_B], tau, sr, sg, sb, nop, orr, og, ob)
     if nop > 0.0:
         return orr / nop, og / nop, ob / nop, 1.0
     if tau > 0.0:

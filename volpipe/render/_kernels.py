@@ -453,14 +453,15 @@ def _march_simple(flat, nx, ny, nz, interp, gx0, gy0, gz0, gdx, gdy, gdz, t0, t1
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, step, et, iso, vol, chans, cells, extra,
-         vals, out):
-    """March one ray; writes (r, g, b, a, depth, skipped) into ``out``; returns samples taken.
+def _ray(ox, oy, oz, dx, dy, dz, t0, t1, u, mode, interp, step, et, iso, vol, chans, cells,
+         extra, vals, out):
+    """March one ray over its chord [t0, t1] (t1 > t0, from :func:`_chord`); writes
+    (r, g, b, a, depth, skipped) into ``out``; returns samples taken.
 
     The arrays come grouped in tuples (``vol``, ``chans``, ``cells``, ``extra``; see
     :func:`_tile`), borrowed (:func:`_borrow`).
     """
-    flat, nf, nx, ny, nz, box_lo, box_hi, inv_sp, finite = vol
+    flat, nf, nx, ny, nz, box_lo, inv_sp, finite = vol
     ch_field, ch_cfield, ch_norm, ch_log, ch_diffnorm, lut = chans
     empty, cellval, block = cells
     gflat, ch_grad, shade, levoy, lspan, tris, tspan, ch_wu = extra
@@ -471,13 +472,10 @@ def _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, step, et, iso, vol, chans, cel
     # suite (1e6-step transmittance, 1e-4-voxel steps, values near float32 max). The LUT
     # rows, the baked alpha_step and the outputs stay in the working precision.
     one = zero + 1
-    t0, t1 = _chord(ox, oy, oz, dx, dy, dz, box_lo, box_hi)
     for c in range(4):
         out[c] = zero
     out[4] = _ft(np.inf, step)
     out[5] = zero
-    if not t1 > t0:
-        return 0
     if mode == MODE_COMPOSITE:
         ncz, ncy, ncx = empty.shape[0], empty.shape[1], empty.shape[2]
     else:
@@ -804,8 +802,7 @@ def _tile(i0, i1, j0, j1, mode, interp, projection, cam, width, height, ss,
     out_ = np.empty(6, dtype=box_lo.dtype)
     vals = _borrow(vals_)
     out = _borrow(out_)
-    vol = (_borrow(flat), nf, nx, ny, nz, _borrow(box_lo), _borrow(box_hi), _borrow(inv_sp),
-           finite != 0)
+    vol = (_borrow(flat), nf, nx, ny, nz, _borrow(box_lo), _borrow(inv_sp), finite != 0)
     chans = (_borrow(ch_field), _borrow(ch_cfield), _borrow(ch_norm), _borrow(ch_log),
              _borrow(ch_diffnorm), _borrow(lut))
     cells = (_borrow(empty), _borrow(cellval), block)
@@ -850,7 +847,7 @@ def _tile(i0, i1, j0, j1, mode, interp, projection, cam, width, height, ss,
                     u = step - step
                     if jitter:
                         u = _ft(jitter_u(i * width + jcol, sy * ss + sx, seed), step)
-                    nsamp += _ray(ox, oy, oz, dx, dy, dz, u, mode, interp, step, et, iso,
+                    nsamp += _ray(ox, oy, oz, dx, dy, dz, t0, t1, u, mode, interp, step, et, iso,
                                   vol, chans, cells, extra, vals, out)
                     nskip += int(out[5])
                     r += out[0]

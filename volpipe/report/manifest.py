@@ -92,6 +92,16 @@ def _tname(types) -> str:
     return " or ".join(names.get(t, t.__name__) for t in _tuple(types))
 
 
+def _mappings(d: Mapping, key: str, where: str, expected: str):
+    """Yield ``(path, item)`` of the optional list ``d[key]``, each item checked to be a
+    mapping as it comes (``expected`` names its keys in the error)."""
+    for j, item in enumerate(_need(d, key, where, list, optional=True) or []):
+        wj = f"{where}.{key}[{j}]"
+        if not isinstance(item, dict):
+            raise ManifestError(f"{wj}: got {item!r}, expected {expected}")
+        yield wj, item
+
+
 def _file(d: Mapping, key: str, where: str, base: Path, kinds=_IMAGE, *,
           optional: bool = False) -> Path | None:
     v = _need(d, key, where, (str, os.PathLike), optional=optional)
@@ -194,44 +204,26 @@ def check_manifest(data: Any, *, base: str | os.PathLike = ".", source: str | No
         s = {"name": _need(sc, "name", w, str), "run": _need(sc, "run", w, str, optional=True),
              "animation": _file(sc, "animation", w, base, _VIDEO, optional=True),
              "contact_sheet": _file(sc, "contact_sheet", w, base, optional=True)}
-        s["thumbnails"] = []
-        for j, th in enumerate(_need(sc, "thumbnails", w, list, optional=True) or []):
-            wj = f"{w}.thumbnails[{j}]"
-            if not isinstance(th, dict):
-                raise ManifestError(f"{wj}: got {th!r}, expected {{timestep, image}}")
-            s["thumbnails"].append({"timestep": _need(th, "timestep", wj, int),
-                                    "image": _file(th, "image", wj, base)})
-        s["transfer_functions"] = []
-        for j, tf in enumerate(_need(sc, "transfer_functions", w, list, optional=True) or []):
-            wj = f"{w}.transfer_functions[{j}]"
-            if not isinstance(tf, dict):
-                raise ManifestError(f"{wj}: got {tf!r}, expected {{field, figure}}")
-            s["transfer_functions"].append({"field": _need(tf, "field", wj, str),
-                                            "figure": _file(tf, "figure", wj, base)})
-        s["colormaps"] = []
-        for j, cm in enumerate(_need(sc, "colormaps", w, list, optional=True) or []):
-            wj = f"{w}.colormaps[{j}]"
-            if not isinstance(cm, dict):
-                raise ManifestError(f"{wj}: got {cm!r}, expected {{name, figure, verifier}}")
-            s["colormaps"].append({"name": _need(cm, "name", wj, str),
-                                   "figure": _file(cm, "figure", wj, base, optional=True),
-                                   "verifier": dict(_need(cm, "verifier", wj, dict,
-                                                          optional=True) or {})})
+        s["thumbnails"] = [
+            {"timestep": _need(th, "timestep", wj, int), "image": _file(th, "image", wj, base)}
+            for wj, th in _mappings(sc, "thumbnails", w, "{timestep, image}")]
+        s["transfer_functions"] = [
+            {"field": _need(tf, "field", wj, str), "figure": _file(tf, "figure", wj, base)}
+            for wj, tf in _mappings(sc, "transfer_functions", w, "{field, figure}")]
+        s["colormaps"] = [
+            {"name": _need(cm, "name", wj, str),
+             "figure": _file(cm, "figure", wj, base, optional=True),
+             "verifier": dict(_need(cm, "verifier", wj, dict, optional=True) or {})}
+            for wj, cm in _mappings(sc, "colormaps", w, "{name, figure, verifier}")]
         s["comparisons"] = []
-        for j, cmp in enumerate(_need(sc, "comparisons", w, list, optional=True) or []):
-            wj = f"{w}.comparisons[{j}]"
-            if not isinstance(cmp, dict):
-                raise ManifestError(f"{wj}: got {cmp!r}, expected {{timestep, volpipe, references}}")
+        for wj, cmp in _mappings(sc, "comparisons", w, "{timestep, volpipe, references}"):
             vp = _need(cmp, "volpipe", wj, dict)
             c = {"timestep": _need(cmp, "timestep", wj, int),
                  "volpipe": {"image": _file(vp, "image", f"{wj}.volpipe", base),
                              "render_ms": _render_ms(vp.get("render_ms"),
                                                      f"{wj}.volpipe.render_ms", base)},
                  "references": []}
-            for k, ref in enumerate(_need(cmp, "references", wj, list, optional=True) or []):
-                wk = f"{wj}.references[{k}]"
-                if not isinstance(ref, dict):
-                    raise ManifestError(f"{wk}: got {ref!r}, expected {{mapper, image, metrics}}")
+            for wk, ref in _mappings(cmp, "references", wj, "{mapper, image, metrics}"):
                 c["references"].append({
                     "mapper": _need(ref, "mapper", wk, str),
                     "image": _file(ref, "image", wk, base),
