@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 
-from volpipe.camera import Camera
-from volpipe.transfer import LUT_SIZE
+from volpipe.render.camera import Camera
+from volpipe.render.transfer import LUT_SIZE
 
 M32 = 0xFFFFFFFF
 

@@ -161,9 +161,9 @@ def render_naive_shaded(scene, timestep):
     """
     import naive
     from volpipe.render.api import _color_tf, channel_luts
-    from volpipe.shading import Shading
-    from volpipe.transfer import LUT_SIZE, SIGMA_MAX
-    from volpipe.transfer2d import scene_tf2d
+    from volpipe.render.shading import Shading
+    from volpipe.render.transfer import LUT_SIZE, SIGMA_MAX
+    from volpipe.render.transfer2d import scene_tf2d
 
     grid = timestep.grid
     cam = scene.camera_for(grid)

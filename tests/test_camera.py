@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from volpipe.camera import Camera, CameraError, orbit_camera
+from volpipe.render.camera import Camera, CameraError, orbit_camera
 
 
 def test_project_known_points_perspective():

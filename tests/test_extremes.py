@@ -641,7 +641,7 @@ def test_property_compositing_is_front_over_back(seed, scale, m, z_split):
     # LUT entries but differ between them by at most one LUT cell's opacity change. The split
     # makes the front's last segment "last" where it is "full" in the whole ray, so that is
     # the bound (an error in the order of compositing would be of the order of the colours).
-    from volpipe.transfer import LUT_SIZE
+    from volpipe.render.transfer import LUT_SIZE
     tf = _scene(full.grid, **kw).transfer_functions(full.grid)["f"]
     cell = float(np.max(np.abs(np.diff(tf.bake(LUT_SIZE)[:, 3]))))
     np.testing.assert_allclose(rf, over, rtol=2e-5, atol=2e-6 + cell)

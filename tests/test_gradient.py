@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from volpipe import Grid, Volume
-from volpipe.gradient import gradient, gradient_magnitude, magnitude
+from volpipe.render.gradient import gradient, gradient_magnitude, magnitude
 
 from naive_shading import gradient as naive_gradient
 

@@ -9,12 +9,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from volpipe.gradient import gradient
-from volpipe.macrocells import (SKIP_MARGIN, FieldCells, build_gradient_max, build_minmax,
+from volpipe.render.gradient import gradient
+from volpipe.render.macrocells import (SKIP_MARGIN, FieldCells, build_gradient_max, build_minmax,
                                 cell_exit_t, cell_of, cell_runs, cube_exit_t, dilate_max,
                                 empty_cells, lut_empty, n_cells, range_max, range_max_table,
                                 steps_to_skip)
-from volpipe.transfer2d import LevoySurface, TransferFunction2D, Triangle, evaluate
+from volpipe.render.transfer2d import LevoySurface, TransferFunction2D, Triangle, evaluate
 
 from naive_shading import lut_opacity, trilinear
 

@@ -12,7 +12,7 @@ pytest.importorskip("pyvista")
 import volpipe
 from volpipe import Grid, Scene, Timestep, Volume
 from volpipe.reference import build_reference, reference_render, vtk_project
-from volpipe.transfer import LUT_SIZE
+from volpipe.render.transfer import LUT_SIZE
 
 # VTK writes 8 bits per channel into its framebuffer; readback is a multiple of 1/255.
 Q = 1.0 / 255.0
@@ -374,7 +374,7 @@ def test_cli_writes_png_exr_and_json(tmp_path, capsys):
 
 
 def test_shading_parameters_reach_vtk():
-    from volpipe.shading import Shading
+    from volpipe.render.shading import Shading
 
     class ShadedScene(Scene):
         shading = Shading(ambient=0.2, diffuse=0.6, specular=0.3, shininess=20.0)

@@ -9,7 +9,7 @@ import pytest
 import naive
 import volpipe
 from volpipe import Grid, Scene, Timestep, Volume
-from volpipe.camera import Camera
+from volpipe.render.camera import Camera
 from volpipe.render import _kernels as K
 
 # A box with anisotropic spacing and an origin off zero: min spacing 0.8.

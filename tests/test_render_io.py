@@ -56,7 +56,7 @@ def test_slice_axis_aligned_known_colours():
     g = Grid((11, 4, 5), (0, 0, 0), (1.0, 2.0, 1.5))  # extents 10, 6, 6
     x = np.broadcast_to(np.arange(11.0) / 10.0, g.shape)
     vol = Volume(x, g, name="f")
-    from volpipe.transfer import TransferFunction
+    from volpipe.render.transfer import TransferFunction
     tf = TransferFunction(range=(0.0, 1.0), colormap="viridis")
     img = slice_image(vol, tf, axis="z", width=40, height=40)
     # the plane spans max(extent) = 10 across 40 px around the centre x = 5: column c ↔ x
@@ -68,7 +68,7 @@ def test_slice_axis_aligned_known_colours():
     # the 10-wide square plane shows y in [3 - 5, 3 + 5]: rows beyond y in [0, 6] are empty
     ys = 3.0 + 5.0 - (np.arange(40) + 0.5) / 40 * 10.0
     assert np.array_equal(img[:, 20, 3] > 0, (ys >= 0) & (ys <= 6))
-    v = slice_image(vol, tf, axis="view", camera=volpipe.camera.orbit_camera(g.center, 6.0),
+    v = slice_image(vol, tf, axis="view", camera=volpipe.render.camera.orbit_camera(g.center, 6.0),
                     width=16, height=16)
     assert v.shape == (16, 16, 4) and v[8, 8, 3] == 1.0
     with pytest.raises(ValueError, match="axis"):

@@ -167,7 +167,7 @@ def test_transfer_function_figure_shows_the_lut_colour(tmp_path):
     from volpipe.colormaps import linear_to_srgb
     from volpipe.metrics import load_image
     from volpipe.report.figures import plot_transfer_function
-    from volpipe.transfer import TransferFunction
+    from volpipe.render.transfer import TransferFunction
 
     tf = TransferFunction(range=(0.0, 1.0), color=(0.45, 0.22, 0.08),
                           opacity=((0.0, 0.0), (1.0, 0.8)))

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from numba import njit
 
-from volpipe.gradient import gradient
-from volpipe.shading import Shading, lighting_terms, shade_premultiplied, shade_straight
+from volpipe.render.gradient import gradient
+from volpipe.render.shading import Shading, lighting_terms, shade_premultiplied, shade_straight
 
 from naive_shading import phong
 
@@ -311,7 +311,7 @@ def test_value_modes_with_shading_compute_no_gradients(mode):
 
 def test_preallocated_gradients_equal_volpipe_gradient():
     """The renderer's gradients (written in place into one (G, 3, nz, ny, nx) array) are
-    volpipe.gradient's, field by field; the isosurface needs only its own field's."""
+    volpipe.render.gradient's, field by field; the isosurface needs only its own field's."""
     from volpipe.render import api
     ts = _smooth_timestep()
     g = api._gradients(ts, ["f", "g"])

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from volpipe.transfer import LUT_SIZE, SIGMA_MAX, TransferError, TransferFunction
+from volpipe.render.transfer import LUT_SIZE, SIGMA_MAX, TransferError, TransferFunction
 
 
 def tf(**kw):

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from volpipe.transfer2d import (LevoySurface, TransferFunction2D, Triangle, bake_lut, evaluate,
+from volpipe.render.transfer2d import (LevoySurface, TransferFunction2D, Triangle, bake_lut, evaluate,
                                 lut_error)
 
 from naive_shading import combine, levoy, triangle
@@ -196,7 +196,7 @@ def test_histogram_counts_every_finite_point(sphere_vti):
     assert counts.sum() == f.size  # |∇f| ≤ 0.1·√(…) < 1 everywhere here
     # the radial ramp's gradient is 1/10 per world unit where 0 < f < 1
     inner = (f > 0.05) & (f < 0.95)
-    from volpipe.gradient import gradient_magnitude
+    from volpipe.render.gradient import gradient_magnitude
     gm = gradient_magnitude(vol)[inner]
     assert np.median(gm) == pytest.approx(0.1, rel=0.05)
 
@@ -247,7 +247,7 @@ def test_default_colour_and_pack():
         path="transfer.f", voxel=1.0, default_color=lambda v: (v, 0.0, 1.0 - v))
     assert tf.levoy[0].color == (0.25, 0.0, 0.75) and tf.levoy[1].color == (0.0, 1.0, 0.0)
     assert tf.triangles[0].color == (0.75, 0.0, 0.25)
-    from volpipe.transfer2d import pack
+    from volpipe.render.transfer2d import pack
     lv, ls, tr, ts = pack([tf, TransferFunction2D(), tf])
     assert lv.shape == (4, 6) and tr.shape == (2, 10)
     np.testing.assert_array_equal(ls, [[0, 2], [2, 2], [2, 4]])

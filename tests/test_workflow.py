@@ -119,8 +119,8 @@ def test_every_expected_output_exists_and_is_valid(tiny):
 
 
 def test_gradient_cache_is_the_gradient_of_the_stored_field(tiny):
-    """The gradients stage writes <field>.grad.npy: exactly volpipe.gradient of the field."""
-    from volpipe.gradient import gradient
+    """The gradients stage writes <field>.grad.npy: exactly volpipe.render.gradient of the field."""
+    from volpipe.render.gradient import gradient
     from volpipe.io import read_store
     for tid in IDS:
         entry = tiny / "data/yA31/store/full" / tid

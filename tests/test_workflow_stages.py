@@ -360,7 +360,7 @@ def test_compare_report_gradient_config_errors(tmp_path, edit, expect):
 
 
 def test_gradient_cache_written_atomically_and_equal_to_gradient(tmp_path):
-    from volpipe.gradient import gradient
+    from volpipe.render.gradient import gradient
     from volpipe.io import read_store
     from volpipe.workflow.stages import gradient_stats, load_gradient_cache
     entries, raw = _write_entries(tmp_path, n=1)

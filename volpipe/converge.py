@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .camera import Camera
+from .render.camera import Camera
 from .scene import Scene
 from .volume import Timestep
 

@@ -46,9 +46,9 @@ from typing import Literal
 
 import numpy as np
 
-from .camera import Camera
+from .render.camera import Camera
 from .scene import Scene
-from .transfer import LUT_SIZE, TransferFunction
+from .render.transfer import LUT_SIZE, TransferFunction
 from .volume import Timestep
 
 __all__ = ["reference_render", "build_reference", "ReferenceResult", "ReferenceScene",
@@ -244,7 +244,7 @@ def _set_camera(vtk_camera, cam: Camera) -> None:
 def _shading(scene: Scene):
     """The scene's shading settings when it has any (``None``: unshaded).
 
-    Looks for a ``scene.shading`` attribute (a :class:`~volpipe.shading.Shading` or its
+    Looks for a ``scene.shading`` attribute (a :class:`~volpipe.render.shading.Shading` or its
     dict) or a ``render.shading`` mapping, so the reference follows the scene schema as
     shading lands in it.
     """
@@ -256,7 +256,7 @@ def _shading(scene: Scene):
     if raw is None:
         return None
     if isinstance(raw, dict):
-        from .shading import Shading
+        from .render.shading import Shading
         d = dict(raw)
         light = d.get("light")
         if isinstance(light, dict) and "direction" in light:

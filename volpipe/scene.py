@@ -18,8 +18,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .camera import Camera, CameraError, orbit_camera
-from .transfer import TransferError, TransferFunction
+from .render.camera import Camera, CameraError, orbit_camera
+from .render.transfer import TransferError, TransferFunction
 from .volume import Grid
 
 __all__ = ["Scene", "SceneError", "load_schema"]
@@ -255,8 +255,8 @@ class Scene:
             raise SceneError(f"{where}render.isovalue: got None, expected a number (required for "
                              "mode isosurface)")
         try:  # shading and 2-D transfer functions: their own checks name the key path
-            from .shading import Shading
-            from .transfer2d import TransferFunction2D
+            from .render.shading import Shading
+            from .render.transfer2d import TransferFunction2D
             sh = d["shading"]
             Shading.from_config(sh if sh.get("model") != "none" else None)
             for name, tf in d["transfer"].items():

@@ -44,7 +44,7 @@ def value_gradient_histogram(volume, *, bins=(256, 256), value_range=None, gradi
     -------
     counts : int64 (nv, ng); value_edges (nv + 1,); gradient_edges (ng + 1,)
     """
-    from ..gradient import gradient_magnitude
+    from ..render.gradient import gradient_magnitude
     nv, ng = (int(b) for b in bins)
     if nv < 2 or ng < 2:
         raise ValueError(f"--bins {list(bins)}: expected two integers >= 2")
@@ -141,7 +141,7 @@ def scene_tf2d(scene_path, field, grid):
     """The 2-D transfer function of ``transfer.<field>`` in a scene file (may be empty);
     the scene is validated as ``volpipe render`` would."""
     from ..scene import Scene
-    from ..transfer2d import scene_tf2d as _scene_tf2d
+    from ..render.transfer2d import scene_tf2d as _scene_tf2d
     scene = Scene.from_yaml(scene_path)
     if field not in scene.transfer:
         raise ValueError(f"{scene_path}: transfer.{field}: not in the scene (transfer has "

@@ -59,7 +59,7 @@ def _colormaps() -> dict:
     import numpy as np
 
     from ..colormaps import linear_to_srgb, names
-    from ..transfer import colormap_lut
+    from ..render.transfer import colormap_lut
     out = {}
     for n in list(names()) + list(EXTRA_COLORMAPS):
         try:

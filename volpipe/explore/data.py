@@ -272,12 +272,12 @@ def histogram_1d(data, *, scale: str = "linear", bins: int = 256, name: str = "f
 def histogram_2d(volume, *, bins: int = 128, name: str | None = None) -> dict:
     """Histogram of (value, |∇f|) over the grid points for the 2-D editor.
 
-    |∇f| is :func:`volpipe.gradient.gradient_magnitude` (value units per world
+    |∇f| is :func:`volpipe.render.gradient.gradient_magnitude` (value units per world
     unit, the 2-D transfer function's gradient axis). Returns ``value_edges``,
     ``gradient_edges`` (both bins + 1), ``log_counts`` as a list of ``bins`` rows
     (one per value bin) of ``bins`` gradient columns, ``gradient_max`` and ``message``.
     """
-    from ..gradient import gradient_magnitude
+    from ..render.gradient import gradient_magnitude
     name = name or getattr(volume, "name", "field")
     if isinstance(bins, bool) or not isinstance(bins, int) or not 2 <= bins <= 1024:
         raise ExploreError(f"bins: got {bins!r}, expected an integer in 2..1024")

@@ -47,7 +47,7 @@ import time
 import numpy as np
 
 from ..scene import Scene
-from ..transfer import LUT_SIZE
+from ..render.transfer import LUT_SIZE
 from ..volume import Timestep
 
 __all__ = ["yt_render", "available"]

@@ -1,22 +1,33 @@
-"""volpipe's own ray caster: :func:`render` (scene + timestep → image) and slice views.
+"""volpipe's own ray caster: everything a render needs, and nothing else.
 
-``volpipe.render`` is both this package and the function: importing the package
-binds it as the attribute ``volpipe.render``, so the module itself is made
-callable (``volpipe.render(scene, timestep)`` calls :func:`render`).
+Modules: ``camera`` (views), ``transfer`` / ``transfer2d`` (1-D and 2-D transfer
+functions), ``shading`` (Phong / Blinn–Phong), ``gradient`` (central differences),
+``macrocells`` (empty-space skipping), the Numba kernels (``_kernels``), the validating
+API (``api``: :func:`render`, :class:`RenderResult`) and ``slices``.
+
+``volpipe.render`` is both this package and the function: the module itself is made
+callable (``volpipe.render(scene, timestep)`` calls :func:`render`). The API loads
+lazily, so importing ``volpipe.render.camera`` (as the scene loader does) costs no
+Numba import.
 """
 from __future__ import annotations
 
+import importlib
 import sys
 import types
-
-from .api import RenderResult, prepare, render
 
 __all__ = ["render", "RenderResult", "prepare"]
 
 
 class _CallableModule(types.ModuleType):
     def __call__(self, *args, **kwargs):
+        from .api import render
         return render(*args, **kwargs)
+
+    def __getattr__(self, name):
+        if name in __all__:
+            return getattr(importlib.import_module(".api", __name__), name)
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 sys.modules[__name__].__class__ = _CallableModule

@@ -35,11 +35,11 @@ resolution of numbers near 1, respectively).
 
 Issue-4 features ride on the same loop: per channel, the gradient of its field
 is sampled trilinearly where shading or a 2-D transfer function needs it; the
-exact 2-D primitives (``volpipe.transfer2d.tf2d_eval`` over (value, |∇f|)) add
+exact 2-D primitives (``volpipe.render.transfer2d.tf2d_eval`` over (value, |∇f|)) add
 one more medium to the channel (extinction added, colour extinction-weighted);
-shading (``volpipe.shading.lighting_terms``) turns the channel's straight colour
+shading (``volpipe.render.shading.lighting_terms``) turns the channel's straight colour
 ``c`` into ``c·m + s``; and in composite mode a macrocell grid
-(``volpipe.macrocells``) lets a ray jump a whole number of steps over cubes of
+(``volpipe.render.macrocells``) lets a ray jump a whole number of steps over cubes of
 cells that are transparent in every channel, which leaves the image unchanged.
 MIP / MinIP jump cubes of cells whose extreme cannot beat the ray's so far, after
 a seed: the samples of the most promising cell on the ray, taken first.
@@ -56,10 +56,10 @@ import numpy as np
 from numba import njit, prange, types
 from numba.extending import intrinsic, overload
 
-from ..macrocells import cell_of, cube_exit_t, steps_to_skip
-from ..shading import P_MODEL, MODEL_NONE, lighting_terms
-from ..transfer import SIGMA_MAX
-from ..transfer2d import tf2d_eval_rows
+from .macrocells import cell_of, cube_exit_t, steps_to_skip
+from .shading import P_MODEL, MODEL_NONE, lighting_terms
+from .transfer import SIGMA_MAX
+from .transfer2d import tf2d_eval_rows
 
 # Mode and option codes shared with api.py and tests/naive.py.
 MODE_COMPOSITE, MODE_MIP, MODE_MINIP, MODE_AVERAGE, MODE_ISO = 0, 1, 2, 3, 4
@@ -558,7 +558,7 @@ def _ray(ox, oy, oz, dx, dy, dz, t0, t1, u, mode, interp, step, et, iso, vol, ch
             gx = gx0 + s * gdx
             gy = gy0 + s * gdy
             gz = gz0 + s * gdz
-            # Empty-space skipping (volpipe.macrocells): a sample in a cell whose value
+            # Empty-space skipping (volpipe.render.macrocells): a sample in a cell whose value
             # range is transparent in every channel jumps a whole number of steps to the
             # first sample not guaranteed inside the cube of empty cells around it
             # (`cell_runs`), never past the last sample. In a visible cell, the next
@@ -909,14 +909,14 @@ def render_image(mode, interp, projection, cam, width, height, ss,
         1 when no field has a NaN/Inf voxel (MIP / MinIP then test no sample).
     out_rgba : ndarray (height, width, 4); out_depth : (height, width);
     empty : int32 ndarray (ncz, ncy, ncx)
-        ``volpipe.macrocells.cell_runs`` of the macrocells transparent in every
+        ``volpipe.render.macrocells.cell_runs`` of the macrocells transparent in every
         channel (composite only): > 0 empty, < 0 visible, the magnitude the Chebyshev
         radius + 1 of the cube of cells of the same kind; shape (1, 1, 1) disables
         skipping.
     cellval : float64 ndarray (L, ncz, ncy, ncx)
         MIP: per-cell max widened up; MinIP: minus the per-cell min widened down;
         level ``l`` holds the extreme over the cube of cells within Chebyshev radius
-        ``2^l - 1`` (``volpipe.macrocells.dilate_max``); shape (1, 1, 1, 1)
+        ``2^l - 1`` (``volpipe.render.macrocells.dilate_max``); shape (1, 1, 1, 1)
         disables. A cube whose value cannot beat the ray's extreme so far is skipped
         like an empty one (the result is unchanged).
     block : int
@@ -925,11 +925,11 @@ def render_image(mode, interp, projection, cam, width, height, ss,
         Gradients (x, y, z components, world units) of the fields that need them.
     ch_grad : int64 ndarray (K,)
         Index into ``grads`` per channel, -1 for none.
-    shade : float64 ndarray (volpipe.shading.N_PARAMS,)
+    shade : float64 ndarray (volpipe.render.shading.N_PARAMS,)
         ``Shading.to_array()``; model none disables shading.
     levoy, lspan, tris, tspan : float64 (L, 6), int64 (K, 2), float64 (M, 10), int64 (K, 2)
         2-D transfer-function primitives and each channel's rows of them
-        (``volpipe.transfer2d.pack``).
+        (``volpipe.render.transfer2d.pack``).
     ch_wu : float64 ndarray (K, 2)
         Weight and 1 / opacity_unit per channel (for the 2-D primitives' extinction).
     out_samples, out_skipped : int64 ndarray (nb,)

@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import get_num_threads
 
-from ..camera import Camera
+from .camera import Camera
 from ..scene import Scene, SceneError
-from ..transfer import LUT_SIZE, SIGMA_MAX, TransferFunction
+from .transfer import LUT_SIZE, SIGMA_MAX, TransferFunction
 from ..volume import Grid, Timestep, Volume
 from . import _kernels as K
 
@@ -145,8 +145,8 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     used = [n for n in scene.fields if n in tfs or any(
         scene.transfer[t].get("color_field") == n for t in tfs)]
     index = {n: i for i, n in enumerate(used)}
-    from ..shading import Shading
-    from ..transfer2d import pack, scene_tf2d
+    from .shading import Shading
+    from .transfer2d import pack, scene_tf2d
     sh = scene.shading
     shading = Shading.from_config(sh if sh["model"] != "none" else None)
     t2 = scene_tf2d(scene, grid)
@@ -281,13 +281,13 @@ _GRAD_CACHE: dict = {}  # id(array) -> (weakref, gradient): once per field and t
 
 def _gradients(timestep: Timestep, names: list[str], given=None) -> np.ndarray:
     """(G, 3, nz, ny, nx) float32 world-unit gradients of the named fields, written by
-    ``volpipe.gradient.gradient(..., out=)`` into one preallocated array (no stacking
+    ``volpipe.render.gradient.gradient(..., out=)`` into one preallocated array (no stacking
     copy: peak memory is the result itself); the last few results are cached.
     ``given`` ({field: (3, nz, ny, nx) array}, e.g. the workflow's memory-mapped gradient
     cache) is copied in instead of computing those fields."""
     if not names:
         return np.zeros((0, 3, 1, 1, 1), dtype=np.float32)
-    from ..gradient import gradient
+    from .gradient import gradient
     vols = [timestep[n] for n in names]
     given = {n: g for n, g in (given or {}).items() if n in names}
     for n, g in given.items():
@@ -321,7 +321,7 @@ _MINMAX_CACHE: dict = {}  # id(array) -> (weakref, block, mn, mx): built once pe
 
 
 def _minmax(data: np.ndarray, block: int):
-    from ..macrocells import build_minmax
+    from .macrocells import build_minmax
     key = (id(data), block)
     hit = _MINMAX_CACHE.get(key)
     if hit is not None and hit[0]() is data:
@@ -342,7 +342,7 @@ MIP_LEVELS = 4  # cubes of 1, 3, 5... cells: radii 0, 1, 3, 7
 def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
     """MIP/MinIP skip grids: per-cell max (or −min) widened so that no interpolated
     sample of the cell can exceed it, and its maxima over cubes of cells
-    (``volpipe.macrocells.dilate_max``); (1, 1, 1, 1) when off."""
+    (``volpipe.render.macrocells.dilate_max``); (1, 1, 1, 1) when off."""
     r = scene.render
     off = np.zeros((1, 1, 1, 1))
     if r["mode"] not in ("mip", "minip") or not r["empty_space_skipping"]:
@@ -352,24 +352,24 @@ def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
     if mn.size <= 1:
         return off, 1
     # float32 trilinear rounding can leave [mn, mx] by a few ulps: widen by 1e-5 relative
-    # (VALUE_SLACK of volpipe.macrocells) plus float32's smallest normal
+    # (VALUE_SLACK of volpipe.render.macrocells) plus float32's smallest normal
     with np.errstate(invalid="ignore"):
         e = 1e-5 * np.maximum(np.abs(mn), np.abs(mx)) + 1.2e-38
         v = mx + e if r["mode"] == "mip" else -(mn - e)
     v = np.where(np.isnan(v), np.inf, v)  # cells with NaN are never skipped
-    from ..macrocells import dilate_max
+    from .macrocells import dilate_max
     return dilate_max(v, levels=MIP_LEVELS), block
 
 
 def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t2: dict,
                  grads: np.ndarray, gnames: list):
-    """int32 (ncz, ncy, ncx) ``volpipe.macrocells.cell_runs`` of the macrocells transparent
+    """int32 (ncz, ncy, ncx) ``volpipe.render.macrocells.cell_runs`` of the macrocells transparent
     in every channel (> 0 where empty); (1, 1, 1) zeros if off."""
     r = scene.render
     off = np.zeros((1, 1, 1), dtype=np.int32)
     if r["mode"] != "composite" or not r["empty_space_skipping"]:
         return off, 1
-    from ..macrocells import FieldCells, build_gradient_max, cell_runs, empty_cells
+    from .macrocells import FieldCells, build_gradient_max, cell_runs, empty_cells
     block = int(r["macrocell"])
     cells = []
     for c, (name, tf) in enumerate(tfs.items()):
@@ -472,7 +472,7 @@ def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     camera : Camera, optional
         Overrides the scene's camera (e.g. for an orbit animation).
     gradients : dict {field: ndarray (3, nz, ny, nx)}, optional
-        Precomputed ``volpipe.gradient.gradient`` results (the workflow's gradient cache,
+        Precomputed ``volpipe.render.gradient.gradient`` results (the workflow's gradient cache,
         memory-mapped) used instead of computing them; only fields whose gradient the
         scene needs are read (``stats['gradient_fields']``).
 

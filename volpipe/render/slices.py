@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..camera import Camera
-from ..transfer import TransferFunction
+from .camera import Camera
+from .transfer import TransferFunction
 from ..volume import Grid, Volume
 
 __all__ = ["slice_image", "slice_plane", "bbox_overlay", "sample_world"]

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..transfer import TransferFunction
+from ..render.transfer import TransferFunction
 
 __all__ = ["plot_transfer_function"]
 

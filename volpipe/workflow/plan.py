@@ -179,7 +179,7 @@ def scene_cameras(cfg: Mapping, sname: str) -> int | None:
 
 
 def _shades(scene: Mapping) -> bool:
-    """Whether the scene's ``shading`` (volpipe.shading) is on: given and model not 'none'."""
+    """Whether the scene's ``shading`` (volpipe.render.shading) is on: given and model not 'none'."""
     shading = scene.get("shading")
     if not isinstance(shading, Mapping):
         return False

@@ -222,7 +222,7 @@ def gradient_stats(entry: str | os.PathLike, field: str, out: str | os.PathLike,
                    cache_out: str | os.PathLike | None = None) -> dict:
     """Gradient-magnitude statistics of one field of a store entry → JSON.
 
-    ``|∇f|`` in value units per world unit (central differences, volpipe.gradient).
+    ``|∇f|`` in value units per world unit (central differences, volpipe.render.gradient).
     Records its min/max/mean and percentiles, and the joint histogram of
     (value, |∇f|) — ``bins`` × ``bins`` counts over [min f, max f] × [0, 99.9th
     percentile of |∇f|] (larger magnitudes go to the last row) — the plane on which
@@ -233,7 +233,7 @@ def gradient_stats(entry: str | os.PathLike, field: str, out: str | os.PathLike,
     (atomically), so render jobs reuse it instead of computing it again.
     """
     from tqdm import tqdm
-    from ..gradient import gradient
+    from ..render.gradient import gradient
     from ..io import read_store
     from ..io._common import atomic_path
 
@@ -458,7 +458,7 @@ def transfer_figures(spec: Mapping, store_dir: str | os.PathLike, outputs: Mappi
     """
     from ..commands.tf2d import write_histogram_png
     from ..report.figures import plot_transfer_function
-    from ..transfer2d import scene_tf2d
+    from ..render.transfer2d import scene_tf2d
 
     scene, ts, used = job_scene(spec, store_dir, stats=stats)
     st = json.loads(Path(stats).read_text())

@@ -1,5 +1,5 @@
 """Numba kernels for gradients (arrays and scalars only; validation lives in
-:mod:`volpipe.gradient`).
+:mod:`volpipe.render.gradient`).
 
 Central differences in world units, one-sided (first order) at the borders,
 exactly what ``numpy.gradient(f, dz, dy, dx, edge_order=1)`` computes, but

@@ -293,7 +293,7 @@ class FieldCells:
     opacity : 1-D array, optional
         The field's 1-D opacity table (``a`` per entry, any length ≥ 1), entries
         at equal steps of the scaled value over ``range``, clamped outside,
-        linear in between (as :meth:`volpipe.transfer.TransferFunction.bake`).
+        linear in between (as :meth:`volpipe.render.transfer.TransferFunction.bake`).
         ``None``: the field has no 1-D opacity.
     range : (lo, hi)
         Data values of the first and last table entry.

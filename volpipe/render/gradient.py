@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .volume import Volume, VolumeError
+from ..volume import Volume, VolumeError
 
 __all__ = ["gradient", "gradient_magnitude", "magnitude"]
 

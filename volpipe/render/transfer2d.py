@@ -2,7 +2,7 @@
 
 Two kinds of primitives, each with its own linear RGB colour; all primitives of a
 field (and the field's 1-D transfer function) combine as separate media
-(:mod:`volpipe.mixing`): ``a = 1 − Π(1 − a_n)`` — Levoy's rule for several
+(:mod:`volpipe.render.mixing`): ``a = 1 − Π(1 − a_n)`` — Levoy's rule for several
 isovalues — and the colour is the extinction-weighted mean
 ``Σ τ_n c_n / Σ τ_n`` with ``τ_n = −ln(1 − a_n)``. Opacities are per opacity unit
 length (DESIGN.md); the renderer applies the step correction afterwards.
