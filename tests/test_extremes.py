@@ -355,7 +355,7 @@ def test_strict_error_names_field_source_and_count_and_finite_data_passes():
 
 def test_memory_estimate_names_the_image_keys_and_gradients(monkeypatch):
     """The estimate (RGBA + depth in the working precision, 3 float32 components per
-    shaded field) is checked against the available memory before anything is allocated."""
+    shaded field, and the interleaved copy of value and gradient) is checked against the available memory before anything is allocated."""
     from volpipe.render import api
     ts = _const()
     s = _scene(ts.grid, width=100, height=50, precision="float64",
@@ -365,7 +365,8 @@ def test_memory_estimate_names_the_image_keys_and_gradients(monkeypatch):
                                          r"200000 bytes.*gradient volume"):
         volpipe.render(s, ts)
     grad_b = 3 * int(np.prod(ts.grid.shape)) * 4
-    monkeypatch.setattr(api, "available_memory", lambda: 100 * 50 * 5 * 8 + grad_b)
+    vox_b = 4 * int(np.prod(ts.grid.shape)) * 4  # the field and its gradient interleaved
+    monkeypatch.setattr(api, "available_memory", lambda: 100 * 50 * 5 * 8 + grad_b + vox_b)
     assert volpipe.render(s, ts).rgba.shape == (50, 100, 4)  # exactly enough is enough
     assert api.available_memory.__name__ == "<lambda>"
     monkeypatch.undo()

@@ -10,7 +10,7 @@ import naive
 import volpipe
 from volpipe import Grid, Scene, Timestep, Volume
 from volpipe.render.camera import Camera
-from volpipe.render import _kernels as K
+from volpipe.render.kernels import sampling as K
 
 # A box with anisotropic spacing and an origin off zero: min spacing 0.8.
 GRID = Grid((13, 10, 15), (0.5, -1.0, 2.0), (1.0, 1.3, 0.8))
@@ -110,7 +110,7 @@ def test_camera_inside_volume_closed_form():
 ])
 def test_ray_box_chord(o, d, expect):
     lo, hi = LO.astype(np.float64), HI.astype(np.float64)
-    t0, t1 = K._chord(*map(float, o), *map(float, d), lo, hi)
+    t0, t1 = K.chord(*map(float, o), *map(float, d), lo, hi)
     ref = naive.chord(np.array(o, float), np.array(d, float), lo, hi)
     if expect is None:
         assert not t1 > t0 and ref is None

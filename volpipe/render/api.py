@@ -1,9 +1,11 @@
 """The validating Python API around the Numba kernels: ``render(scene, timestep)``.
 
-Everything the kernel needs is prepared here as plain arrays and scalars in the
-working precision: the stacked fields, one LUT per transfer entry (a
-"channel"), the camera frame and the box. See :mod:`volpipe.render._kernels`
-for the exact sample model.
+Everything the kernels need is prepared here once per scene × grid, as the named
+inputs of :mod:`volpipe.render.kernels.inputs`: the fields (and the gradients that
+shading or 2-D transfer functions read) interleaved voxel by voxel, one LUT per
+transfer entry (a "channel"), the macrocells, the camera frame and the box; and the
+march *kind* the scene needs, so that only that march is compiled. See
+:mod:`volpipe.render.kernels.composite` for the exact sample model.
 """
 from __future__ import annotations
 
@@ -19,7 +21,9 @@ from .camera import Camera
 from ..scene import Scene, SceneError
 from .transfer import LUT_SIZE, SIGMA_MAX, TransferFunction
 from ..volume import Grid, Timestep, Volume
-from . import _kernels as K
+from .kernels import inputs as KI
+from .kernels.classify import L_ASTEP, L_SIGMA, LUT_COLUMNS
+from .kernels.driver import render_image
 
 __all__ = ["render", "RenderResult", "prepare", "channel_luts"]
 
@@ -66,9 +70,15 @@ class RenderResult:
 
 @dataclass
 class Prepared:
-    """Kernel arguments for one scene and grid (see ``_kernels.render_image``)."""
+    """Kernel inputs for one scene and grid (see ``kernels.driver.render_image``)."""
 
-    args: tuple
+    kind: tuple
+    view: KI.ViewIn
+    vol: KI.VolumeIn
+    chans: KI.ChannelsIn
+    cells: KI.CellsIn
+    ray: KI.RayIn
+    extra: KI.ExtraIn
     width: int
     height: int
     dtype: type
@@ -83,27 +93,75 @@ class Prepared:
     nonfinite: dict = field(default_factory=dict)
 
 
-def _camera_array(cam: Camera, dtype) -> tuple[int, np.ndarray]:
+def _view(cam: Camera, width: int, height: int, ss: int) -> KI.ViewIn:
     if cam.projection == "perspective":
-        scale, proj = np.tan(np.radians(cam.view_angle) / 2.0), K.PROJ_PERSPECTIVE
+        scale, persp = np.tan(np.radians(cam.view_angle) / 2.0), True
     else:
-        scale, proj = cam.parallel_scale, K.PROJ_ORTHO
-    arr = np.concatenate([cam.position, cam.forward, cam.right, cam.up, [scale]]).astype(dtype)
-    return proj, arr
+        scale, persp = cam.parallel_scale, False
+    frame = np.concatenate([cam.position, cam.forward, cam.right, cam.up, [scale]]).astype(np.float64)
+    return KI.ViewIn(frame, persp, int(width), int(height), 0, 0, int(ss))
 
 
-def _field_data(timestep: Timestep, names: list[str]) -> np.ndarray:
-    """``(nz, ny, nx, F)`` float32, the fields interleaved voxel by voxel (a sample's
-    stencil then touches the same cache lines for every field); a view (no copy) for one."""
+_VOX_CACHE: dict = {}  # ids of the source arrays -> (weakrefs, interleaved array)
+
+
+def _interleave(arrays: list) -> np.ndarray:
+    """``(nz, ny, nx, C)`` float32 with ``arrays[c]`` (each (nz, ny, nx)) as component c: a
+    sample's stencil then touches the same cache lines for every component. A view (no
+    copy) for one array; the last result is cached (once per timestep and scene kind)."""
+    if len(arrays) == 1:
+        return np.ascontiguousarray(arrays[0], dtype=np.float32)[..., None]
+    key = tuple(id(a) for a in arrays)
+    hit = _VOX_CACHE.get(key)
+    if hit is not None and all(r() is a for r, a in zip(hit[0], arrays)):
+        return hit[1]
+    _VOX_CACHE.clear()  # drop the old copy before allocating a new one
+    out = np.empty(arrays[0].shape + (len(arrays),), dtype=np.float32)
+    for c, a in enumerate(arrays):
+        out[..., c] = a
+    try:
+        _VOX_CACHE[key] = (tuple(weakref.ref(a) for a in arrays), out)
+    except TypeError:  # an array that takes no weak reference: not cached
+        pass
+    return out
+
+
+def _components(timestep: Timestep, used: list, gnames: list, grads: np.ndarray):
+    """The interleaved voxel components: each used field, then the three gradient
+    components of each field in ``gnames``; returns (vox, {field: component},
+    {field: first gradient component})."""
     arrays = []
-    for n in names:
+    for n in used:
         try:
             arrays.append(timestep[n].data)
         except KeyError as exc:
             raise SceneError(f"fields: {exc.args[0]}") from None
-    if len(arrays) == 1:
-        return arrays[0][..., None]
-    return np.stack(arrays, axis=-1)
+    comp = {n: i for i, n in enumerate(used)}
+    gcomp = {}
+    for gi, n in enumerate(gnames):
+        gcomp[n] = len(arrays)
+        arrays.extend(grads[gi, a] for a in range(3))
+    return _interleave(arrays), comp, gcomp
+
+
+def _kind(scene: Scene, tfs: dict, shaded: bool, t2: dict, comp: dict, gcomp: dict,
+          diffnorm: np.ndarray) -> tuple:
+    """The march a scene needs (one compiled driver each, :mod:`.kernels.inputs`)."""
+    mode = scene.render["mode"]
+    if mode in ("mip", "minip"):
+        return KI.Extreme(mode == "mip")
+    if mode == "average":
+        return KI.Average()
+    if mode == "isosurface":
+        return KI.Isosurface()
+    names = list(tfs)
+    one = (len(names) == 1 and len(comp) == 1 and not t2[names[0]] and not diffnorm[0]
+           and (scene.transfer[names[0]].get("color_field") or names[0]) == names[0])
+    if one and not shaded:
+        return KI.CompositeOne()
+    if one and shaded and gcomp.get(names[0]) == 1:
+        return KI.CompositeOneShaded()
+    return KI.CompositeMix()
 
 
 def thicken(timestep: Timestep) -> Timestep:
@@ -129,7 +187,7 @@ def thicken(timestep: Timestep) -> Timestep:
 
 def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
             gradients=None) -> Prepared:
-    """Validate ``scene`` against ``timestep`` and build the kernel arguments
+    """Validate ``scene`` against ``timestep`` and build the kernel inputs
     (``gradients``: see :func:`render`)."""
     if not isinstance(scene, Scene):
         raise TypeError(f"render: scene must be a volpipe.Scene, got {type(scene).__name__}")
@@ -142,9 +200,11 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     r, img = scene.render, scene.image
     dtype = np.float32 if r["precision"] == "float32" else np.float64
     tfs = scene.transfer_functions(grid)
+    if r["mode"] != "composite":  # the other modes read the first entry alone
+        first = next(iter(tfs))
+        tfs = {first: tfs[first]}
     used = [n for n in scene.fields if n in tfs or any(
         scene.transfer[t].get("color_field") == n for t in tfs)]
-    index = {n: i for i, n in enumerate(used)}
     from .shading import Shading
     from .transfer2d import pack, scene_tf2d
     sh = scene.shading
@@ -153,24 +213,31 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     nonfinite = _check_nonfinite(scene, timestep, used)
     gnames = gradient_fields(scene, tfs, shading.enabled, t2)
     check_memory(scene, grid, dtype, len(gnames), n_fields=len(used))  # before any allocation
-    data = _field_data(timestep, used)
     step = r["step"] * grid.min_spacing
     lut, ch_norm, ch_log, ch_diffnorm = channel_luts(scene, tfs, step)
-    ch_field = np.array([index[n] for n in tfs], dtype=np.int64)
-    ch_cfield = np.array([index[scene.transfer[n].get("color_field") or n] for n in tfs],
-                         dtype=np.int64)
-    cam = camera if camera is not None else scene.camera_for(grid)
-    proj, cam_arr = _camera_array(cam, dtype)
-    lo = np.asarray(grid.origin, dtype=np.float64)
-    hi = lo + (np.asarray(grid.dims) - 1) * np.asarray(grid.spacing)
-    iso = r["isovalue"] if r["isovalue"] is not None else 0.0
     t = time.perf_counter()
     grads = _gradients(timestep, gnames, gradients)
     gradient_s = time.perf_counter() - t
-    ch_grad = np.array([gnames.index(n) if n in gnames else -1 for n in tfs], dtype=np.int64)
+    vox, comp, gcomp = _components(timestep, used, gnames, grads)
+    cam = camera if camera is not None else scene.camera_for(grid)
+    lo = np.asarray(grid.origin, dtype=np.float64)
+    hi = lo + (np.asarray(grid.dims) - 1) * np.asarray(grid.spacing)
+    nz, ny, nx, nc = vox.shape
+    vol = KI.VolumeIn(vox.reshape(-1), nc, nx, ny, nz, lo, hi,
+                      1.0 / np.asarray(grid.spacing, dtype=np.float64),
+                      not any(nonfinite.values()))
     levoy, lspan, tris, tspan = pack([t2[n] for n in tfs])
-    ch_wu = np.array([[scene.transfer[n].get("weight", 1.0), 1.0 / tf.opacity_unit]
-                      for n, tf in tfs.items()], dtype=np.float64)
+    chans = KI.ChannelsIn(
+        np.array([comp[n] for n in tfs], dtype=np.int64),
+        np.array([comp[scene.transfer[n].get("color_field") or n] for n in tfs], dtype=np.int64),
+        np.array([gcomp.get(n, -1) for n in tfs], dtype=np.int64),
+        ch_norm, ch_log, ch_diffnorm, lut.astype(dtype),
+        np.array([[scene.transfer[n].get("weight", 1.0), 1.0 / tf.opacity_unit]
+                  for n, tf in tfs.items()], dtype=np.float64))
+    iso = r["isovalue"] if r["isovalue"] is not None else 0.0
+    ray = KI.RayIn(dtype(step), dtype(r["early_termination"]), bool(r["jitter"]), int(r["seed"]),
+                   r["interpolation"] == "nearest", dtype(iso))
+    extra = KI.ExtraIn(shading.to_array().astype(dtype), levoy, lspan, tris, tspan)
     t = time.perf_counter()
     empty, block = _empty_cells(scene, timestep, tfs, lut, t2, grads, gnames)
     cellval, vblock = _extreme_cells(scene, timestep, next(iter(tfs)))
@@ -178,15 +245,11 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
         block = vblock
     skip_build_s = time.perf_counter() - t
     skip_fraction = float((empty > 0).mean()) if empty.size > 1 else 0.0
-    ft = dtype
-    args = (K.MODES[r["mode"]], K.INTERPS[r["interpolation"]], proj, cam_arr,
-            int(img["width"]), int(img["height"]), int(img["supersample"]), data,
-            lo.astype(ft), hi.astype(ft), (1.0 / np.asarray(grid.spacing)).astype(ft),
-            ch_field, ch_cfield, ch_norm, ch_log, ch_diffnorm, lut.astype(ft),
-            ft(step), ft(r["early_termination"]), int(bool(r["jitter"])), int(r["seed"]), ft(iso),
-            int(not any(nonfinite.values())), empty, cellval, int(block), grads, ch_grad, shading.to_array(), levoy, lspan, tris, tspan, ch_wu)
-    return Prepared(args, int(img["width"]), int(img["height"]), dtype, cam, grid, tfs,
-                    skip_build_s, skip_fraction,
+    cells = KI.CellsIn(empty, cellval, int(block))
+    kind = _kind(scene, tfs, shading.enabled, t2, comp, gcomp, ch_diffnorm)
+    view = _view(cam, img["width"], img["height"], img["supersample"])
+    return Prepared(kind, view, vol, chans, cells, ray, extra, int(img["width"]),
+                    int(img["height"]), dtype, cam, grid, tfs, skip_build_s, skip_fraction,
                     shading.model, gnames, gradient_s, nonfinite)
 
 
@@ -251,7 +314,8 @@ def _fmt_bytes(n: float) -> str:
 
 def check_memory(scene: Scene, grid: Grid, dtype, n_gradients: int, *, n_fields: int = 1) -> int:
     """Estimate the bytes a render allocates (image RGBA + depth in the working precision,
-    float32 gradient volumes, the interleaved copy of several fields) and raise a clear
+    float32 gradient volumes, the interleaved float32 copy of the fields and gradient
+    components when there is more than one component) and raise a clear
     ``ValueError`` *before* allocating when they exceed :func:`available_memory`.
     Returns the estimate in bytes."""
     img = scene.image
@@ -260,7 +324,8 @@ def check_memory(scene: Scene, grid: Grid, dtype, n_gradients: int, *, n_fields:
     image_b = w * h * 5 * itemsize  # rgba (4) + depth (1); supersampling adds no buffer
     nvox = int(np.prod(grid.shape))
     grad_b = n_gradients * 3 * nvox * 4
-    fields_b = n_fields * nvox * 4 if n_fields > 1 else 0  # one field is used in place
+    comps = n_fields + 3 * n_gradients
+    fields_b = comps * nvox * 4 if comps > 1 else 0  # one field is used in place
     need = image_b + grad_b + fields_b
     avail = available_memory()
     if need > avail:
@@ -270,7 +335,7 @@ def check_memory(scene: Scene, grid: Grid, dtype, n_gradients: int, *, n_fields:
             f"{img['supersample']}, precision {scene.render['precision']}) needs about "
             f"{_fmt_bytes(image_b)} for the image buffers"
             + (f" plus {_fmt_bytes(grad_b)} for {n_gradients} gradient volume(s)" if grad_b else "")
-            + (f" plus {_fmt_bytes(fields_b)} for {n_fields} interleaved fields" if fields_b else "")
+            + (f" plus {_fmt_bytes(fields_b)} for {comps} interleaved components" if fields_b else "")
             + f", but only {_fmt_bytes(avail)} of memory is available; expected a smaller image "
             "(or float32 precision, or fewer shaded fields)")
     return need
@@ -373,13 +438,13 @@ def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t
     block = int(r["macrocell"])
     cells = []
     for c, (name, tf) in enumerate(tfs.items()):
-        has1d = bool(np.any(lut[c, :, K.L_SIGMA] > 0))
+        has1d = bool(np.any(lut[c, :, L_SIGMA] > 0))
         has2d = bool(t2[name]) and scene.transfer[name].get("weight", 1.0) > 0
         if not (has1d or has2d):
             continue  # a channel with no opacity (or weight 0) never stops a skip
         mn, mx = _minmax(timestep[name].data, block)
         gmax = build_gradient_max(grads[gnames.index(name)], block=block) if has2d else None
-        cells.append(FieldCells(mn=mn, mx=mx, opacity=lut[c, :, K.L_SIGMA] if has1d else None,
+        cells.append(FieldCells(mn=mn, mx=mx, opacity=lut[c, :, L_SIGMA] if has1d else None,
                                 range=tf.range, scale=tf.scale, tf2d=t2[name] if has2d else None,
                                 gmax=gmax))
     if not cells:
@@ -403,7 +468,7 @@ def channel_luts(scene: Scene, tfs: dict, step: float):
     ch_log : int64 (K, 2); ch_diffnorm : int64 (K,)
     """
     nk = len(tfs)
-    lut = np.empty((nk, LUT_SIZE, K.LUT_COLUMNS), dtype=np.float64)
+    lut = np.empty((nk, LUT_SIZE, LUT_COLUMNS), dtype=np.float64)
     ch_norm = np.empty((nk, 4), dtype=np.float64)
     ch_log = np.zeros((nk, 2), dtype=np.int64)
     ch_diffnorm = np.zeros(nk, dtype=np.int64)
@@ -413,8 +478,8 @@ def channel_luts(scene: Scene, tfs: dict, step: float):
         base = tf.bake(LUT_SIZE)
         lut[c, :, :5] = base
         lut[c, :, :3] = ctf.bake(LUT_SIZE)[:, :3]
-        lut[c, :, K.L_SIGMA] = np.minimum(base[:, 4] * spec.get("weight", 1.0), SIGMA_MAX)
-        lut[c, :, K.L_ASTEP] = -np.expm1(-lut[c, :, K.L_SIGMA] * step)
+        lut[c, :, L_SIGMA] = np.minimum(base[:, 4] * spec.get("weight", 1.0), SIGMA_MAX)
+        lut[c, :, L_ASTEP] = -np.expm1(-lut[c, :, L_SIGMA] * step)
         lo, inv, lg = tf.normalisation(LUT_SIZE)
         clo, cinv, clg = ctf.normalisation(LUT_SIZE)
         ch_norm[c] = (lo, inv, clo, cinv)
@@ -434,19 +499,36 @@ def _color_tf(tf: TransferFunction, spec: dict, name: str) -> TransferFunction:
                             opacity=((tf.range[0], 0.0),), key=f"transfer.{name}.color_range")
 
 
-def run_kernel(prep: Prepared) -> tuple[np.ndarray, np.ndarray, int, int, float, float]:
-    """Run the kernel; returns rgba, depth, samples, skipped, render_s, compile_s."""
-    h, w, ft = prep.height, prep.width, prep.dtype
-    sig = (ft, prep.args[7].dtype)  # one compiled specialisation per precision
+def _check_window(window, width: int, height: int) -> tuple[int, int, int, int]:
+    if window is None:
+        return 0, 0, height, width
+    try:
+        r0, c0, h, w = (int(x) for x in window)
+        ok = all(float(x) == int(x) for x in window)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok or r0 < 0 or c0 < 0 or h < 1 or w < 1 or r0 + h > height or c0 + w > width:
+        raise ValueError(f"render: window must be (row0, col0, height, width) integers inside the "
+                         f"{width}x{height} image, got {window!r}")
+    return r0, c0, h, w
+
+
+def run_kernel(prep: Prepared, *, window=None) -> tuple[np.ndarray, np.ndarray, int, int, float, float]:
+    """Run the kernel over the image, or over ``window`` = (row0, col0, height, width)
+    of it (the same pixels, bit for bit, as those of the whole image); returns rgba,
+    depth, samples, skipped, render_s, compile_s."""
+    ft = prep.dtype
+    r0, c0, h, w = _check_window(window, prep.width, prep.height)
+    view = prep.view._replace(row0=r0, col0=c0)
+    args = (prep.kind, view, prep.vol, prep.chans, prep.cells, prep.ray, prep.extra)
+    sig = (type(prep.kind), ft)  # one compiled specialisation per kind and precision
     compile_s = 0.0
     if sig not in _WARM:
-        # Compile (or load from the on-disk cache) on a 1x1 image so the timing of the
+        # Compile (or load from the on-disk cache) on a 1x1 window so the timing of the
         # real render below is the ray casting alone.
         t = time.perf_counter()
-        a = list(prep.args)
-        a[4] = a[5] = 1
-        K.render_image(*a, np.zeros((1, 1, 4), ft), np.zeros((1, 1), ft), np.zeros(1, np.int64),
-                       np.zeros(1, np.int64))
+        render_image(*args, np.zeros((1, 1, 4), ft), np.zeros((1, 1), ft), np.zeros(1, np.int64),
+                     np.zeros(1, np.int64))
         compile_s = time.perf_counter() - t
         _WARM.add(sig)
     rgba = np.zeros((h, w, 4), dtype=ft)
@@ -455,13 +537,13 @@ def run_kernel(prep: Prepared) -> tuple[np.ndarray, np.ndarray, int, int, float,
     samples = np.zeros(nb, dtype=np.int64)
     skipped = np.zeros(nb, dtype=np.int64)
     t = time.perf_counter()
-    K.render_image(*prep.args, rgba, depth, samples, skipped)
+    render_image(*args, rgba, depth, samples, skipped)
     render_s = time.perf_counter() - t
     return rgba, depth, int(samples.sum()), int(skipped.sum()), render_s, compile_s
 
 
 def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
-           gradients=None) -> RenderResult:
+           gradients=None, window=None) -> RenderResult:
     """Render one timestep with a scene.
 
     Parameters
@@ -472,29 +554,34 @@ def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     camera : Camera, optional
         Overrides the scene's camera (e.g. for an orbit animation).
     gradients : dict {field: ndarray (3, nz, ny, nx)}, optional
-        Precomputed ``volpipe.render.gradient.gradient`` results (the workflow's gradient cache,
-        memory-mapped) used instead of computing them; only fields whose gradient the
-        scene needs are read (``stats['gradient_fields']``).
+        Precomputed ``volpipe.render.gradient.gradient`` results (the workflow's gradient
+        cache, memory-mapped) used instead of computing them; only fields whose gradient
+        the scene needs are read (``stats['gradient_fields']``).
+    window : (row0, col0, height, width), optional
+        Render only this rectangle of the ``image.width`` × ``image.height`` image
+        (pixels identical to the whole render's: jitter and rays follow the full
+        image); ``rgba`` and ``depth`` then have the window's shape.
 
     Returns
     -------
     RenderResult
-        ``rgba`` float32 (height, width, 4) linear premultiplied, ``depth`` float32
-        (height, width), ``stats``.
+        ``rgba`` (height, width, 4) linear premultiplied, ``depth`` (height, width), in
+        the working precision; ``stats``.
     """
     prep = prepare(scene, timestep, camera=camera, gradients=gradients)
-    rgba, depth, samples, skipped, render_s, compile_s = run_kernel(prep)
+    rgba, depth, samples, skipped, render_s, compile_s = run_kernel(prep, window=window)
     ss = scene.image["supersample"]
-    rays = prep.width * prep.height * ss * ss
+    rays = rgba.shape[0] * rgba.shape[1] * ss * ss
     stats = {"samples": samples, "rays": rays, "render_s": render_s, "compile_s": compile_s,
              "samples_per_s": samples / render_s if render_s > 0 else float("nan"),
-             "step_world": float(prep.args[17]), "mode": scene.render["mode"],
+             "step_world": float(prep.ray.step), "mode": scene.render["mode"],
              "precision": scene.render["precision"], "width": prep.width, "height": prep.height,
              "supersample": ss, "samples_skipped": skipped,
              "effective_samples_per_s": (samples + skipped) / render_s if render_s > 0 else float("nan"),
              "empty_cells": prep.empty_fraction, "skip_build_s": prep.skip_build_s,
              "shading": prep.shading, "gradient_fields": list(prep.gradient_fields),
-             "gradient_s": prep.gradient_s, "nonfinite": dict(prep.nonfinite)}
+             "gradient_s": prep.gradient_s, "nonfinite": dict(prep.nonfinite),
+             "kernel": type(prep.kind).__name__}
     from .. import __version__
     meta = {"volpipe:version": __version__, "volpipe:scene_hash": scene.hash(),
             "volpipe:render_s": f"{render_s:.6f}", "volpipe:samples": str(samples),

@@ -39,6 +39,8 @@ from typing import Literal, Mapping
 import numpy as np
 from numba import njit
 
+from .kernels.sampling import ft
+
 __all__ = ["Shading", "MODELS", "lighting_terms", "shade_straight", "shade_premultiplied",
            "N_PARAMS", "MODEL_NONE", "MODEL_PHONG", "MODEL_BLINN_PHONG"]
 
@@ -52,13 +54,30 @@ N_PARAMS = 11
 
 
 @njit(cache=True, inline="always")
+def _pow(base, p):
+    """``base ** p`` for base > 0: exact repeated squaring when p is an integer up to 256
+    (the usual shininess; a libm pow costs more than the whole sample), else pow."""
+    ip = int(p) if p <= 256.0 else -1
+    if ip == p:
+        r = ft(1.0, base)
+        b = base
+        while ip > 0:
+            if ip & 1:
+                r *= b
+            b *= b
+            ip >>= 1
+        return r
+    return base ** p
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def lighting_terms(params, gx, gy, gz, dx, dy, dz):
-    """Multiplier and specular term of one sample.
+    """Multiplier and specular term of one sample, in the float type of ``gx``.
 
     Parameters
     ----------
-    params : float64 array (N_PARAMS,)
-        From :meth:`Shading.to_array`.
+    params : float array (N_PARAMS,)
+        From :meth:`Shading.to_array` (in the working precision inside the renderer).
     gx, gy, gz : float
         The (trilinearly sampled) gradient at the sample, world units, x/y/z order.
     dx, dy, dz : float
@@ -66,33 +85,34 @@ def lighting_terms(params, gx, gy, gz, dx, dy, dz):
 
     Returns
     -------
-    (m, s) : (float64, float64)
+    (m, s) : floats of gx's type
         Straight colour out is ``c·m + s``; premultiplied is ``(α·c)·m + α·s``.
-        ``(1, 0)`` for model none or ``|∇f| ≤ min_gradient``.
+        ``(1, 0)`` for model none or ``|∇f| ≤ min_gradient``. The squared gradient
+        norm is float64 in both precisions (it overflows float32 for |∇f| > 1.8e19).
     """
+    one = ft(1.0, gx)
+    zero = ft(0.0, gx)
     model = int(params[P_MODEL])
     if model == MODEL_NONE:
-        return 1.0, 0.0
-    gx = np.float64(gx)
-    gy = np.float64(gy)
-    gz = np.float64(gz)
-    g2 = gx * gx + gy * gy + gz * gz
-    gmin = params[P_MIN_GRAD]
+        return one, zero
+    g2 = np.float64(gx) * np.float64(gx) + np.float64(gy) * np.float64(gy) \
+        + np.float64(gz) * np.float64(gz)
+    gmin = np.float64(params[P_MIN_GRAD])
     if not (g2 > gmin * gmin) or not (g2 > 0.0):  # also catches NaN gradients
-        return 1.0, 0.0
-    inv = 1.0 / math.sqrt(g2)
-    nx = gx * inv
-    ny = gy * inv
-    nz = gz * inv
-    vx = -np.float64(dx)
-    vy = -np.float64(dy)
-    vz = -np.float64(dz)
+        return one, zero
+    g = math.sqrt(g2)
+    nx = ft(np.float64(gx) / g, gx)
+    ny = ft(np.float64(gy) / g, gx)
+    nz = ft(np.float64(gz) / g, gx)
+    vx = -ft(dx, gx)
+    vy = -ft(dy, gx)
+    vz = -ft(dz, gx)
     if params[P_LIGHT] == LIGHT_HEADLIGHT:
         lx, ly, lz = vx, vy, vz
     else:
-        lx = -params[P_LX]
-        ly = -params[P_LY]
-        lz = -params[P_LZ]
+        lx = -ft(params[P_LX], gx)
+        ly = -ft(params[P_LY], gx)
+        lz = -ft(params[P_LZ], gx)
     ndv = nx * vx + ny * vy + nz * vz
     if params[P_TWO_SIDED] != 0.0:
         if ndv < 0.0:
@@ -100,16 +120,16 @@ def lighting_terms(params, gx, gy, gz, dx, dy, dz):
     else:
         nx, ny, nz, ndv = -nx, -ny, -nz, -ndv
     ndl = nx * lx + ny * ly + nz * lz
-    ka = params[P_KA]
-    kd = params[P_KD]
-    ks = params[P_KS]
-    p = params[P_SHININESS]
+    ka = ft(params[P_KA], gx)
+    kd = ft(params[P_KD], gx)
+    ks = ft(params[P_KS], gx)
     if ndl <= 0.0:
-        return ka, 0.0
+        return ka, zero
+    if ks == 0.0:
+        return ka + kd * ndl, zero
     if model == MODEL_PHONG:
         # r = 2(n·l)n − l; r·v = 2(n·l)(n·v) − l·v
-        rv = 2.0 * ndl * ndv - (lx * vx + ly * vy + lz * vz)
-        base = rv
+        base = ft(2.0, gx) * ndl * ndv - (lx * vx + ly * vy + lz * vz)
     else:
         hx = lx + vx
         hy = ly + vy
@@ -118,8 +138,8 @@ def lighting_terms(params, gx, gy, gz, dx, dy, dz):
         if h2 > 0.0:
             base = (nx * hx + ny * hy + nz * hz) / math.sqrt(h2)
         else:  # light straight against the view: no half vector, no highlight
-            base = 0.0
-    spec = base ** p if base > 0.0 else 0.0
+            base = zero
+    spec = _pow(base, ft(params[P_SHININESS], gx)) if base > 0.0 else zero
     return ka + kd * ndl, ks * spec
 
 

@@ -1,0 +1,69 @@
+"""Classification device functions: a sample's value → its LUT row.
+
+LUT columns (``ChannelsIn.lut``, built by ``volpipe.render.api.channel_luts``):
+``r, g, b`` linear RGB, ``a`` opacity per unit length, ``sigma = -ln(1 - a) / unit``
+(extinction per world length, times the entry's weight) and ``alpha_step =
+1 - exp(-sigma · step)``, the opacity of one full step, so full steps need no exp.
+
+The LUT coordinate is computed in float64 in both precisions (the factor
+``(n-1)/(hi-lo)`` of a range as narrow as [0, 1e-39] exceeds float32's range, and
+``hi - lo`` of a range near ±float32 max overflows it); the entry index and fraction
+then return to the working precision.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .sampling import ft
+
+L_R, L_G, L_B, L_A, L_SIGMA, L_ASTEP = 0, 1, 2, 3, 4, 5
+LUT_COLUMNS = 6
+
+
+@njit(cache=True, inline="always")
+def lut_pos(v, lo, inv, uselog, n):
+    """Continuous LUT position (float64) in [0, n-1] of value v (clamped); -1 if v is
+    not finite; log10 of values <= 0 clamps to the bottom of the range."""
+    x = np.float64(v)
+    if not math.isfinite(x):
+        return -1.0
+    if uselog:
+        if x > 0:
+            x = math.log10(x)
+        else:
+            return 0.0
+    p = (x - lo) * inv
+    if not p > 0:
+        return 0.0
+    top = np.float64(n - 1)
+    if p > top:
+        return top
+    return p
+
+
+@njit(cache=True, inline="always")
+def lut_index(p, n, ref):
+    """Entry and fraction (in the float type of ``ref``) of LUT position p in [0, n-1]."""
+    i = int(p)
+    if i > n - 2:
+        i = n - 2
+    return i, ft(p - np.float64(i), ref)
+
+
+@njit(cache=True, inline="always")
+def lerp(row, i, f, col):
+    """Linear interpolation of column ``col`` of a 2-D LUT ``row`` (n, columns)
+    between entries i and i+1 (i >= 0)."""
+    iu = np.uint64(i)  # i >= 0: no negative-index wrap-around select
+    a = row[iu, col]
+    return a + f * (row[iu + np.uint64(1), col] - a)
+
+
+@njit(cache=True, inline="always")
+def lut_at(row, p, col, ref):
+    """Column ``col`` of LUT ``row`` at float64 position p >= 0."""
+    i, f = lut_index(p, row.shape[0], ref)
+    return lerp(row, i, f, col)

@@ -1,0 +1,174 @@
+"""The image driver: tiles of pixels in parallel, primary rays, supersampling, and
+the dispatch to the march of the scene's kind (:mod:`.inputs`).
+
+``render_image`` is compiled once per kind type (and precision): the overload
+:func:`march` resolves the kind to its module's ``ray`` at compile time, so a scene
+compiles only the march it uses.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+from numba.extending import overload
+
+from . import march_average, march_composite, march_extreme, march_iso, march_mix
+from .inputs import (Average, CellsIn, ChannelsIn, CompositeMix, CompositeOne, CompositeOneShaded,
+                     Extreme, ExtraIn, Isosurface, RayIn, VolumeIn)
+from .sampling import FASTMATH, borrow, chord, ft, jitter_u
+
+TILE = 16  # pixel tile edge: neighbouring rays reuse cached voxels
+
+
+def march(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out,
+          vals):  # pragma: no cover - resolved by the overload at compile time
+    raise NotImplementedError
+
+
+@overload(march)
+def _march_overload(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h,
+                    out, vals):
+    cls = getattr(kind, "instance_class", None)
+    if cls is CompositeMix:
+        def impl(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out,
+                 vals):
+            return march_mix.ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz,
+                                 t0, t1, h, out, vals)
+        return impl
+    mod = {CompositeOne: march_composite, CompositeOneShaded: march_composite,
+           Extreme: march_extreme, Average: march_average, Isosurface: march_iso}.get(cls)
+    if mod is None:
+        return None
+    fn = mod.ray
+
+    def impl(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out,
+             vals):
+        return fn(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out)
+    return impl
+
+
+@njit(cache=True, inline="always")
+def _borrowed(vol, chans, cells, extra):
+    """The inputs with every array borrowed (:func:`.sampling.borrow`)."""
+    v = VolumeIn(borrow(vol.data), vol.nc, vol.nx, vol.ny, vol.nz, borrow(vol.box_lo),
+                 borrow(vol.box_hi), borrow(vol.inv_sp), vol.finite)
+    c = ChannelsIn(borrow(chans.comp), borrow(chans.ccomp), borrow(chans.gcomp),
+                   borrow(chans.norm), borrow(chans.log), borrow(chans.diffnorm),
+                   borrow(chans.lut), borrow(chans.wu))
+    m = CellsIn(borrow(cells.empty), borrow(cells.cellval), cells.block)
+    e = ExtraIn(borrow(extra.shade), borrow(extra.levoy), borrow(extra.lspan),
+                borrow(extra.tris), borrow(extra.tspan))
+    return v, c, m, e
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def primary_ray(view, i, jc, sx, sy):
+    """Origin and unit direction (float64) of sub-sample (sx, sy) of image pixel
+    (row i, column jc)."""
+    f = view.frame
+    ss = np.float64(view.ss)
+    aspect = np.float64(view.width) / np.float64(view.height)
+    uu = ((jc + (sx + 0.5) / ss) * 2.0 / view.width - 1.0) * aspect
+    vv = 1.0 - (i + (sy + 0.5) / ss) * 2.0 / view.height
+    scale = f[12]
+    if view.perspective:
+        dx = f[3] + scale * (uu * f[6] + vv * f[9])
+        dy = f[4] + scale * (uu * f[7] + vv * f[10])
+        dz = f[5] + scale * (uu * f[8] + vv * f[11])
+        nrm = math.sqrt(dx * dx + dy * dy + dz * dz)
+        return f[0], f[1], f[2], dx / nrm, dy / nrm, dz / nrm
+    return (f[0] + scale * (uu * f[6] + vv * f[9]), f[1] + scale * (uu * f[7] + vv * f[10]),
+            f[2] + scale * (uu * f[8] + vv * f[11]), f[3], f[4], f[5])
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _tile(kind, i0, i1, j0, j1, view, vol_, chans_, cells_, rayin, extra_, out_rgba, out_depth):
+    """Output pixels [i0, i1) × [j0, j1) (window coordinates); returns samples taken and
+    skipped."""
+    vol, chans, cells, extra = _borrowed(vol_, chans_, cells_, extra_)
+    step = rayin.step
+    ss = view.ss
+    inv_n = ft(1.0 / (ss * ss), step)
+    vals_ = np.empty(max(vol.nc, 1), dtype=out_rgba.dtype)
+    out_ = np.empty(6, dtype=out_rgba.dtype)
+    vals = borrow(vals_)
+    out = borrow(out_)
+    nsamp = 0
+    nskip = 0
+    for oi in range(i0, i1):
+        i = oi + view.row0
+        for oj in range(j0, j1):
+            jc = oj + view.col0
+            r = 0.0
+            g = 0.0
+            b = 0.0
+            a = 0.0
+            dep = np.inf
+            for sy in range(ss):
+                for sx in range(ss):
+                    ox, oy, oz, dx, dy, dz = primary_ray(view, i, jc, sx, sy)
+                    t0, t1 = chord(ox, oy, oz, dx, dy, dz, vol.box_lo, vol.box_hi)
+                    if not t1 > t0:
+                        continue  # a miss costs no call (nothing to add: depth stays inf)
+                    h = 0.0
+                    if rayin.jitter:
+                        h = jitter_u(i * view.width + jc, sy * ss + sx, rayin.seed)
+                    for q in range(4):
+                        out[q] = 0.0
+                    out[4] = np.inf
+                    nsamp += march(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy,
+                                   dz, t0, t1, h, out, vals)
+                    nskip += int(out[5])
+                    r += out[0]
+                    g += out[1]
+                    b += out[2]
+                    a += out[3]
+                    if out[4] < dep:
+                        dep = out[4]
+            out_rgba[oi, oj, 0] = r * inv_n
+            out_rgba[oi, oj, 1] = g * inv_n
+            out_rgba[oi, oj, 2] = b * inv_n
+            out_rgba[oi, oj, 3] = a * inv_n
+            out_depth[oi, oj] = dep
+    return nsamp, nskip
+
+
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
+def render_image(kind, view, vol, chans, cells, rayin, extra, out_rgba, out_depth, out_samples,
+                 out_skipped):
+    """Render the window ``out_rgba.shape[:2]`` of the image (parallel over bands of tiles).
+
+    Parameters
+    ----------
+    kind : one of the kind tuples of :mod:`.inputs`
+    view, vol, chans, cells, rayin, extra : the named inputs of :mod:`.inputs`
+    out_rgba : working float (h, w, 4)
+        Linear RGB premultiplied, and alpha; pixel (i, j) is image pixel
+        (view.row0 + i, view.col0 + j).
+    out_depth : working float (h, w)
+    out_samples, out_skipped : int64 (nb,)
+        Samples taken and skipped per band; ``nb`` (>= 1) sets how many interleaved
+        bands the tiles are dealt into (the parallel grain).
+    """
+    h = out_rgba.shape[0]
+    w = out_rgba.shape[1]
+    # tiles dealt out interleaved (tile t to band t % nb) so the static schedule of
+    # prange gives every thread a share of the busy middle of the image
+    ntx = (w + TILE - 1) // TILE
+    nty = (h + TILE - 1) // TILE
+    ntiles = ntx * nty
+    nb = out_samples.shape[0]
+    for band in prange(nb):
+        nsamp = 0
+        nskip = 0
+        for tile in range(band, ntiles, nb):
+            ty = tile // ntx
+            tx = tile - ty * ntx
+            ns, nk = _tile(kind, ty * TILE, min(h, ty * TILE + TILE), tx * TILE,
+                           min(w, tx * TILE + TILE), view, vol, chans, cells, rayin, extra,
+                           out_rgba, out_depth)
+            nsamp += ns
+            nskip += nk
+        out_samples[band] = nsamp
+        out_skipped[band] = nskip

@@ -1,0 +1,193 @@
+"""The named inputs of the ray-casting kernels, built once per scene × grid by
+:mod:`volpipe.render.api` (typed ``NamedTuple`` s of arrays and scalars, which Numba
+passes as structs: nothing indexes an argument tuple by position).
+
+The floating type of every ``float`` field and array marked "working" is the render's
+precision (float32 or float64); the volume data is always float32.
+
+The *kind* tuples pick the ray march: each is its own Numba type, so the driver
+(:func:`volpipe.render.kernels.driver.render_image`) is compiled once per kind that a
+scene uses, and only that march is compiled into it.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class VolumeIn(NamedTuple):
+    """The grid and its samples.
+
+    data : float32 (nz * ny * nx * nc,)
+        Flat C-order view of ``vox[z, y, x, c]``: the used fields and, for shaded or 2-D
+        classified scenes, their gradients (x, y, z, world units) interleaved voxel by
+        voxel, so one trilinear stencil serves every component.
+    nc, nx, ny, nz : int
+        Components per voxel and grid points per axis.
+    box_lo, box_hi, inv_sp : float64 (3,)
+        Box of grid points (x, y, z, world units) and reciprocal spacing.
+    finite : bool
+        No component holds a NaN/Inf voxel.
+    """
+
+    data: np.ndarray
+    nc: int
+    nx: int
+    ny: int
+    nz: int
+    box_lo: np.ndarray
+    box_hi: np.ndarray
+    inv_sp: np.ndarray
+    finite: bool
+
+
+class ViewIn(NamedTuple):
+    """Camera and image window.
+
+    frame : float64 (13,)
+        position(3), forward(3), right(3), up(3), scale (tan(view_angle/2) for
+        perspective, the parallel scale for orthographic).
+    perspective : bool
+    width, height : int
+        The full image (jitter and ray directions follow the full image's pixels).
+    row0, col0 : int
+        Window origin: output pixel (i, j) is image pixel (row0 + i, col0 + j).
+    ss : int
+        Supersampling: ss × ss strata per pixel.
+    """
+
+    frame: np.ndarray
+    perspective: bool
+    width: int
+    height: int
+    row0: int
+    col0: int
+    ss: int
+
+
+class RayIn(NamedTuple):
+    """Per-ray options.
+
+    step : working float
+        Step length, world units.
+    et : working float
+        Early-termination opacity (1 disables).
+    jitter : bool
+    seed : int
+    nearest : bool
+        Nearest-neighbour instead of trilinear sampling.
+    iso : working float
+        Isovalue (isosurface mode).
+    """
+
+    step: float
+    et: float
+    jitter: bool
+    seed: int
+    nearest: bool
+    iso: float
+
+
+class ChannelsIn(NamedTuple):
+    """One channel per transfer entry (see ``volpipe.render.api.channel_luts``).
+
+    comp, ccomp : int64 (K,)
+        Component of ``VolumeIn.data`` read for opacity / for colour.
+    gcomp : int64 (K,)
+        First of the three gradient components of the entry's field, -1 for none.
+    norm : float64 (K, 4)
+        ``lo, inv`` of the LUT coordinate for opacity, then colour (float64: the factor
+        ``(n-1)/(hi-lo)`` of a denormal range exceeds float32).
+    log : int64 (K, 2)
+        1 where the opacity / colour scale is log10.
+    diffnorm : int64 (K,)
+        1 where the colour coordinate differs from the opacity one.
+    lut : working (K, n, 6)
+        ``r, g, b, a, sigma, alpha_step`` (``volpipe.render.kernels.classify``).
+    wu : float64 (K, 2)
+        Weight and 1 / opacity_unit (the 2-D primitives' extinction).
+    """
+
+    comp: np.ndarray
+    ccomp: np.ndarray
+    gcomp: np.ndarray
+    norm: np.ndarray
+    log: np.ndarray
+    diffnorm: np.ndarray
+    lut: np.ndarray
+    wu: np.ndarray
+
+
+class CellsIn(NamedTuple):
+    """Macrocells for empty-space skipping (``volpipe.render.macrocells``).
+
+    empty : int32 (ncz, ncy, ncx)
+        Composite: ``cell_runs`` of the cells transparent in every channel; (1, 1, 1)
+        disables.
+    cellval : float64 (L, ncz, ncy, ncx)
+        MIP / MinIP: per-cell max (or −min) widened, dilated over cubes of radius
+        ``2^l − 1``; (1, 1, 1, 1) disables.
+    block : int
+        Voxels per cell edge.
+    """
+
+    empty: np.ndarray
+    cellval: np.ndarray
+    block: int
+
+
+class ExtraIn(NamedTuple):
+    """Shading and 2-D transfer functions.
+
+    shade : working (volpipe.render.shading.N_PARAMS,)
+        ``Shading.to_array()``; model none disables.
+    levoy, lspan, tris, tspan : float64 (L, 6), int64 (K, 2), float64 (M, 10), int64 (K, 2)
+        2-D primitives and each channel's rows of them (``volpipe.render.transfer2d.pack``).
+    """
+
+    shade: np.ndarray
+    levoy: np.ndarray
+    lspan: np.ndarray
+    tris: np.ndarray
+    tspan: np.ndarray
+
+
+# --- ray-march kinds (one compiled driver each) -----------------------------------
+
+class CompositeOne(NamedTuple):
+    """Composite, one field and channel, colour by its own coordinate, no 2-D
+    primitives, unshaded: :mod:`volpipe.render.kernels.march_composite`."""
+
+    tag: int = 0
+
+
+class CompositeOneShaded(NamedTuple):
+    """:class:`CompositeOne` with shading; the gradient rides in components 1–3."""
+
+    tag: int = 0
+
+
+class CompositeMix(NamedTuple):
+    """Composite, the general case: several channels mixed as media, colour from
+    another field or range, 2-D primitives, shading: :mod:`.march_mix`."""
+
+    tag: int = 0
+
+
+class Extreme(NamedTuple):
+    """MIP (``is_max``) or MinIP: :mod:`.march_extreme`."""
+
+    is_max: bool = True
+
+
+class Average(NamedTuple):
+    """Length-weighted average of the first entry's field: :mod:`.march_average`."""
+
+    tag: int = 0
+
+
+class Isosurface(NamedTuple):
+    """First crossing of the isovalue, bisected: :mod:`.march_iso`."""
+
+    tag: int = 0

@@ -1,0 +1,39 @@
+"""Average march: the length-weighted mean of the first entry's field along the chord
+(finite samples only), shown through its transfer function."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .composite import u_at
+from .march_composite import ray_frame
+from .march_extreme import project
+from .sampling import FASTMATH, sample
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
+    """March one ray; writes (r, g, b, a, depth, 0) into ``out``; returns samples taken.
+    The sums are float64 in both precisions (see :mod:`.composite`)."""
+    gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
+    step = rayin.step
+    c = chans.comp[0]
+    vsum = 0.0
+    lsum = 0.0
+    k = 0
+    u = step - step
+    while u < L:
+        u_next = u_at(k + 1, j, step)
+        seg = np.float64(min(u_next, L) - u)
+        v = sample(vol, c, gex + u * gdx, gey + u * gdy, gez + u * gdz, rayin.nearest)
+        if math.isfinite(v):
+            vsum += np.float64(v) * seg
+            lsum += seg
+        k += 1
+        u = u_next
+    out[5] = 0
+    if lsum > 0:
+        project(chans, rayin, vsum / lsum, t0, out)
+    return k

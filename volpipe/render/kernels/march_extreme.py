@@ -1,0 +1,182 @@
+"""MIP / MinIP march: the extreme of the first entry's field along the ray.
+
+Skipping (``volpipe.render.macrocells``): each ray first takes a *seed*, the samples
+around the most promising macrocell met at one-cell intervals along the chord, then
+marches jumping every cube of cells whose (widened, dilated) extreme cannot beat the
+one found so far. Exact: the march still visits every cell that could hold a sample
+at least as extreme as the seed, and ties keep the first sample along the ray. The
+seed goes through the same loop, so the same arithmetic gives the same samples.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..macrocells import cell_of, cube_exit_t, steps_to_skip
+from .classify import L_A, L_B, L_G, L_R, lut_at, lut_pos
+from .composite import last_k, overlap, u_at
+from .march_composite import ray_frame
+from .sampling import FASTMATH, ft, sample
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _run(vol, c, nearest, is_max, finite, tie, gex, gey, gez, gdx, gdy, gdz, j, step, k, u, lim,
+         stop_k, best, best_u):
+    """Samples k, k+1, … at u, … until u >= lim or k reaches ``stop_k`` (at least one);
+    returns k, u, best, best_u, samples taken.
+
+    ``finite``: the field has no NaN/Inf voxel, so no sample needs the test (a NaN never
+    compares true anyway; only an infinite sample must be kept out). ``tie``: these
+    samples precede the seed's, so one equal to the extreme found by the seed is the
+    first along the ray and takes its place.
+    """
+    ns = 0
+    while True:
+        ns += 1
+        v = sample(vol, c, gex + u * gdx, gey + u * gdy, gez + u * gdz, nearest)
+        if finite or math.isfinite(v):
+            if (v > best) if is_max else (v < best):
+                best = v
+                best_u = u
+            elif tie and v == best and u < best_u:
+                best_u = u
+        k += 1
+        u = u_at(k, j, step)
+        if not u < lim or k == stop_k:
+            return k, u, best, best_u, ns
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _seed_range(cells, gex, gey, gez, gdx, gdy, gdz, L, j, step):
+    """Sample indices [lo, hi] spanning about one macrocell around the cell of largest
+    ``cellval`` among those met at one-cell intervals along the chord; (-1, -2) if the
+    chord is shorter than half a cell (a heuristic: any seed keeps MIP exact)."""
+    cellval = cells.cellval
+    ncz, ncy, ncx = cellval.shape[1], cellval.shape[2], cellval.shape[3]
+    block = cells.block
+    speed = math.sqrt(np.float64(gdx) ** 2 + np.float64(gdy) ** 2 + np.float64(gdz) ** 2)
+    if not speed > 0:
+        return -1, -2
+    du = ft(block / speed, step)
+    up = ft(0.5, step) * du
+    top = -np.inf
+    ub = up - up
+    while up < L:
+        cx, cy, cz = cell_of(gex + up * gdx, gey + up * gdy, gez + up * gdz, block, ncx, ncy, ncz)
+        cv = cellval[0, cz, cy, cx]
+        if cv > top:
+            top = cv
+            ub = up
+        up += du
+    if top == -np.inf:
+        return -1, -2
+    half = int(0.5 * du / step) + 1
+    kc = int(ub / step - j) + 1
+    lo = kc - half
+    return (lo if lo > 0 else 0), kc + half
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
+    """March one ray over its chord [t0, t1]; writes (r, g, b, a, depth, skipped) into
+    ``out``; returns samples taken."""
+    gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
+    step = rayin.step
+    is_max = kind.is_max
+    c = chans.comp[0]
+    nearest = rayin.nearest
+    finite = vol.finite
+    cellval = cells.cellval
+    skipping = cellval.size > 1
+    ncz, ncy, ncx = cellval.shape[1], cellval.shape[2], cellval.shape[3]
+    inf = ft(np.inf, step)
+    best = -inf if is_max else inf
+    best_u = inf
+    nsamp = 0
+    nskip = 0
+    seed_lo = -1  # sample indices taken before the march (none)
+    seed_hi = -2
+    if skipping:
+        seed_lo, seed_hi = _seed_range(cells, gex, gey, gez, gdx, gdy, gdz, L, j, step)
+        if seed_lo >= 0:
+            u = u_at(seed_lo, j, step)
+            lim = u_at(seed_hi + 1, j, step)
+            if lim > L:
+                lim = L
+            if u < L:
+                kk, u, best, best_u, ns = _run(vol, c, nearest, is_max, finite, False, gex, gey,
+                                               gez, gdx, gdy, gdz, j, step, seed_lo, u, lim, -1,
+                                               best, best_u)
+                nsamp += ns
+                seed_hi = kk - 1
+            else:
+                seed_lo, seed_hi = -1, -2
+    recheck = -inf
+    k = 0
+    u = step - step
+    while u < L:
+        if skipping and u >= recheck:
+            gx = gex + u * gdx
+            gy = gey + u * gdy
+            gz = gez + u * gdz
+            cx, cy, cz = cell_of(gx, gy, gz, cells.block, ncx, ncy, ncz)
+            # the largest cube (radius 2^L - 1) whose extreme cannot beat the one so far
+            thr = np.float64(best if is_max else -best)
+            skip = cellval[0, cz, cy, cx] < thr
+            rad = 0
+            if skip:
+                for lev in range(1, cellval.shape[0]):
+                    if not cellval[lev, cz, cy, cx] < thr:
+                        break
+                    rad = (1 << lev) - 1
+            dist = cube_exit_t(gx, gy, gz, gdx, gdy, gdz, cx, cy, cz, rad, cells.block,
+                               ncx, ncy, ncz, vol.nx, vol.ny, vol.nz)
+            if not skip:
+                recheck = u + dist
+            else:
+                kn = k + steps_to_skip(dist, step)
+                un = u_at(kn, j, step)
+                if not un < L:
+                    kn = last_k(k, L, j, step)
+                    un = u_at(kn, j, step)
+                if kn > k:
+                    nskip += kn - k - overlap(k, kn - 1, seed_lo, seed_hi)
+                    k = kn
+                    u = un
+                    continue
+        if k >= seed_lo and k <= seed_hi:  # taken already by the seed
+            k = seed_hi + 1
+            u = u_at(k, j, step)
+            continue
+        lim = recheck if skipping and recheck < L else L
+        k, u, best, best_u, ns = _run(vol, c, nearest, is_max, finite, k < seed_lo, gex, gey, gez,
+                                      gdx, gdy, gdz, j, step, k, u, lim, seed_lo, best, best_u)
+        nsamp += ns
+    out[5] = nskip
+    if not math.isfinite(best):
+        return nsamp
+    project(chans, rayin, best, t0 + best_u, out)
+    return nsamp
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def project(chans, rayin, best, depth, out):
+    """The first entry's colour and opacity of a projected value (MIP, MinIP, average)
+    into ``out`` (premultiplied), with its depth; nothing where it maps to no entry."""
+    lut = chans.lut[0]
+    n = lut.shape[0]
+    step = rayin.step
+    p = lut_pos(best, chans.norm[0, 0], chans.norm[0, 1], chans.log[0, 0] != 0, n)
+    if p < 0:
+        return
+    pc = lut_pos(best, chans.norm[0, 2], chans.norm[0, 3], chans.log[0, 1] != 0, n)
+    if pc < 0:
+        pc = 0.0
+    a = lut_at(lut, p, L_A, step)
+    out[0] = a * lut_at(lut, pc, L_R, step)
+    out[1] = a * lut_at(lut, pc, L_G, step)
+    out[2] = a * lut_at(lut, pc, L_B, step)
+    out[3] = a
+    out[4] = depth

@@ -1,0 +1,168 @@
+"""Composite march, the general case: K channels mixed per sample as separate media.
+
+Per sample, one stencil interpolates every component of the voxel (fields and
+gradients, :func:`.sampling.sample_all`). Each channel maps its value to its LUT
+row (:mod:`.classify`); the exact 2-D primitives (``volpipe.render.transfer2d``,
+float64) over (value, |∇f|) add one more medium to the channel (extinction added,
+colour extinction-weighted); shading (``volpipe.render.shading.lighting_terms``)
+turns its straight colour ``c`` into ``c·m + s``. The channels then mix as media:
+``sigma = sum sigma_k``, colour ``sum sigma_k c_k / sigma``, and the segment's opacity
+is ``1 - exp(-sigma Δs)``; for a full step the product of the channels' baked
+``alpha_step`` instead (``a += (1 - a) alpha_k``), so no exp is taken per sample.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..shading import P_MODEL, MODEL_NONE, lighting_terms
+from ..transfer import SIGMA_MAX
+from ..transfer2d import tf2d_eval_rows
+from .classify import L_ASTEP, L_B, L_G, L_R, L_SIGMA, lerp, lut_index, lut_pos
+from .composite import over_mix, partial_alpha, skip_empty, u_at
+from .march_composite import ray_frame
+from .sampling import FASTMATH, ft, sample_all
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _classify_mix(chans, extra, shaded, vals, full, step, dx, dy, dz):
+    """The mix of every channel at one sample (components in ``vals``): returns the
+    extinction ``sig``, the full-step opacity ``astep`` and the extinction-weighted
+    colour sums, all in the working precision."""
+    zero = step - step
+    one = zero + 1
+    sig = zero
+    astep = zero
+    sr = zero
+    sg = zero
+    sb = zero
+    lut = chans.lut
+    n = lut.shape[1]
+    for c in range(chans.comp.shape[0]):
+        v = vals[chans.comp[c]]
+        p = lut_pos(v, chans.norm[c, 0], chans.norm[c, 1], chans.log[c, 0] != 0, n)
+        if p < 0:
+            continue  # a non-finite sample is empty
+        lspan0 = extra.lspan[c, 0]
+        lspan1 = extra.lspan[c, 1]
+        tspan0 = extra.tspan[c, 0]
+        tspan1 = extra.tspan[c, 1]
+        has2d = lspan1 > lspan0 or tspan1 > tspan0
+        row = lut[c]
+        li, lf = lut_index(p, n, step)
+        sc = lerp(row, li, lf, L_SIGMA)
+        if not sc > 0:
+            if not has2d:
+                continue
+            sc = zero
+        elif full:
+            astep += (one - astep) * lerp(row, li, lf, L_ASTEP)
+        if chans.ccomp[c] != chans.comp[c] or chans.diffnorm[c] != 0:
+            pc = lut_pos(vals[chans.ccomp[c]], chans.norm[c, 2], chans.norm[c, 3],
+                         chans.log[c, 1] != 0, n)
+            li, lf = lut_index(pc if pc >= 0 else 0.0, n, step)
+        qr = lerp(row, li, lf, L_R)
+        qg = lerp(row, li, lf, L_G)
+        qb = lerp(row, li, lf, L_B)
+        gi = chans.gcomp[c]
+        gxv = zero
+        gyv = zero
+        gzv = zero
+        if gi >= 0:  # the entry's gradient rides in three components (world units)
+            gxv = vals[gi]
+            gyv = vals[gi + 1]
+            gzv = vals[gi + 2]
+        if has2d:
+            gm = math.sqrt(np.float64(gxv) ** 2 + np.float64(gyv) ** 2 + np.float64(gzv) ** 2)
+            r2, g2, b2, a2 = tf2d_eval_rows(extra.levoy, lspan0, lspan1, extra.tris, tspan0,
+                                            tspan1, v, gm)
+            if a2 > 0:
+                s2 = SIGMA_MAX
+                if a2 < 1:
+                    s2 = min(-math.log1p(-a2) * chans.wu[c, 1], SIGMA_MAX)
+                s2 = ft(chans.wu[c, 0] * s2, step)
+                if s2 > 0:
+                    inv = one / (sc + s2)
+                    qr = (sc * qr + s2 * ft(r2, step)) * inv
+                    qg = (sc * qg + s2 * ft(g2, step)) * inv
+                    qb = (sc * qb + s2 * ft(b2, step)) * inv
+                    sc += s2
+                    if full:
+                        astep += (one - astep) * partial_alpha(s2, step)
+            if not sc > 0:
+                continue
+        if shaded:
+            m, sp = lighting_terms(extra.shade, gxv, gyv, gzv, dx, dy, dz)
+            qr = qr * m + sp
+            qg = qg * m + sp
+            qb = qb * m + sp
+        sig += sc
+        sr += sc * qr
+        sg += sc * qg
+        sb += sc * qb
+    return sig, astep, sr, sg, sb
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out, vals):
+    """March one ray over its chord [t0, t1]; writes (r, g, b, a, depth, skipped) into
+    ``out``; returns samples taken. ``vals``: scratch of ``vol.nc`` components."""
+    gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
+    step = rayin.step
+    et = rayin.et
+    one = ft(1.0, step)
+    wdx = ft(dx, step)
+    wdy = ft(dy, step)
+    wdz = ft(dz, step)
+    shaded = extra.shade[P_MODEL] != MODEL_NONE
+    skipping = cells.empty.size > 1
+    recheck = -ft(np.inf, step)
+    T = 1.0
+    A = 0.0
+    cr = 0.0
+    cg = 0.0
+    cb = 0.0
+    depth_u = -one
+    nsamp = 0
+    nskip = 0
+    k = 0
+    u = step - step
+    while u < L:
+        if skipping and u >= recheck:
+            k, u, recheck, sk = skip_empty(cells, vol, k, u, L, j, step, gex, gey, gez,
+                                           gdx, gdy, gdz)
+            if sk > 0:
+                nskip += sk
+                continue
+        lim = recheck if skipping and recheck < L else L
+        done = False
+        while True:  # the samples up to the next look-up
+            u_next = u_at(k + 1, j, step)
+            nsamp += 1
+            sample_all(vol, gex + u * gdx, gey + u * gdy, gez + u * gdz, rayin.nearest, vals)
+            full = (k > 0 or j == one) and u_next < L
+            sig, astep, sr, sg, sb = _classify_mix(chans, extra, shaded, vals, full, step,
+                                                   wdx, wdy, wdz)
+            if sig > 0:
+                alpha = astep if full else partial_alpha(sig, min(u_next, L) - u)
+                T, A, cr, cg, cb = over_mix(T, A, cr, cg, cb, alpha, sig, sr, sg, sb)
+                if depth_u < 0 and A >= 0.5:
+                    depth_u = u
+                if et < one and A >= et:
+                    done = True
+                    break
+            k += 1
+            u = u_next
+            if not u < lim:
+                break
+        if done:
+            break
+    out[0] = cr
+    out[1] = cg
+    out[2] = cb
+    out[3] = A
+    out[4] = t0 + depth_u if depth_u >= 0 else np.inf
+    out[5] = nskip
+    return nsamp

@@ -1,0 +1,205 @@
+"""Sampling device functions: working-precision helpers, the seeded jitter, the
+ray–box chord and trilinear / nearest interpolation of the interleaved volume.
+
+The trilinear stencil is computed once per sample (:func:`stencil`) and serves every
+component of the voxel (:func:`trilerp`): fields and gradients interleaved per voxel
+share the stencil's cache lines.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, types
+from numba.extending import intrinsic, overload
+
+# LLVM fast-math flags that keep NaN/inf semantics (isfinite tests stay valid)
+FASTMATH = {"contract", "arcp", "nsz", "afn"}
+
+
+def ft(x, ref):  # pragma: no cover - replaced by the overload inside jitted code
+    """``x`` converted to the float type of ``ref`` (a float scalar or array)."""
+    return x
+
+
+@overload(ft)
+def _ft_overload(x, ref):
+    dt = ref.dtype if isinstance(ref, types.Array) else ref
+    if dt == types.float32:
+        return lambda x, ref: np.float32(x)
+    return lambda x, ref: np.float64(x)
+
+
+@intrinsic
+def borrow(typingctx, arr):
+    """A view of array ``arr`` without its memory-info pointer (NULL), valid while
+    ``arr`` is alive: passing it to a function costs no reference-count atomics (a
+    count every thread shares, which per ray costs more than a short ray's samples)."""
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context, builder, sig, args):
+        aryty = sig.args[0]
+        src = context.make_array(aryty)(context, builder, value=args[0])
+        dst = context.make_array(aryty)(context, builder)
+        context.populate_array(dst, data=src.data, shape=src.shape, strides=src.strides,
+                               itemsize=src.itemsize, meminfo=None, parent=None)
+        return dst._getvalue()
+    return arr(arr), codegen
+
+
+@njit(cache=True, inline="always")
+def _hash32(x):
+    """lowbias32 integer hash on the low 32 bits (wrapping int64 arithmetic)."""
+    m = 0xFFFFFFFF
+    x = x & m
+    x ^= x >> 16
+    x = (x * 0x7FEB352D) & m
+    x ^= x >> 15
+    x = (x * 0x846CA68B) & m
+    x ^= x >> 16
+    return x
+
+
+@njit(cache=True)
+def jitter_u(pixel, sub, seed):
+    """Seeded per-ray offset in [0, 1): hash of (pixel index, sub-sample, seed)."""
+    h = _hash32(_hash32(seed) ^ _hash32(pixel * 64 + sub))
+    return h / 4294967296.0
+
+
+@njit(cache=True, inline="always")
+def _slab(o, d, lo, hi, tmin, tmax):
+    """Clip [tmin, tmax] by one slab; axis-parallel rays (d == 0) handled exactly."""
+    if d == 0:
+        if o < lo or o > hi:
+            return tmin, tmin - 1.0  # empty, and stays empty through later slabs
+        return tmin, tmax
+    a = (lo - o) / d
+    b = (hi - o) / d
+    if a > b:
+        a, b = b, a
+    if a > tmin:
+        tmin = a
+    if b < tmax:
+        tmax = b
+    return tmin, tmax
+
+
+@njit(cache=True, inline="always")
+def chord(ox, oy, oz, dx, dy, dz, box_lo, box_hi):
+    """Ray–box chord [t0, t1] (float64) with t0 >= 0; t1 <= t0 means no chord."""
+    t0, t1 = _slab(ox, dx, box_lo[0], box_hi[0], 0.0, np.inf)
+    t0, t1 = _slab(oy, dy, box_lo[1], box_hi[1], t0, t1)
+    t0, t1 = _slab(oz, dz, box_lo[2], box_hi[2], t0, t1)
+    return t0, t1
+
+
+@njit(cache=True, inline="always")
+def _axis(g, n):
+    """Lower cell index and fraction of continuous index g on an axis of n points.
+
+    ``int()`` truncates, which equals floor for g >= 0; a g slightly below 0
+    (rounding at the entry face) gives cell 0 with the fraction clamped to 0.
+    """
+    i = min(int(g), n - 2)
+    # min/max (not branches) compile to minss/maxss
+    return i, min(max(g - ft(i, g), g - g), g - g + 1)
+
+
+@njit(cache=True, inline="always")
+def nearest_index(g, n):
+    i = int(g + ft(0.5, g))  # g >= -0.5 inside the box: truncation is floor
+    if i < 0:
+        i = 0
+    elif i > n - 1:
+        i = n - 1
+    return i
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def stencil(vol, gx, gy, gz):
+    """Element offset of the lower corner's component 0 and the three fractions
+    (working precision) of the trilinear stencil at continuous index (gx, gy, gz)."""
+    x0, fx = _axis(gx, vol.nx)
+    y0, fy = _axis(gy, vol.ny)
+    z0, fz = _axis(gz, vol.nz)
+    return ((z0 * vol.ny + y0) * vol.nx + x0) * vol.nc, fx, fy, fz
+
+
+@njit(cache=True, inline="always")
+def nearest_offset(vol, gx, gy, gz):
+    """Element offset of component 0 of the voxel nearest to (gx, gy, gz)."""
+    return ((nearest_index(gz, vol.nz) * vol.ny + nearest_index(gy, vol.ny)) * vol.nx
+            + nearest_index(gx, vol.nx)) * vol.nc
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def trilerp(data, b, sx, sy, sz, fx, fy, fz):
+    """Trilinear mix, in the float type of ``fx``, of the 8 values at element offsets
+    b + {0, sx} + {0, sy} + {0, sz}.
+
+    The weight form ``(1 - f) a + f b`` (as cheap as ``a + f (b - a)``) cannot
+    overflow: its result lies between a and b, whereas ``b - a`` of two values of
+    opposite sign near float32's maximum is infinite. So the float32 working
+    precision interpolates the float32 data in float32 (no conversions).
+    """
+    one = ft(1.0, fx)
+    ux = one - fx
+    uy = one - fy
+    uz = one - fz
+    # unsigned indices (all are >= 0): numba then omits the negative-index wraparound
+    # compare-and-select on each of the 8 loads
+    c00 = ft(data[np.uint64(b)], fx) * ux + ft(data[np.uint64(b + sx)], fx) * fx
+    c01 = ft(data[np.uint64(b + sy)], fx) * ux + ft(data[np.uint64(b + sy + sx)], fx) * fx
+    c10 = ft(data[np.uint64(b + sz)], fx) * ux + ft(data[np.uint64(b + sz + sx)], fx) * fx
+    c11 = ft(data[np.uint64(b + sz + sy)], fx) * ux + ft(data[np.uint64(b + sz + sy + sx)], fx) * fx
+    c0 = c00 * uy + c01 * fy
+    c1 = c10 * uy + c11 * fy
+    return c0 * uz + c1 * fz
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def sample(vol, c, gx, gy, gz, nearest):
+    """Component ``c`` at continuous index (gx, gy, gz), in the float type of gx."""
+    if nearest:
+        return ft(vol.data[np.uint64(nearest_offset(vol, gx, gy, gz) + c)], gx)
+    b, fx, fy, fz = stencil(vol, gx, gy, gz)
+    nc = vol.nc
+    return trilerp(vol.data, b + c, nc, vol.nx * nc, vol.nx * vol.ny * nc, fx, fy, fz)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def sample4(vol, c, gx, gy, gz, nearest):
+    """Components c … c+3 (a value and its gradient) from one stencil."""
+    if nearest:
+        o = nearest_offset(vol, gx, gy, gz) + c
+        d = vol.data
+        return (ft(d[np.uint64(o)], gx), ft(d[np.uint64(o + 1)], gx),
+                ft(d[np.uint64(o + 2)], gx), ft(d[np.uint64(o + 3)], gx))
+    b, fx, fy, fz = stencil(vol, gx, gy, gz)
+    nc = vol.nc
+    sy = vol.nx * nc
+    sz = vol.nx * vol.ny * nc
+    b += c
+    d = vol.data
+    return (trilerp(d, b, nc, sy, sz, fx, fy, fz), trilerp(d, b + 1, nc, sy, sz, fx, fy, fz),
+            trilerp(d, b + 2, nc, sy, sz, fx, fy, fz), trilerp(d, b + 3, nc, sy, sz, fx, fy, fz))
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def sample_all(vol, gx, gy, gz, nearest, vals):
+    """Every component at (gx, gy, gz) into ``vals[:nc]`` (working precision) from
+    one stencil."""
+    nc = vol.nc
+    d = vol.data
+    if nearest:
+        o = nearest_offset(vol, gx, gy, gz)
+        for c in range(nc):
+            vals[c] = d[np.uint64(o + c)]
+        return
+    b, fx, fy, fz = stencil(vol, gx, gy, gz)
+    sy = vol.nx * nc
+    sz = vol.nx * vol.ny * nc
+    for c in range(nc):
+        vals[c] = trilerp(d, b + c, nc, sy, sz, fx, fy, fz)
