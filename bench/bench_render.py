@@ -217,12 +217,15 @@ def markdown(rows, mappers, explorer=None) -> str:
 def _explorer_line(e) -> str:
     if "error" in e:
         return f"explorer {e['resolution']}³: {e['error']}"
-    met = "met" if e["previews_per_s"] >= EXPLORER_GOAL else "not met"
+    if e["resolution"] != 128:
+        met = "applies at 128³ only"
+    else:
+        met = "met" if e["previews_per_s"] >= EXPLORER_GOAL else "not met"
     return (f"explorer {e['resolution']}³: {e['previews_per_s']:.1f} previews/s over "
             f"{e['previews']} previews (steady {e['steady_previews_per_s']:.1f}/s, preview "
             f"{e['preview_size']} at step {e['preview_step']}, median preview render "
             f"{e['preview_render_ms']:.0f} ms, final frame {e['final_s']:.2f} s); goal "
-            f"≥ {EXPLORER_GOAL:.0f}/s: {met}")
+            f"≥ {EXPLORER_GOAL:.0f}/s at 128³: {met}")
 
 
 def _row_line(row, mappers) -> str:
