@@ -247,6 +247,13 @@ def _row_line(row, mappers) -> str:
     return line + f"  [load {row['load']:.1f}]"
 
 
+def _jsonable(x):
+    """NumPy scalars (a kernel's stats may hold them) as Python numbers."""
+    if hasattr(x, "item"):
+        return x.item()
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
 def _list(text, conv=str):
     return [conv(x.strip()) for x in text.split(",") if x.strip()]
 
@@ -337,7 +344,7 @@ def main(argv=None) -> int:
             json.dump({"suite": args.suite, "precision": args.precision, "start": t_start,
                        "end": t_end, "load_start": load0, "load_end": load1,
                        "threads": numba.get_num_threads(), "rows": rows,
-                       "explorer": explorer}, fh, indent=1)
+                       "explorer": explorer}, fh, indent=1, default=_jsonable)
     return 0
 
 
