@@ -14,7 +14,7 @@ the figures are medians. volpipe's time is the wall time of one ``render()`` cal
 caller waits for); its kernel time (``stats['render_s']``) is shown too. VTK's is the wall
 time of ``render_window.Render()``. Ratios: ``volpipe ms / VTK ms`` (issue 13's goals:
 ≤ 0.5 for the one-field classes and MIP, ≤ 0.7 for shaded and three fields) and the inverse
-``VTK ms / volpipe ms`` (> 1: volpipe is faster). ``mean |Δ|`` is the mean absolute difference
+``VTK ms / volpipe ms`` (> 1: volpipe is faster). "mean abs Δ" is the mean absolute difference
 of the two premultiplied RGBA images (VTK's are 8-bit): a check that both drew the scene.
 
 Suites (``--suite``; ``--scenes`` picks keys of it):
@@ -201,7 +201,7 @@ def markdown(rows, mappers, explorer=None) -> str:
                 cells += ["error", "", "", ""]
             else:
                 cells += [f"{v['ms']:.0f}", f"{vp['ms'] / v['ms']:.2f}", f"{v['ms'] / vp['ms']:.2f}",
-                          f"{v['mean_abs_diff']:.4f}"]
+                          f"{v['mean_abs_diff']:.2g}"]
         goal, met = _goal(r)
         cells += [goal, "" if met is None else ("yes" if met else "**no**")]
         lines.append("| " + " | ".join(cells) + " |")
