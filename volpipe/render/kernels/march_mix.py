@@ -32,7 +32,7 @@ def _classify_mix(chans, extra, shaded, vals, full, step, dx, dy, dz):
     extinction ``sig``, the full-step opacity ``astep`` and the extinction-weighted
     colour sums, all in the working precision."""
     zero = step - step
-    one = zero + 1
+    one = ft(1.0, step)
     sig = zero
     astep = zero
     sr = zero

@@ -104,7 +104,7 @@ def _axis(g, n):
     """
     i = min(int(g), n - 2)
     # min/max (not branches) compile to minss/maxss
-    return i, min(max(g - ft(i, g), g - g), g - g + 1)
+    return i, min(max(g - ft(i, g), g - g), ft(1.0, g))
 
 
 @njit(cache=True, inline="always")
