@@ -506,7 +506,7 @@ def _check_window(window, width: int, height: int) -> tuple[int, int, int, int]:
         r0, c0, h, w = (int(x) for x in window)
         ok = all(float(x) == int(x) for x in window)
     except (TypeError, ValueError):
-        ok = False
+        ok, r0, c0, h, w = False, 0, 0, 0, 0
     if not ok or r0 < 0 or c0 < 0 or h < 1 or w < 1 or r0 + h > height or c0 + w > width:
         raise ValueError(f"render: window must be (row0, col0, height, width) integers inside the "
                          f"{width}x{height} image, got {window!r}")

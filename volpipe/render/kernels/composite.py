@@ -38,7 +38,7 @@ def u_at(k, j, step):
     return (j + ft(k - 1, step)) * step
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def last_k(k, L, j, step):
     """The last sample index K >= k with u_K < L (given u_k < L)."""
     kl = int(np.float64(L) / np.float64(step) - np.float64(j)) + 1
@@ -51,7 +51,7 @@ def last_k(k, L, j, step):
     return kl
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def overlap(a, b, c, d):
     """Number of integers in both [a, b] and [c, d]."""
     n = min(b, d) - max(a, c) + 1

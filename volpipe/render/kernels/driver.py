@@ -15,7 +15,7 @@ from numba.extending import overload
 
 from . import march_average, march_composite, march_extreme, march_iso, march_mix
 from .inputs import (Average, CellsIn, ChannelsIn, CompositeMix, CompositeOne, CompositeOneShaded,
-                     Extreme, ExtraIn, Isosurface, RayIn, VolumeIn)
+                     Extreme, ExtraIn, Isosurface, MarchVolume, RayIn)
 from .sampling import FASTMATH, borrow, chord, ft, jitter_u
 
 TILE = 16  # pixel tile edge: neighbouring rays reuse cached voxels
@@ -26,7 +26,7 @@ def march(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1,
     raise NotImplementedError
 
 
-@overload(march)
+@overload(march, inline="always")
 def _march_overload(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h,
                     out, vals):
     cls = getattr(kind, "instance_class", None)
@@ -48,11 +48,13 @@ def _march_overload(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, d
     return impl
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _borrowed(vol, chans, cells, extra):
     """The inputs with every array borrowed (:func:`.sampling.borrow`)."""
-    v = VolumeIn(borrow(vol.data), vol.nc, vol.nx, vol.ny, vol.nz, borrow(vol.box_lo),
-                 borrow(vol.box_hi), borrow(vol.inv_sp), vol.finite)
+    v = MarchVolume(borrow(vol.data), vol.nc, vol.nx, vol.ny, vol.nz,
+                    (vol.box_lo[0], vol.box_lo[1], vol.box_lo[2]),
+                    (vol.box_hi[0], vol.box_hi[1], vol.box_hi[2]),
+                    (vol.inv_sp[0], vol.inv_sp[1], vol.inv_sp[2]), vol.finite)
     c = ChannelsIn(borrow(chans.comp), borrow(chans.ccomp), borrow(chans.gcomp),
                    borrow(chans.norm), borrow(chans.log), borrow(chans.diffnorm),
                    borrow(chans.lut), borrow(chans.wu))
@@ -62,7 +64,7 @@ def _borrowed(vol, chans, cells, extra):
     return v, c, m, e
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def primary_ray(view, i, jc, sx, sy):
     """Origin and unit direction (float64) of sub-sample (sx, sy) of image pixel
     (row i, column jc)."""

@@ -42,6 +42,22 @@ class VolumeIn(NamedTuple):
     finite: bool
 
 
+class MarchVolume(NamedTuple):
+    """:class:`VolumeIn` as the marches see it (built per tile by the driver): the box
+    as tuples, not arrays, so that passing the volume to a function costs one
+    reference count, not four; ``data`` borrowed."""
+
+    data: np.ndarray
+    nc: int
+    nx: int
+    ny: int
+    nz: int
+    box_lo: tuple
+    box_hi: tuple
+    inv_sp: tuple
+    finite: bool
+
+
 class ViewIn(NamedTuple):
     """Camera and image window.
 

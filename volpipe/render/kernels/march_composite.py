@@ -115,7 +115,7 @@ def _run_overload(kind, *args):
     return lambda kind, *args: _run_plain(*args)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
     """March one ray over its chord [t0, t1]; writes (r, g, b, a, depth, skipped) into
     ``out`` (working precision); returns samples taken."""

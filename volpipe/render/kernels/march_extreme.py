@@ -48,7 +48,7 @@ def _run(vol, c, nearest, is_max, finite, tie, gex, gey, gez, gdx, gdy, gdz, j, 
             return k, u, best, best_u, ns
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _seed_range(cells, gex, gey, gez, gdx, gdy, gdz, L, j, step):
     """Sample indices [lo, hi] spanning about one macrocell around the cell of largest
     ``cellval`` among those met at one-cell intervals along the chord; (-1, -2) if the
@@ -78,7 +78,7 @@ def _seed_range(cells, gex, gey, gez, gdx, gdy, gdz, L, j, step):
     return (lo if lo > 0 else 0), kc + half
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
     """March one ray over its chord [t0, t1]; writes (r, g, b, a, depth, skipped) into
     ``out``; returns samples taken."""
@@ -161,7 +161,7 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     return nsamp
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def project(chans, rayin, best, depth, out):
     """The first entry's colour and opacity of a projected value (MIP, MinIP, average)
     into ``out`` (premultiplied), with its depth; nothing where it maps to no entry."""

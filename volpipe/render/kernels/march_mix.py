@@ -106,16 +106,40 @@ def _classify_mix(chans, extra, shaded, vals, full, step, dx, dy, dz):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _run(vol, chans, extra, shaded, vals, nearest, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
+         dx, dy, dz, k, u, lim, T, A, cr, cg, cb, depth_u):
+    """Samples k, k+1, … at u, … until u >= lim (at least one) or early termination;
+    returns k, u, T, A, cr, cg, cb, depth_u, samples taken, terminated."""
+    one = ft(1.0, step)
+    ns = 0
+    while True:
+        u_next = u_at(k + 1, j, step)
+        ns += 1
+        sample_all(vol, gex + u * gdx, gey + u * gdy, gez + u * gdz, nearest, vals)
+        full = (k > 0 or j == one) and u_next < L
+        sig, astep, sr, sg, sb = _classify_mix(chans, extra, shaded, vals, full, step, dx, dy, dz)
+        if sig > 0:
+            alpha = astep if full else partial_alpha(sig, min(u_next, L) - u)
+            T, A, cr, cg, cb = over_mix(T, A, cr, cg, cb, alpha, sig, sr, sg, sb)
+            if depth_u < 0 and A >= 0.5:
+                depth_u = u
+            if et < one and A >= et:
+                return k, u, T, A, cr, cg, cb, depth_u, ns, True
+        k += 1
+        u = u_next
+        if not u < lim:
+            return k, u, T, A, cr, cg, cb, depth_u, ns, False
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out, vals):
     """March one ray over its chord [t0, t1]; writes (r, g, b, a, depth, skipped) into
-    ``out``; returns samples taken. ``vals``: scratch of ``vol.nc`` components."""
+    ``out``; returns samples taken. ``vals``: scratch of ``vol.nc`` components.
+
+    Not inlined into the tile loop (as the lighter marches are): its per-sample work
+    dwarfs a call's reference counts, and inlining it costs minutes of compilation."""
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step
-    et = rayin.et
-    one = ft(1.0, step)
-    wdx = ft(dx, step)
-    wdy = ft(dy, step)
-    wdz = ft(dz, step)
     shaded = extra.shade[P_MODEL] != MODEL_NONE
     skipping = cells.empty.size > 1
     recheck = -ft(np.inf, step)
@@ -124,7 +148,7 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     cr = 0.0
     cg = 0.0
     cb = 0.0
-    depth_u = -one
+    depth_u = -ft(1.0, step)
     nsamp = 0
     nskip = 0
     k = 0
@@ -137,26 +161,11 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
                 nskip += sk
                 continue
         lim = recheck if skipping and recheck < L else L
-        done = False
-        while True:  # the samples up to the next look-up
-            u_next = u_at(k + 1, j, step)
-            nsamp += 1
-            sample_all(vol, gex + u * gdx, gey + u * gdy, gez + u * gdz, rayin.nearest, vals)
-            full = (k > 0 or j == one) and u_next < L
-            sig, astep, sr, sg, sb = _classify_mix(chans, extra, shaded, vals, full, step,
-                                                   wdx, wdy, wdz)
-            if sig > 0:
-                alpha = astep if full else partial_alpha(sig, min(u_next, L) - u)
-                T, A, cr, cg, cb = over_mix(T, A, cr, cg, cb, alpha, sig, sr, sg, sb)
-                if depth_u < 0 and A >= 0.5:
-                    depth_u = u
-                if et < one and A >= et:
-                    done = True
-                    break
-            k += 1
-            u = u_next
-            if not u < lim:
-                break
+        k, u, T, A, cr, cg, cb, depth_u, ns, done = _run(
+            vol, chans, extra, shaded, vals, rayin.nearest, gex, gey, gez, gdx, gdy, gdz, L, j,
+            step, rayin.et, ft(dx, step), ft(dy, step), ft(dz, step), k, u, lim, T, A, cr, cg,
+            cb, depth_u)
+        nsamp += ns
         if done:
             break
     out[0] = cr

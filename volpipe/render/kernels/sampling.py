@@ -48,7 +48,7 @@ def borrow(typingctx, arr):
     return arr(arr), codegen
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _hash32(x):
     """lowbias32 integer hash on the low 32 bits (wrapping int64 arithmetic)."""
     m = 0xFFFFFFFF

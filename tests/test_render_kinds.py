@@ -1,0 +1,102 @@
+"""The second renderer design: one compiled march per kind, precision, image windows.
+
+Truths: every kind is chosen for the scenes it serves and gives the naive reference's
+image; float32 renders lie within a stated bound of the float64 ones; a window of the
+image equals the same pixels of the whole render, bit for bit.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import volpipe
+from volpipe import Scene
+
+# float32 against float64 on the synthetic scenes below, measured at the stop that
+# introduced true float32 arithmetic: ≤ 2.9e-6 for composite (one field, mixed, shaded),
+# ≤ 2.3e-5 where a position's rounding is amplified (Levoy's surface, the isosurface's
+# bisected crossing). The bounds kept here are about twice those.
+F32_BOUND = {"CompositeOne": 6e-6, "CompositeOneShaded": 6e-6, "CompositeMix": 6e-6,
+             "Extreme": 2e-6, "Average": 2e-6, "Isosurface": 5e-5}
+F32_BOUND_LEVOY = 3e-5
+
+WATER = {"range": [0, 1.0157], "colormap": "volpipe:water",
+         "opacity": [[0.0, 0.0], [0.05, 0.02], [1.0, 0.08]]}
+AST = {"range": [0, 1], "colormap": "volpipe:asteroid", "opacity": [[0.02, 0], [0.3, 0.5]]}
+TEV = {"range": [0.02, 0.7], "colormap": "inferno", "opacity": [[0.02, 0.0], [0.7, 0.3]]}
+CASES = {
+    "one": ({"fields": ["v02"], "transfer": {"v02": WATER}}, "CompositeOne"),
+    "one_jitter_ss": ({"fields": ["v02"], "transfer": {"v02": WATER},
+                       "render": {"jitter": True, "seed": 3},
+                       "image": {"width": 40, "height": 30, "supersample": 2}}, "CompositeOne"),
+    "shaded": ({"fields": ["v02"], "transfer": {"v02": WATER}, "shading": {"model": "phong"}},
+               "CompositeOneShaded"),
+    "mixed": ({"fields": ["v02", "v03", "tev"], "transfer": {"v02": WATER, "v03": AST, "tev": TEV}},
+              "CompositeMix"),
+    "mixed_shaded": ({"fields": ["v02", "v03"], "transfer": {"v02": WATER, "v03": AST},
+                      "shading": {"model": "blinn-phong", "shininess": 7.5}}, "CompositeMix"),
+    "levoy": ({"fields": ["v02"], "shading": {"model": "phong"},
+               "transfer": {"v02": {**WATER, "levoy": [{"value": 0.5, "radius": 1.5,
+                                                        "opacity": 0.6}]}}}, "CompositeMix"),
+    "color_field": ({"fields": ["v02", "tev"],
+                     "transfer": {"v02": {**WATER, "color_field": "tev",
+                                          "color_range": [0.02, 0.7]}}}, "CompositeMix"),
+    "mip": ({"fields": ["tev"], "transfer": {"tev": TEV}, "render": {"mode": "mip"}}, "Extreme"),
+    "minip": ({"fields": ["tev"], "transfer": {"tev": TEV}, "render": {"mode": "minip"}},
+              "Extreme"),
+    "average": ({"fields": ["tev"], "transfer": {"tev": TEV}, "render": {"mode": "average"}},
+                "Average"),
+    "iso": ({"fields": ["v02"], "transfer": {"v02": WATER}, "shading": {"model": "phong"},
+             "render": {"mode": "isosurface", "isovalue": 0.5}}, "Isosurface"),
+}
+
+
+@pytest.fixture(scope="module")
+def ts():
+    from volpipe.synth import generate
+    return generate("yA31", 24095, resolution=24, fields=["v02", "v03", "tev"])
+
+
+def _scene(case, precision, **render):
+    d, _ = CASES[case]
+    d = {k: (dict(v) if isinstance(v, dict) else v) for k, v in d.items()}
+    base = {"image": {"width": 32, "height": 24},
+            "camera": {"azimuth": 30, "elevation": 20, "distance": 2.2}}
+    d["render"] = {"precision": precision, **d.get("render", {}), **render}
+    return Scene.from_dict({**base, **d})
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_kind_and_float32_within_the_stated_bound_of_float64(case, ts):
+    r64 = volpipe.render(_scene(case, "float64"), ts)
+    r32 = volpipe.render(_scene(case, "float32"), ts)
+    kind = CASES[case][1]
+    assert r64.stats["kernel"] == r32.stats["kernel"] == kind
+    assert r32.rgba.dtype == np.float32 and r64.rgba.dtype == np.float64
+    assert r64.rgba[..., 3].max() > 0.05  # the scene shows something
+    bound = F32_BOUND_LEVOY if case == "levoy" else F32_BOUND[kind]
+    err = np.abs(r32.rgba.astype(np.float64) - r64.rgba).max()
+    assert err <= bound, f"{case}: float32 differs from float64 by {err:.2e} > {bound:.0e}"
+    # the same samples are taken and skipped, and the same pixels hit
+    assert r32.stats["samples"] == pytest.approx(r64.stats["samples"], rel=1e-3)
+    assert np.array_equal(np.isfinite(r32.depth), np.isfinite(r64.depth))
+
+
+@pytest.mark.parametrize("case", ["one_jitter_ss", "shaded", "mixed", "mip", "iso"])
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_a_window_equals_the_same_pixels_of_the_whole_render(case, precision, ts):
+    s = _scene(case, precision)
+    full = volpipe.render(s, ts)
+    h, w = full.rgba.shape[:2]
+    tiles = [(0, 0, 7, 11), (5, 9, 13, 17), (h - 6, w - 5, 6, 5), (0, 0, h, w)]
+    for r0, c0, th, tw in tiles:
+        part = volpipe.render(s, ts, window=(r0, c0, th, tw))
+        assert part.rgba.shape == (th, tw, 4)
+        assert np.array_equal(part.rgba, full.rgba[r0:r0 + th, c0:c0 + tw])
+        assert np.array_equal(part.depth, full.depth[r0:r0 + th, c0:c0 + tw])
+
+
+@pytest.mark.parametrize("window", [(-1, 0, 2, 2), (0, 0, 0, 3), (20, 30, 5, 3), (0, 0, 2.5, 2), "ab"])
+def test_a_window_outside_the_image_is_an_error_naming_it(window, ts):
+    with pytest.raises(ValueError, match=r"window must be \(row0, col0, height, width\)"):
+        volpipe.render(_scene("one", "float32"), ts, window=window)
