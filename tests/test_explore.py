@@ -293,7 +293,9 @@ def server(datadir):
 
 def _get(srv, path):
     try:
-        with urllib.request.urlopen(srv.url + path.lstrip("/"), timeout=60) as r:
+        req = urllib.request.Request(srv.url + path.lstrip("/"),
+                                     headers={"Authorization": f"token {srv.token}"})
+        with urllib.request.urlopen(req, timeout=60) as r:
             return r.status, json.loads(r.read())
     except urllib.error.HTTPError as e:
         return e.code, json.loads(e.read())
@@ -301,7 +303,8 @@ def _get(srv, path):
 
 def _post(srv, path, body):
     req = urllib.request.Request(srv.url + path.lstrip("/"), data=json.dumps(body).encode(),
-                                 headers={"Content-Type": "application/json"})
+                                 headers={"Content-Type": "application/json",
+                                          "Authorization": f"token {srv.token}"})
     try:
         with urllib.request.urlopen(req, timeout=60) as r:
             return r.status, json.loads(r.read())
@@ -366,7 +369,7 @@ def test_websocket_frames_and_bad_messages(server):
     from volpipe.io.images import to_srgb8
     from volpipe.render import render
     srv, ex = server
-    with connect(srv.url.replace("http", "ws") + "ws", open_timeout=30) as ws:
+    with connect(srv.url.replace("http", "ws") + f"ws?token={srv.token}", open_timeout=30) as ws:
         ws.send("not json")
         assert "bad message" in json.loads(ws.recv(timeout=30))["message"]
         ws.send(json.dumps({"type": "render", "id": 1, "state": _state(range=[1, 0])}))

@@ -100,7 +100,7 @@ def test_explorer_in_chromium(data, tmp_path):
         try:
             page = browser.new_page(viewport={"width": 1280, "height": 860})
             page.on("pageerror", lambda e: errors.append(str(e)))
-            page.goto(srv.url)
+            page.goto(srv.page_url)
             _wait_idle(page, timeout=240000)  # the first frame may include a kernel compile
             img0 = _final_png(page, "0_start")
             assert img0.shape == (160, 192, 3)
@@ -254,7 +254,7 @@ def test_readme_screenshot(tmp_path):
     with ExplorerServer(ex) as srv, sync_api.sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=ARGS, headless=True)
         page = browser.new_page(viewport={"width": 1130, "height": 800})
-        page.goto(srv.url)
+        page.goto(srv.page_url)
         _wait_idle(page, timeout=240000)
         page.evaluate("document.querySelectorAll('details').forEach(d => d.open = true)")
         page.select_option("#layer-select", index=1)

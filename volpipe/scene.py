@@ -28,29 +28,10 @@ ORBIT_KEYS = ("azimuth", "elevation", "distance")
 EXPLICIT_KEYS = ("position", "focal_point")
 
 
-def _yaml_loader():
-    """PyYAML's SafeLoader, plus YAML 1.2 floats: ``1.3e9`` and ``1e-3`` are numbers."""
-    import re
-
-    import yaml
-
-    class Loader(yaml.SafeLoader):
-        pass
-    Loader.add_implicit_resolver(
-        "tag:yaml.org,2002:float",
-        re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-                    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-                    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-                    |[-+]?\.(?:inf|Inf|INF)
-                    |\.(?:nan|NaN|NAN))$""", re.X),
-        list("-+0123456789."))
-    return Loader
-
-
-def yaml_load(text: str):
-    """Parse YAML text with YAML 1.2 float rules (see :func:`_yaml_loader`)."""
-    import yaml
-    return yaml.load(text, Loader=_yaml_loader())
+def yaml_load(text: str, *, source: str = "<yaml>"):
+    """Parse YAML with volpipe's one safe loader (:func:`volpipe.safe_yaml.load_yaml`)."""
+    from .safe_yaml import load_yaml
+    return load_yaml(text, source=source)
 
 
 class SceneError(ValueError):
@@ -102,7 +83,9 @@ def _message(err, source: str | None) -> str:
         return f"{where}{key}: missing required key(s) {missing}"
     elif v in ("minItems", "maxItems"):
         n = sch.get("minItems"), sch.get("maxItems")
-        exp = f"{n[0]} items" if n[0] == n[1] else f"between {n[0]} and {n[1]} items"
+        exp = (f"{n[0]} items" if n[0] == n[1] else f"at least {n[0]} item(s)" if n[1] is None
+               else f"at most {n[1]} item(s)" if n[0] is None
+               else f"between {n[0]} and {n[1]} items")
     elif v == "minProperties":
         exp = f"at least {sch['minProperties']} entry"
     elif v == "uniqueItems":
@@ -112,6 +95,18 @@ def _message(err, source: str | None) -> str:
     else:
         exp = err.message
     return f"{where}{key}: got {inst!r}, expected {exp}"
+
+
+def _first_nonfinite(obj, parts=()):
+    """The key path and value of the first NaN or infinite number in ``obj``, else None."""
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return _path(parts), obj
+    items = obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, list) else ()
+    for k, v in items:
+        hit = _first_nonfinite(v, parts + (k,))
+        if hit:
+            return hit
+    return None
 
 
 def _fill_defaults(d: dict, schema: dict) -> dict:
@@ -168,16 +163,12 @@ class Scene:
 
     @classmethod
     def from_yaml(cls, path) -> "Scene":
-        import yaml
+        from .safe_yaml import YAMLInputError, read_yaml
         p = Path(path)
         try:
-            text = p.read_text()
-        except FileNotFoundError:
-            raise FileNotFoundError(f"scene file {str(p)!r} not found") from None
-        try:
-            d = yaml_load(text)
-        except yaml.YAMLError as exc:
-            raise SceneError(f"{p}: not valid YAML: {exc}") from None
+            d = read_yaml(p, what="scene file")
+        except YAMLInputError as exc:
+            raise SceneError(str(exc)) from None
         if not isinstance(d, dict):
             raise SceneError(f"{p}: expected a mapping of scene keys at the top, got {type(d).__name__}")
         return cls(d, source=str(p))
@@ -188,14 +179,14 @@ class Scene:
         String values are parsed as YAML (``"0.25"`` → 0.25, ``"[1, 0, 0]"`` → a list),
         the ``--set key=value`` semantics.
         """
-        import yaml
+        from .safe_yaml import YAMLInputError
         d = copy.deepcopy(self._d)
         for key, value in overrides.items():
             if isinstance(value, str):
                 try:
-                    value = yaml_load(value)
-                except yaml.YAMLError as exc:
-                    raise SceneError(f"override {key}={value!r}: not a YAML value: {exc}") from None
+                    value = yaml_load(value, source=f"override {key}={value!r}")
+                except YAMLInputError as exc:
+                    raise SceneError(str(exc)) from None
             cam = d.get("camera", {})
             if key in ("camera.position", "camera.focal_point"):  # switch to the explicit form
                 for k in ORBIT_KEYS:
@@ -211,11 +202,14 @@ class Scene:
         import jsonschema
         schema = load_schema()
         d = json.loads(json.dumps(d, default=_json_default))  # plain JSON types (tuples → lists)
+        where = f"{source}: " if source else ""
+        bad = _first_nonfinite(d)  # NaN passes "type: number"; name it before it spreads
+        if bad:
+            raise SceneError(f"{where}{bad[0]}: got {bad[1]!r}, expected a finite number")
         validator = jsonschema.Draft202012Validator(schema)
         err = jsonschema.exceptions.best_match(validator.iter_errors(d))
         if err is not None:
             raise SceneError(_message(err, source))
-        where = f"{source}: " if source else ""
         raw_cam = d.get("camera", {})
         orbit_given = [k for k in ORBIT_KEYS if k in raw_cam]
         if raw_cam.get("position") is not None and orbit_given:

@@ -24,14 +24,17 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..explore.app import Explorer, check_host, create_app
+    from ..explore.app import Explorer, check_host, create_app, server_config
+    from ..explore.security import new_token
     host = check_host(args.host, allow_remote=args.allow_remote)
     if not 0 <= args.port <= 65535:
         raise ValueError(f"--port {args.port}: expected 0..65535")
     import uvicorn
     explorer = Explorer(args.input, scene_path=args.scene)
-    config = uvicorn.Config(create_app(explorer), host=host, port=args.port, log_level="warning",
-                            ws="websockets-sansio", lifespan="off")
+    token = new_token()
+    # Host names the server answers to: the loopback ones, and the --host given.
+    config = server_config(create_app(explorer, token=token, hosts=[host]), host=host,
+                           port=args.port)
     server = uvicorn.Server(config)
     shown = f"[{host}]" if ":" in host else host
 
@@ -40,9 +43,9 @@ def run(args) -> int:
         while not server.started:
             await asyncio.sleep(0.05)
         port = server.servers[0].sockets[0].getsockname()[1]
-        url = f"http://{shown}:{port}/"
-        print(f"volpipe explore: serving {explorer.data.root} at {url}  (Ctrl-C stops)",
-              file=sys.stderr, flush=True)
+        url = f"http://{shown}:{port}/?token={token}"
+        print(f"volpipe explore: serving {explorer.data.root} at\n    {url}\n(open this URL; "
+              "the token in it is needed by the page. Ctrl-C stops)", file=sys.stderr, flush=True)
         if args.open:
             import webbrowser
             webbrowser.open(url)

@@ -13,6 +13,9 @@ Routes
 ``WS /ws``           ``{"type": "render", "id", "state", "interactive"}`` in; ``frame`` JSON
                      + PNG bytes (or ``error`` JSON) out; see :mod:`volpipe.explore.frames`
 
+Every request passes :class:`volpipe.explore.security.Guard` first (Host, Origin, the
+session token on ``/api`` and ``/ws``, JSON-only state changes).
+
 Every error of the user's making answers HTTP 400 ``{"error": message}`` (or an
 ``error`` WebSocket message) and the server carries on.
 """
@@ -20,15 +23,17 @@ from __future__ import annotations
 
 import asyncio
 import json
-import os
 import threading
 from pathlib import Path
 
+from ..io._common import atomic_path
 from ..scene import Scene, SceneError
 from .data import DataDir, ExploreError
+from .security import Guard, new_token
 from .state import capabilities, default_state, scene_to_state, state_to_scene
 
-__all__ = ["Explorer", "create_app", "scene_yaml", "ExplorerServer", "LOCAL_HOSTS", "check_host"]
+__all__ = ["Explorer", "create_app", "scene_yaml", "ExplorerServer", "LOCAL_HOSTS", "check_host",
+           "server_config"]
 
 STATIC = Path(__file__).with_name("static")
 LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
@@ -104,8 +109,9 @@ class Explorer:
         return self.data.relative(self.data.files[self.data.index(i)])
 
 
-def create_app(explorer: Explorer):
-    """The Starlette app serving ``explorer``."""
+def create_app(explorer: Explorer, *, token: str, hosts=()):
+    """The Starlette app serving ``explorer``, behind :class:`~volpipe.explore.security.Guard`
+    (``token``: the session token; ``hosts``: names accepted beside the loopback ones)."""
     from starlette.applications import Starlette
     from starlette.concurrency import run_in_threadpool
     from starlette.requests import Request
@@ -200,10 +206,8 @@ def create_app(explorer: Explorer):
         path = data.safe_path(body.get("path", ""))  # refuse a bad path before anything else
         d, i = _scene_of(body)
         text = scene_yaml(d, input_name=explorer.file_name(i))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-        tmp.write_text(text)
-        os.replace(tmp, path)  # nothing half-written
+        with atomic_path(path) as tmp:  # nothing half-written
+            tmp.write_text(text)
         return {"path": data.relative(path), "yaml": text,
                 "command": f"volpipe render {data.relative(path)} {explorer.file_name(i)} "
                            "--out image.png"}
@@ -214,7 +218,7 @@ def create_app(explorer: Explorer):
         if body.get("path"):
             scene = Scene.from_yaml(data.safe_path(body["path"], must_exist=True))
         elif isinstance(body.get("yaml"), str):
-            d = yaml_load(body["yaml"])
+            d = yaml_load(body["yaml"], source="uploaded scene")
             if not isinstance(d, dict):
                 raise ExploreError("scene: expected a mapping of scene keys")
             scene = Scene.from_dict(d, source="uploaded scene")
@@ -257,7 +261,7 @@ def create_app(explorer: Explorer):
         except WebSocketDisconnect:
             pass
         finally:
-            await run_in_threadpool(worker.close)
+            worker.close(timeout=0)  # stops after its current pass; never holds up shutdown
 
     routes = [Route("/", index), Route("/favicon.ico", favicon),
               Route("/api/info", handler(info)),
@@ -269,19 +273,30 @@ def create_app(explorer: Explorer):
               Route("/api/load", handler(load), methods=["POST"]),
               WebSocketRoute("/ws", ws_endpoint),
               Mount("/static", StaticFiles(directory=STATIC), name="static")]
-    return Starlette(routes=routes)
+    return Guard(Starlette(routes=routes), token=token, hosts=hosts)
+
+
+def server_config(app, *, host: str, port: int):
+    """uvicorn's config for the explorer: a second of grace on shutdown (SIGTERM ends the
+    server within 2 s even with a render running; the render thread is a daemon)."""
+    import uvicorn
+    return uvicorn.Config(app, host=host, port=port, log_level="warning", ws="websockets-sansio",
+                          lifespan="off", timeout_graceful_shutdown=1)
 
 
 class ExplorerServer:
     """uvicorn running the app in a background thread (for tests and notebooks).
 
     ``with ExplorerServer(explorer) as srv: srv.url`` — port 0 picks a free port.
+    ``srv.url`` is the base address, ``srv.token`` the session token and
+    ``srv.page_url`` the address with ``?token=`` that a browser opens.
     """
 
-    def __init__(self, explorer: Explorer, *, host: str = "127.0.0.1", port: int = 0) -> None:
+    def __init__(self, explorer: Explorer, *, host: str = "127.0.0.1", port: int = 0,
+                 token: str | None = None) -> None:
+        self.token = token or new_token()
         import uvicorn
-        self.config = uvicorn.Config(create_app(explorer), host=host, port=port,
-                                     log_level="warning", ws="websockets-sansio", lifespan="off")
+        self.config = server_config(create_app(explorer, token=self.token), host=host, port=port)
         self.server = uvicorn.Server(self.config)
         self._thread = threading.Thread(target=self.server.run, daemon=True)
 
@@ -296,6 +311,7 @@ class ExplorerServer:
         sock = self.server.servers[0].sockets[0]
         self.port = sock.getsockname()[1]
         self.url = f"http://{self.config.host}:{self.port}/"
+        self.page_url = f"{self.url}?token={self.token}"
         return self
 
     def __exit__(self, *exc) -> None:

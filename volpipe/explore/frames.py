@@ -23,6 +23,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..render.budget import check_budget, check_job_memory
 from ..scene import Scene, SceneError
 from .data import KERNEL_LOCK, DataDir, ExploreError
 from .state import capabilities, state_to_scene
@@ -91,11 +92,13 @@ class FrameWorker:
             self._pending = request
             self._cond.notify()
 
-    def close(self) -> None:
+    def close(self, *, timeout: float = 30.0) -> None:
+        """Stop: no new pass starts; wait up to ``timeout`` s for the current one."""
         with self._cond:
             self._closed = True
             self._cond.notify()
-        self._thread.join(timeout=30)
+        if timeout > 0:
+            self._thread.join(timeout=timeout)
 
     def _newer(self) -> bool:
         with self._cond:
@@ -127,6 +130,8 @@ class FrameWorker:
         scene_dict = state_to_scene(state, available_fields=self.data.fields(idx), caps=self.caps)
         scene = Scene.from_dict(scene_dict)
         ts = self.data.load(idx, scene.fields)
+        check_budget(scene, ts.grid)  # refuse, before any pass, what the final frame cannot do
+        check_job_memory(scene, ts.grid, outputs=["explorer"])
         w, h = scene.image["width"], scene.image["height"]
         if req.get("interactive"):
             passes = [("preview", preview_scene(scene_dict, self.scale))]

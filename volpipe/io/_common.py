@@ -3,16 +3,19 @@ timestep/run names taken from file paths, and the units of the contest arrays.""
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import re
+import stat
 import tempfile
 from pathlib import Path
 from typing import Iterator
 
 import numpy as np
 
-__all__ = ["FormatError", "atomic_path", "atomic_write_bytes", "timestep_from_name",
-           "run_from_path", "CONTEST_UNITS", "NON_FIELD_ARRAYS", "select_names"]
+__all__ = ["FormatError", "atomic_path", "atomic_paths", "atomic_write_bytes",
+           "timestep_from_name", "run_from_path", "CONTEST_UNITS", "NON_FIELD_ARRAYS",
+           "select_names", "require_file", "clean_stale_temporaries"]
 
 
 class FormatError(ValueError):
@@ -67,22 +70,116 @@ def select_names(available, wanted, *, path) -> list[str]:
     return wanted
 
 
+def require_file(path: str | os.PathLike, *, what: str = "file") -> Path:
+    """``path`` as a Path when it is a readable regular file; else a ``FileNotFoundError``
+    that says why: missing, a directory, a dangling symlink or a symlink loop."""
+    p = Path(path)
+    try:
+        st = os.stat(p)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise FileNotFoundError(f"{what} {str(p)!r}: too many levels of symbolic links (a "
+                                    "symlink loop); expected a path to a file") from None
+        if os.path.islink(p):
+            raise FileNotFoundError(f"{what} {str(p)!r}: a symlink to {os.readlink(p)!r}, which "
+                                    "does not exist; expected a path to a file") from None
+        if exc.errno == errno.ENOENT:
+            raise FileNotFoundError(f"{what} {str(p)!r} not found") from None
+        raise FileNotFoundError(f"{what} {str(p)!r}: {exc.strerror}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise FileNotFoundError(f"{what} {str(p)!r} is a directory; expected a file")
+    return p
+
+
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's live process
+        return True
+    return True
+
+
+def clean_stale_temporaries(path: str | os.PathLike) -> list[Path]:
+    """Remove the temporaries a killed writer of ``path`` left (``.<name>.<pid>.*.tmp*``
+    whose process no longer runs); returns what was removed. Live writers' files stay."""
+    path = Path(path)
+    gone = []
+    try:
+        entries = list(os.scandir(path.parent))
+    except OSError:
+        return gone
+    prefix = f".{path.name}."
+    for e in entries:
+        if not e.name.startswith(prefix):
+            continue
+        m = re.fullmatch(r"(\d+)\.[^.]+\.tmp(\.\w+)?", e.name[len(prefix):])
+        if m and not _pid_alive(int(m.group(1))):
+            with contextlib.suppress(OSError):
+                os.unlink(e.path)
+                gone.append(Path(e.path))
+    return gone
+
+
+def _temporary(path: Path, keep_suffix: bool) -> Path:
+    """A new empty temporary beside ``path``, named ``.<name>.<pid>.<random>.tmp`` (with
+    ``keep_suffix``, ``...tmp<suffix>``: writers that choose the format by extension)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    clean_stale_temporaries(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.",
+                               suffix=".tmp" + (path.suffix if keep_suffix else ""),
+                               dir=path.parent)
+    os.close(fd)
+    return Path(tmp)
+
+
 @contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+def atomic_paths(*paths: str | os.PathLike, keep_suffix: bool = False) -> Iterator[list[Path]]:
+    """Yield temporaries for several outputs that belong together (an image, its EXR,
+    its JSON sidecar); on success they all get their final names, else none does.
+
+    The old outputs are removed first and the new ones renamed in the order given
+    (put the sidecar last), so a process killed in between leaves no mix of old and
+    new files: at worst some new ones without the last (the sidecar), which marks the
+    set as incomplete. Temporaries a killed writer left are removed on the next run.
+    """
+    finals = [Path(p) for p in paths]
+    tmps: list[Path] = []
+    try:
+        for p in finals:
+            tmps.append(_temporary(p, keep_suffix))
+        yield tmps
+        for t in tmps:
+            if t.exists():  # mkstemp makes 0600 files: give the result the umask's mode
+                os.chmod(t, 0o666 & ~_UMASK)
+        for p in finals:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(p)
+        for t, p in zip(tmps, finals):
+            os.replace(t, p)
+    except BaseException:
+        for t in tmps:
+            with contextlib.suppress(FileNotFoundError):
+                t.unlink()
+        raise
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike, *, keep_suffix: bool = False) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it to ``path`` on success.
 
     On any exception the temporary file is removed and ``path`` is left as it
-    was, so nothing half-written ever carries the final name.
+    was, so nothing half-written ever carries the final name. The temporary keeps
+    ``path``'s suffix with ``keep_suffix``; leftovers of a killed earlier writer are
+    removed first.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp)
+    tmp = _temporary(path, keep_suffix)
     try:
         yield tmp
         if tmp.exists():  # mkstemp makes 0600 files: give the result the umask's mode

@@ -41,9 +41,13 @@ function linToHex(c) {
 }
 const fmt = (x) => (x === null || x === undefined || !isFinite(x) ? "–" : Math.abs(x) >= 1e4 || (Math.abs(x) < 1e-3 && x !== 0) ? x.toExponential(3) : +x.toPrecision(5));
 function say(text, ok) { const m = $("message"); m.textContent = text || ""; m.className = ok ? "ok" : ""; }
+// The session token of the URL volpipe explore printed: the server wants it on /api and /ws.
+const TOKEN = new URLSearchParams(location.search).get("token") || "";
 async function api(path, body) {
-  const r = await fetch(path, body === undefined ? {} : {
-    method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) });
+  const auth = { Authorization: `token ${TOKEN}` };
+  const r = await fetch(path, body === undefined ? { headers: auth } : {
+    method: "POST", headers: { ...auth, "Content-Type": "application/json" },
+    body: JSON.stringify(body) });
   const j = await r.json();
   if (!r.ok) throw new Error(j.error || r.statusText);
   return j;
@@ -52,7 +56,7 @@ const layer = () => vp.state.layers[current];
 
 // ------------------------------------------------------------------ WebSocket and frames
 function connect() {
-  ws = new WebSocket(`ws://${location.host}/ws`);
+  ws = new WebSocket(`ws://${location.host}/ws?token=${encodeURIComponent(TOKEN)}`);
   ws.binaryType = "blob";
   ws.onopen = () => { say(""); if (wsQueue) { ws.send(wsQueue); wsQueue = null; } };
   ws.onclose = () => { $("frameinfo").textContent = "disconnected"; setTimeout(connect, 1000); };
