@@ -30,7 +30,8 @@ def test_exr_round_trip_keeps_raw_floats_and_depth(tmp_path):
     assert np.array_equal(px[..., 4], res.depth)  # inf included
     assert meta["volpipe:scene_hash"] == res.scene.hash()
     assert meta["volpipe:samples"] == str(res.stats["samples"])
-    assert meta["volpipe:version"] == volpipe.__version__ and "volpipe:render_s" in meta
+    assert meta["volpipe:version"] == volpipe.__version__
+    assert "volpipe:render_s" not in meta  # timings go to the sidecar, not into the bytes
     assert not list(tmp_path.glob(".*tmp*"))  # no temporary left behind
 
 

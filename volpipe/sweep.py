@@ -86,12 +86,12 @@ def load_sweep(config, *, source: str | None = None) -> dict:
     import jsonschema
     from .workflow.config import _message
     if isinstance(config, (str, os.PathLike)):
-        import yaml
+        from .safe_yaml import YAMLInputError, read_yaml
         source = str(config)
         try:
-            config = yaml.safe_load(Path(config).read_text())
-        except FileNotFoundError:
-            raise SweepError(f"sweep config {source!r} not found") from None
+            config = read_yaml(config, what="sweep config")
+        except (FileNotFoundError, YAMLInputError) as exc:
+            raise SweepError(str(exc)) from None
         if not isinstance(config, dict):
             raise SweepError(f"{source}: expected a mapping of sweep keys, got "
                              f"{type(config).__name__}")

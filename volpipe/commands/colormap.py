@@ -139,14 +139,12 @@ def _parse_point(text: str, where: str):
 
 
 def _load_config(path: str) -> dict:
-    import yaml
+    from ..safe_yaml import YAMLInputError, read_yaml
     p = Path(path)
     try:
-        data = yaml.safe_load(p.read_text())
-    except FileNotFoundError:
-        raise UserError(f"{path}: no such file") from None
-    except yaml.YAMLError as exc:
-        raise UserError(f"{path}: not valid YAML ({exc})") from None
+        data = read_yaml(p, what="design config")
+    except YAMLInputError as exc:
+        raise UserError(str(exc)) from None
     if not isinstance(data, dict):
         raise UserError(f"{path}: expected a mapping with keys {sorted(_DESIGN_KEYS)}, got "
                         f"{type(data).__name__}")

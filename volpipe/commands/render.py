@@ -1,15 +1,21 @@
 """``volpipe render SCENE.yaml INPUT --out image.png``: render one timestep with a scene."""
 from __future__ import annotations
 
+import json
+import math
 import sys
 import time
+from pathlib import Path
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "render", help="render one timestep with a scene (PNG and/or EXR)",
         description="Ray-cast INPUT (any readable volume file or a volume-store entry) with the "
-                    "scene SCENE.yaml. Only the fields the scene lists are read.")
+                    "scene SCENE.yaml. Only the fields the scene lists are read. A JSON sidecar "
+                    "(the PNG's name, else the EXR's, with suffix .json) holds the timings and "
+                    "statistics; the images hold none, so the same scene, input and seed give "
+                    "the same bytes.")
     p.add_argument("scene", metavar="SCENE.yaml", help="scene file (see docs/renderer.md)")
     p.add_argument("input", metavar="INPUT", help="volume file or volume-store entry")
     p.add_argument("--out", metavar="IMAGE.png", default=None,
@@ -34,11 +40,19 @@ def parse_overrides(items) -> dict:
     return out
 
 
+def sidecar_path(out: str | None, exr: str | None) -> Path:
+    """The JSON sidecar of a render's outputs: beside the PNG (else the EXR), suffix .json."""
+    return Path(out or exr).with_suffix(".json")
+
+
 def run(args) -> int:
     t_start = time.perf_counter()
+    from .. import __version__
     from ..io import read
+    from ..io._common import atomic_paths
     from ..io.images import write_exr, write_png
     from ..render import render
+    from ..render.budget import check_budget, check_job_memory
     from ..render.slices import bbox_overlay
     from ..scene import Scene
     if not args.out and not args.exr:
@@ -49,16 +63,38 @@ def run(args) -> int:
     t0 = time.perf_counter()
     ts = read(args.input, fields=scene.fields)
     load_s = time.perf_counter() - t0
+    outputs = (["png"] if args.out else []) + (["exr"] if args.exr else [])
+    check_budget(scene, ts.grid)  # before any work: samples, then the whole job's memory
+    check_job_memory(scene, ts.grid, outputs=outputs)
     res = render(scene, ts)
     meta = {"volpipe:scene": scene.source or "", "volpipe:input": str(args.input)}
+    side = sidecar_path(args.out, args.exr)
+    if str(side) in (args.out, args.exr):
+        raise ValueError(f"--out/--exr {str(side)!r}: the JSON sidecar takes that name; expected "
+                         "an image name (.png, .exr)")
+    finals = [p for p in (args.exr, args.out) if p] + [side]
     t0 = time.perf_counter()
-    if args.exr:
-        write_exr(res, args.exr, metadata=meta)
-    if args.out:
-        overlay = (bbox_overlay(res.grid, res.camera, scene.image["bbox_color"])
-                   if scene.image["bbox"] else None)
-        write_png(res, args.out, metadata=meta, overlay=overlay)
-    write_s = time.perf_counter() - t0
+    # PNG, EXR and the sidecar appear together or not at all (the sidecar last).
+    with atomic_paths(*finals, keep_suffix=True) as tmps:
+        paths = dict(zip(finals, tmps))
+        if args.exr:
+            write_exr(res, paths[args.exr], metadata=meta)
+        if args.out:
+            overlay = (bbox_overlay(res.grid, res.camera, scene.image["bbox_color"])
+                       if scene.image["bbox"] else None)
+            write_png(res, paths[args.out], metadata=meta, overlay=overlay)
+        write_s = time.perf_counter() - t0
+        st = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+              for k, v in res.stats.items() if isinstance(v, (int, float, str, type(None)))}
+        record = {"volpipe": __version__, "scene": scene.source, "scene_hash": scene.hash(),
+                  "input": str(args.input), "png": args.out, "exr": args.exr,
+                  "image_metadata": dict(res.metadata, **meta),
+                  "timings": {"load_s": load_s, "write_s": write_s,
+                              "render_s": res.stats["render_s"],
+                              "compile_s": res.stats["compile_s"]},
+                  "stats": st}
+        paths[side].write_text(json.dumps(record, indent=1, allow_nan=False,
+                                          default=str) + "\n")
     st = res.stats
     if args.timings:
         print(f"load {load_s:.3f} s  compile/cache {st['compile_s']:.3f} s  "

@@ -5,12 +5,22 @@
 * :func:`write_png` composites over the background (linear), encodes sRGB and
   rounds to 8 bits (3 channels, RGB).
 * Both carry string metadata ``volpipe:version``, ``volpipe:scene_hash``,
-  ``volpipe:render_s``, ``volpipe:samples`` (and whatever else is passed), and are
-  written to a temporary name and renamed when complete.
+  ``volpipe:samples`` (and whatever else is passed), and are written to a temporary
+  name and renamed when complete.
+* The bytes are reproducible: the same pixels and metadata give the same file. Timing
+  attributes (names ending in ``_s`` or holding ``_ms``, e.g. ``volpipe:render_s``) are
+  not written (they belong in the JSON sidecar) and EXR files get no ``DateTime``.
+* Pixels are encoded and written in strips of rows, so writing adds little memory to
+  the image itself (``volpipe.render.budget.ENCODE_BYTES_PER_PIXEL``).
+* Paths that are not UTF-8 (a Latin-1 file name) work: OpenImageIO is handed a
+  UTF-8 link to the file.
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import re
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -39,36 +49,82 @@ def _parts(result):
     return arr, None, {}
 
 
+#: Pixels per strip when encoding (float64 temporaries of a strip stay ~ 50 MB).
+STRIP_PIXELS = 1 << 20
+#: Metadata names that hold timings (not reproducible): kept out of image files.
+TIMING_KEY = re.compile(r"(_s|_ms\w*)$|_ms_")
+
+
+def _strips(height: int, width: int):
+    rows = max(1, STRIP_PIXELS // max(1, width))
+    return ((y, min(height, y + rows)) for y in range(0, height, rows))
+
+
 def to_srgb8(rgba: np.ndarray, background=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """Premultiplied linear RGBA over a linear background → sRGB uint8 (H, W, 3)."""
+    """Premultiplied linear RGBA over a linear background → sRGB uint8 (H, W, 3)
+    (computed in strips of rows: float64 temporaries of one strip only)."""
     bg = np.asarray(background, dtype=np.float64)
     if bg.shape != (3,) or not np.all((bg >= 0) & (bg <= 1)):
         raise ImageError(f"background must be linear [r, g, b] in [0, 1], got {background!r}")
-    rgba = np.asarray(rgba, dtype=np.float64)
-    lin = rgba[..., :3] + (1.0 - rgba[..., 3:4]) * bg
-    enc = _linear_to_srgb(np.clip(np.nan_to_num(lin, nan=0.0), 0.0, 1.0))
-    return np.clip(np.round(enc * 255.0), 0, 255).astype(np.uint8)
+    rgba = np.asarray(rgba)
+    out = np.empty(rgba.shape[:2] + (3,), dtype=np.uint8)
+    for y0, y1 in _strips(*rgba.shape[:2]):
+        part = np.asarray(rgba[y0:y1], dtype=np.float64)
+        lin = part[..., :3] + (1.0 - part[..., 3:4]) * bg
+        enc = _linear_to_srgb(np.clip(np.nan_to_num(lin, nan=0.0), 0.0, 1.0))
+        out[y0:y1] = np.clip(np.round(enc * 255.0), 0, 255)
+    return out
 
 
-def _write(path, pixels: np.ndarray, channels, fmt: str, metadata: dict) -> Path:
+@contextlib.contextmanager
+def _oiio_name(path: Path):
+    """A name OpenImageIO takes for ``path``: itself when it is UTF-8, else a UTF-8
+    symbolic link to it in a temporary directory (its bindings take only UTF-8)."""
+    name = os.fspath(path)
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        with tempfile.TemporaryDirectory(prefix="volpipe-oiio-") as d:
+            link = os.path.join(d, "image" + "".join(c for c in path.suffix if c.isascii()))
+            os.symlink(os.path.abspath(name), link)
+            yield link
+        return
+    yield name
+
+
+def _write(path, pixels, channels, fmt: str, metadata: dict, *, extra=None) -> Path:
+    """Write ``pixels`` (H, W, C), then ``extra`` (H, W) as one more channel, in strips."""
     import OpenImageIO as oiio
+
+    from ._common import atomic_path
     path = Path(path)
-    if path.parent and not path.parent.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
     h, w, c = pixels.shape
-    spec = oiio.ImageSpec(w, h, c, fmt)
+    spec = oiio.ImageSpec(w, h, c + (extra is not None), fmt)
     spec.channelnames = tuple(channels)
     for k, v in metadata.items():
-        spec.attribute(str(k), str(v))
-    buf = oiio.ImageBuf(spec)
-    buf.set_pixels(oiio.ROI(), np.ascontiguousarray(pixels))
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
-    ok = buf.write(str(tmp))
-    if not ok:
-        err = buf.geterror() or oiio.geterror()
-        tmp.unlink(missing_ok=True)
-        raise ImageError(f"cannot write image {str(path)!r}: {err}")
-    os.replace(tmp, path)
+        if not TIMING_KEY.search(str(k)):  # timings go to the sidecar: same pixels, same bytes
+            spec.attribute(str(k), str(v))
+    if path.suffix.lower() == ".exr":
+        spec.attribute("DateTime", "")  # an empty DateTime: OpenEXR writes none
+    dtype = np.uint8 if fmt == "uint8" else np.float32
+    with atomic_path(path, keep_suffix=True) as tmp, _oiio_name(tmp) as name:
+        out = oiio.ImageOutput.create(name)
+        ok = out is not None and out.open(name, spec)
+        try:
+            for y0, y1 in (_strips(h, w) if ok else ()):
+                part = np.asarray(pixels[y0:y1], dtype=dtype)
+                if extra is not None:
+                    part = np.concatenate([part, np.asarray(extra[y0:y1], dtype=dtype)[..., None]],
+                                          axis=2)
+                if not out.write_scanlines(y0, y1, 0, np.ascontiguousarray(part)):
+                    ok = False
+                    break
+        finally:
+            if out is not None:
+                ok = out.close() and ok
+        if not ok:
+            err = (out.geterror() if out is not None else "") or oiio.geterror()
+            raise ImageError(f"cannot write image {str(path)!r}: {err}")
     return path
 
 
@@ -102,12 +158,8 @@ def write_exr(result, path, *, metadata=None) -> Path:
     """Write a float32 EXR: R, G, B, A (linear, premultiplied) and Z (depth) if known."""
     rgba, depth, meta = _parts(result)
     meta.update(metadata or {})
-    px = np.asarray(rgba, dtype=np.float32)
-    chans = ["R", "G", "B", "A"]
-    if depth is not None:
-        px = np.concatenate([px, np.asarray(depth, dtype=np.float32)[..., None]], axis=2)
-        chans.append("Z")
-    return _write(path, px, chans, "float", meta)
+    chans = ["R", "G", "B", "A"] + (["Z"] if depth is not None else [])
+    return _write(path, rgba, chans, "float", meta, extra=depth)
 
 
 def read_image(path) -> tuple[np.ndarray, dict]:
@@ -125,14 +177,15 @@ def read_image(path) -> tuple[np.ndarray, dict]:
     config = oiio.ImageSpec()
     # OIIO premultiplies PNG alpha on read (in encoded space) unless told not to.
     config.attribute("oiio:UnassociatedAlpha", 1)
-    inp = oiio.ImageInput.open(str(p), config)
-    if inp is None:
-        raise ImageError(f"image {str(p)!r}: OpenImageIO cannot read it ({oiio.geterror()})")
-    try:
-        spec = inp.spec()
-        px = inp.read_image(0, 0, 0, spec.nchannels, oiio.FLOAT)
-    finally:
-        inp.close()
+    with _oiio_name(p) as name:
+        inp = oiio.ImageInput.open(name, config)
+        if inp is None:
+            raise ImageError(f"image {str(p)!r}: OpenImageIO cannot read it ({oiio.geterror()})")
+        try:
+            spec = inp.spec()
+            px = inp.read_image(0, 0, 0, spec.nchannels, oiio.FLOAT)
+        finally:
+            inp.close()
     if px is None:
         raise ImageError(f"image {str(p)!r}: reading the pixels failed ({oiio.geterror()})")
     px = np.asarray(px, dtype=np.float32)

@@ -57,8 +57,8 @@ def read_manifest_data(path: str | os.PathLike):
     try:
         if p.suffix.lower() == ".json":
             return json.loads(text)
-        import yaml
-        return yaml.safe_load(text)
+        from ..safe_yaml import load_yaml
+        return load_yaml(text, source=str(p))
     except Exception as exc:  # json/yaml parse errors carry line numbers
         raise ManifestError(f"{p}: cannot parse the manifest: {exc}") from None
 

@@ -17,10 +17,6 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
-
-from ..scene import yaml_load
-
 __all__ = ["ConfigError", "SCHEMA_PATH", "schema", "validate_config", "fill_defaults",
            "load_config", "read_yaml", "config_name", "format_path"]
 
@@ -169,14 +165,15 @@ def fill_defaults(config: Mapping) -> dict:
 
 def read_yaml(path: str | Path, *, what: str = "file") -> dict:
     """Parse a YAML mapping, with errors that name the file."""
+    from ..safe_yaml import YAMLInputError
+    from ..safe_yaml import read_yaml as read_safe
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{what} {str(path)!r} not found")
-    try:
-        text = path.read_text(encoding="utf-8")
-        data = yaml_load(text)  # YAML 1.2 floats: 3.4e4 is a number, not a string
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{what} {str(path)!r} is not valid YAML: {exc}") from None
+    try:  # volpipe's safe loader: YAML 1.2 floats, no duplicate keys, bombs or tags
+        data = read_safe(path, what=what)
+    except FileNotFoundError as exc:
+        raise ConfigError(str(exc)) from None
+    except YAMLInputError as exc:
+        raise ConfigError(f"{what} {exc}") from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
