@@ -92,7 +92,7 @@ def test_mhd_size_disagrees(tmp_path):
 def test_mhd_bad_header(tmp_path):
     p = tmp_path / "b.mhd"
     p.write_text("NDims = 3\nDimSize = 4 3\nElementType = MET_FLOAT\nElementDataFile = b.raw\n")
-    with pytest.raises(FormatError, match=r"b\.mhd: dimsize='4 3', expected 3 integers"):
+    with pytest.raises(FormatError, match=r"b\.mhd: DimSize='4 3', expected 3 integers"):
         read_mhd(p)
     p.write_text("NDims = 3\nDimSize = 4 3 2\nElementType = MET_COMPLEX\nElementDataFile = b.raw\n")
     with pytest.raises(FormatError, match=r"b\.mhd: ElementType='MET_COMPLEX', expected one of"):

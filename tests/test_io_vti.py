@@ -236,7 +236,7 @@ def test_corrupt_zlib(tmp_path):
 def test_bad_extent_attribute(tmp_path):
     path = write_vti(make_timestep(), tmp_path / "a.vti")
     path.write_bytes(re.sub(rb'Spacing="[^"]*"', b'Spacing="1 2"', path.read_bytes()))
-    with pytest.raises(FormatError, match=r"a\.vti: <ImageData> Spacing='1 2', expected 3 numbers"):
+    with pytest.raises(FormatError, match=r"a\.vti: <ImageData> Spacing='1 2', expected 3 finite numbers"):
         read_vti(path)
 
 

@@ -59,6 +59,57 @@ def _read_block(path: Path, offset: int, nbytes: int | None) -> bytes:
         return fh.read() if nbytes is None else fh.read(nbytes)
 
 
+def _checked_grid(path: Path, dims, origin, spacing, keys: tuple[str, str, str]) -> Grid:
+    """The grid of a header, each part checked with an error naming the header key
+    (``keys``: the names of the dims, origin and spacing keys in this format)."""
+    if len(dims) != 3 or any(d < 1 for d in dims):
+        raise FormatError(f"{path}: {keys[0]} {list(dims)}, expected positive integers")
+    if not all(np.isfinite(origin)):
+        raise FormatError(f"{path}: {keys[1]} {list(origin)}, expected finite numbers")
+    if not all(np.isfinite(spacing)) or any(s <= 0 for s in spacing):
+        raise FormatError(f"{path}: {keys[2]} {list(spacing)}, expected finite numbers > 0")
+    return Grid(tuple(int(d) for d in dims), tuple(origin), tuple(spacing))
+
+
+def _data_offset(path: Path, dpath: Path, offset: int, skip: int, expected: int, key: str) -> int:
+    """Where the data starts: ``offset`` + ``skip`` bytes, or (``skip`` -1) the last
+    ``expected`` bytes of ``dpath``; the error names the header key and both sizes."""
+    size = dpath.stat().st_size
+    if skip == -1:
+        if size - offset < expected:
+            raise FormatError(f"{path}: {key} -1 (data at the end of {dpath.name}) but "
+                              f"{dpath.name} holds {max(0, size - offset)} data bytes; expected "
+                              f"at least {expected} for the header's dims and type")
+        return size - expected
+    if skip < 0:
+        raise FormatError(f"{path}: {key} {skip}, expected -1 (data at the end) or >= 0")
+    if offset + skip > size:
+        raise FormatError(f"{path}: {key} {skip} skips past the end of {dpath.name} "
+                          f"({size} bytes); expected at most {size - offset}")
+    return offset + skip
+
+
+def _inflate(path: Path, blob: bytes, expected: int, *, kind: str, source: str) -> bytes:
+    """Decompress ``blob`` (``kind`` zlib, gzip or bzip2) to at most ``expected`` + 1 bytes
+    (a bomb stops there; the size check then names both counts)."""
+    try:
+        if kind == "bzip2":
+            out = bz2.BZ2Decompressor().decompress(blob, max_length=expected + 1)
+        else:
+            d = zlib.decompressobj(wbits=31 if kind == "gzip" else 15)
+            out = d.decompress(blob, expected + 1)
+            while kind == "gzip" and d.eof and d.unused_data and len(out) <= expected:
+                rest = d.unused_data  # concatenated gzip members
+                d = zlib.decompressobj(wbits=31)
+                out += d.decompress(rest, expected + 1 - len(out))
+    except (OSError, EOFError, ValueError, zlib.error) as exc:
+        raise FormatError(f"{path}: corrupt {kind} data in {source} ({exc})") from None
+    if len(out) > expected:
+        raise FormatError(f"{path}: {kind} data in {source} decompresses to more than {expected} "
+                          "bytes; expected exactly the header's dims x channels x type size")
+    return out
+
+
 def _stack(timestep: Timestep) -> tuple[np.ndarray, int]:
     names = timestep.names
     if len(names) == 1:
@@ -94,6 +145,7 @@ def read_mhd(path: str | os.PathLike, *, fields=None) -> Timestep:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such file")
     keys: dict[str, str] = {}
+    names: dict[str, str] = {}  # lower-case key → as written (for messages)
     data_offset = None
     with open(path, "rb") as fh:
         for lineno in range(1, 200):
@@ -107,6 +159,7 @@ def read_mhd(path: str | os.PathLike, *, fields=None) -> Timestep:
                 raise FormatError(f"{path}: header line {lineno} {text!r} is not 'Key = Value'")
             k, v = (s.strip() for s in text.split("=", 1))
             keys[k.lower()] = v
+            names[k.lower()] = k
             if k.lower() == "elementdatafile":
                 data_offset = fh.tell()
                 break
@@ -119,7 +172,8 @@ def read_mhd(path: str | os.PathLike, *, fields=None) -> Timestep:
         except (KeyError, ValueError):
             vals = []
         if len(vals) != n:
-            raise FormatError(f"{path}: {key}={keys.get(key)!r}, expected {n} integers")
+            raise FormatError(f"{path}: {names.get(key, key)}={keys.get(key)!r}, expected {n} "
+                              "integers")
         return vals
 
     def floats(key, n, default):
@@ -130,7 +184,7 @@ def read_mhd(path: str | os.PathLike, *, fields=None) -> Timestep:
                 except ValueError:
                     vals = []
                 if len(vals) != n:
-                    raise FormatError(f"{path}: {k}={keys[k]!r}, expected {n} numbers")
+                    raise FormatError(f"{path}: {names[k]}={keys[k]!r}, expected {n} numbers")
                 return vals
         return default
 
@@ -151,7 +205,12 @@ def read_mhd(path: str | os.PathLike, *, fields=None) -> Timestep:
                           f"{sorted(_MET_TYPES)}")
     msb = keys.get("binarydatabyteordermsb", keys.get("elementbyteordermsb", "False")).lower() == "true"
     dtype = np.dtype(_MET_TYPES[etype]).newbyteorder(">" if msb else "<")
-    channels = int(keys.get("elementnumberofchannels", "1"))
+    channels = ints("elementnumberofchannels", 1)[0] if "elementnumberofchannels" in keys else 1
+    if channels < 1:
+        raise FormatError(f"{path}: ElementNumberOfChannels={channels}, expected an integer >= 1")
+    sp_key = next((names[k] for k in ("elementspacing", "elementsize") if k in keys),
+                  "ElementSpacing")
+    grid = _checked_grid(path, dims, origin, spacing, ("DimSize", "Offset", sp_key))
     compressed = keys.get("compresseddata", "False").lower() == "true"
     if keys.get("binarydata", "True").lower() != "true":
         raise FormatError(f"{path}: BinaryData=False (ASCII data) is not supported")
@@ -166,21 +225,21 @@ def read_mhd(path: str | os.PathLike, *, fields=None) -> Timestep:
         if not dpath.is_file():
             raise FileNotFoundError(f"{path}: ElementDataFile {dfile!r} not found at {dpath}")
     expected = int(np.prod(dims)) * channels * dtype.itemsize
-    hsize = int(keys.get("headersize", "0"))
-    if hsize == -1 and not compressed:  # data is the last `expected` bytes
-        offset = dpath.stat().st_size - expected
-    elif hsize > 0:
-        offset += hsize
-    blob = _read_block(dpath, offset, None)
+    hsize = ints("headersize", 1)[0] if "headersize" in keys else 0
+    if compressed and hsize == -1:
+        raise FormatError(f"{path}: HeaderSize -1 with CompressedData = True; expected a byte "
+                          "count >= 0 (the end of compressed data is unknown)")
+    offset = _data_offset(path, dpath, offset, hsize, expected, "HeaderSize")
     if compressed:
-        try:
-            blob = zlib.decompress(blob)
-        except zlib.error as exc:
-            raise FormatError(f"{path}: corrupt zlib data in {dpath.name} ({exc})") from None
+        blob = _inflate(path, _read_block(dpath, offset, None), expected, kind="zlib",
+                        source=dpath.name)
+    else:  # sizes first: never read more than the header's dims need
+        _check_size(path, dpath.stat().st_size - offset, dims, channels, dtype,
+                    f"data ({dpath.name})")
+        blob = _read_block(dpath, offset, expected)
     _check_size(path, len(blob), dims, channels, dtype,
                 f"data ({dpath.name}{', decompressed' if compressed else ''})")
     arr = np.frombuffer(blob, dtype).reshape(dims[2], dims[1], dims[0], channels)
-    grid = Grid(tuple(dims), tuple(origin), tuple(spacing))
     return _timestep(arr, grid, path, fields, channels)
 
 
@@ -300,6 +359,8 @@ def read_nrrd(path: str | os.PathLike, *, fields=None) -> Timestep:
     if len(sizes) != ndim or ndim not in (3, 4):
         raise FormatError(f"{path}: dimension {ndim} with sizes {sizes}, expected 3 (x y z) or "
                           f"4 (components x y z)")
+    if any(n < 1 for n in sizes):
+        raise FormatError(f"{path}: sizes {keys['sizes']!r}, expected positive integers")
     channels = sizes[0] if ndim == 4 else 1
     dims = sizes[-3:]
     spacing, origin = [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]
@@ -311,26 +372,38 @@ def read_nrrd(path: str | os.PathLike, *, fields=None) -> Timestep:
             raise FormatError(f"{path}: space directions {keys['space directions']!r}, expected "
                               f"three 3-vectors")
         m = np.array(vecs)
-        if not np.allclose(m, np.diag(np.diag(m))) or (np.diag(m) <= 0).any():
+        if not np.isfinite(m).all() or not np.allclose(m, np.diag(np.diag(m))) \
+                or (np.diag(m) <= 0).any():
             raise FormatError(f"{path}: space directions {vecs} are not a positive diagonal; only "
                               f"axis-aligned grids are supported")
         spacing = list(np.diag(m))
     elif "spacings" in keys:
-        vals = [v for v in keys["spacings"].split() if v.lower() != "nan"]
+        vals = keys["spacings"].split()
+        if ndim == 4 and len(vals) == 4 and vals[0].lower() == "nan":
+            vals = vals[1:]  # the component axis has no spacing
         try:
-            spacing = [float(v) for v in vals][-3:]
+            spacing = [float(v) for v in vals]
         except ValueError:
             spacing = []
-        if len(spacing) != 3:
-            raise FormatError(f"{path}: spacings {keys['spacings']!r}, expected three numbers")
+        if len(spacing) != 3 or not all(np.isfinite(spacing)) or min(spacing) <= 0:
+            raise FormatError(f"{path}: spacings {keys['spacings']!r}, expected three finite "
+                              "numbers > 0 (and nan first for a component axis)")
     if "space origin" in keys:
         o = _parse_vector(keys["space origin"], path, "space origin")
         if o is None or len(o) != 3:
             raise FormatError(f"{path}: space origin {keys['space origin']!r}, expected (x,y,z)")
         origin = o
     elif "axis mins" in keys:
-        vals = [v for v in keys["axis mins"].split() if v.lower() != "nan"]
-        origin = [float(v) for v in vals][-3:]
+        vals = keys["axis mins"].split()
+        if ndim == 4 and len(vals) == 4 and vals[0].lower() == "nan":
+            vals = vals[1:]
+        try:
+            origin = [float(v) for v in vals]
+        except ValueError:
+            origin = []
+        if len(origin) != 3 or not all(np.isfinite(origin)):
+            raise FormatError(f"{path}: axis mins {keys['axis mins']!r}, expected three finite "
+                              "numbers (and nan first for a component axis)")
     enc = keys["encoding"].lower()
     if enc not in ("raw", "gzip", "gz", "bzip2", "bz2"):
         raise FormatError(f"{path}: encoding {enc!r}, expected raw, gzip or bzip2")
@@ -346,30 +419,31 @@ def read_nrrd(path: str | os.PathLike, *, fields=None) -> Timestep:
             raise FileNotFoundError(f"{path}: data file {dfile!r} not found at {dpath}")
     if int(keys.get("line skip", keys.get("lineskip", "0"))):
         raise FormatError(f"{path}: 'line skip' is not supported")
-    skip = int(keys.get("byte skip", keys.get("byteskip", "0")))
+    skip_key = "byte skip" if "byte skip" in keys else "byteskip"
+    try:
+        skip = int(keys.get(skip_key, "0"))
+    except ValueError:
+        raise FormatError(f"{path}: {skip_key} {keys[skip_key]!r}, expected an integer") from None
     expected = int(np.prod(sizes)) * dtype.itemsize
-    if skip == -1 and enc == "raw":
-        offset = dpath.stat().st_size - expected
-    elif skip > 0 and enc == "raw":
-        offset += skip
-    blob = _read_block(dpath, offset, None)
-    if enc in ("gzip", "gz"):
-        try:
-            blob = gzip.decompress(blob)
-        except (OSError, EOFError, zlib.error) as exc:
-            raise FormatError(f"{path}: corrupt gzip data in {dpath.name} ({exc})") from None
-    elif enc in ("bzip2", "bz2"):
-        try:
-            blob = bz2.decompress(blob)
-        except (OSError, ValueError) as exc:
-            raise FormatError(f"{path}: corrupt bzip2 data in {dpath.name} ({exc})") from None
-    if enc != "raw" and skip > 0:
-        blob = blob[skip:]
+    grid = _checked_grid(path, dims, origin, spacing,
+                         ("sizes", "space origin" if "space origin" in keys else "axis mins",
+                          "space directions" if "space directions" in keys else "spacings"))
+    if enc == "raw":
+        offset = _data_offset(path, dpath, offset, skip, expected, skip_key)
+        _check_size(path, dpath.stat().st_size - offset, dims, channels, dtype,
+                    f"data ({dpath.name}, {enc})")
+        blob = _read_block(dpath, offset, expected)
+    else:
+        if skip < 0:
+            raise FormatError(f"{path}: {skip_key} {skip} with encoding {enc}; expected >= 0")
+        kind = "gzip" if enc in ("gzip", "gz") else "bzip2"
+        blob = _inflate(path, _read_block(dpath, offset, None), expected + skip, kind=kind,
+                        source=dpath.name)[skip:]
     _check_size(path, len(blob), dims, channels, dtype, f"data ({dpath.name}, {enc})")
     arr = np.frombuffer(blob, dtype)
     arr = (arr.reshape(dims[2], dims[1], dims[0], channels) if ndim == 4
            else arr.reshape(dims[2], dims[1], dims[0], 1))
-    return _timestep(arr, Grid(tuple(dims), tuple(origin), tuple(spacing)), path, fields, channels)
+    return _timestep(arr, grid, path, fields, channels)
 
 
 def write_nrrd(timestep: Timestep, path: str | os.PathLike, *, dtype: str = "float32",

@@ -33,7 +33,8 @@ from ..volume import Grid, Timestep, Volume
 from ._common import (CONTEST_UNITS, NON_FIELD_ARRAYS, FormatError, atomic_path,
                       run_from_path, select_names, timestep_from_name)
 
-__all__ = ["read_vti", "write_vti", "scan_vti", "VtiHeader", "VtiArray"]
+__all__ = ["read_vti", "write_vti", "scan_vti", "VtiHeader", "VtiArray", "component_names",
+           "split_component"]
 
 _VTK_TYPES = {
     "Int8": "i1", "UInt8": "u1", "Int16": "i2", "UInt16": "u2", "Int32": "i4",
@@ -44,6 +45,9 @@ _NP_TO_VTK = {np.dtype(v).newbyteorder("<").str: k for k, v in _VTK_TYPES.items(
 _BLOCK = 1 << 15  # VTK's default compression block size (32 KiB)
 _WORKERS = min(8, os.cpu_count() or 1)
 _HEAD_CHUNK = 1 << 20  # read size while looking for the end of the XML header
+# Most bytes one compressed byte can stand for (deflate's limit is 1032:1; LZMA reaches
+# ~6300:1 on constant data): a header claiming more is refused before allocating.
+_MAX_RATIO = {"vtkZLibDataCompressor": 1032, "vtkLZMADataCompressor": 10_000}
 
 
 @dataclass(frozen=True)
@@ -72,12 +76,39 @@ class VtiHeader:
     appended_start: int | None = None   # file byte offset of the first byte after "_"
 
     @property
-    def field_names(self) -> list[str]:
+    def scalar_names(self) -> list[str]:
         """Scalar point arrays that are fields (not VTK's mask/ghost bookkeeping)."""
         return [n for n, a in self.arrays.items() if n not in NON_FIELD_ARRAYS and a.components == 1]
 
+    @property
+    def field_names(self) -> list[str]:
+        """The fields a reader may ask for: scalar arrays, and for each array of ``k`` > 1
+        components ``name[0]`` ... ``name[k-1]`` and its magnitude ``name[mag]``."""
+        out = []
+        for n, a in self.arrays.items():
+            if n in NON_FIELD_ARRAYS:
+                continue
+            out += [n] if a.components == 1 else component_names(n, a.components)
+        return out
+
 
 # ----------------------------------------------------------------------------- reading
+
+_COMPONENT = re.compile(r"^(?P<base>.+)\[(?P<which>\d+|mag)\]$")
+
+
+def component_names(name: str, k: int) -> list[str]:
+    """Field names of a ``k``-component array: ``name[0]`` ... ``name[k-1]``, ``name[mag]``."""
+    return [f"{name}[{i}]" for i in range(k)] + [f"{name}[mag]"]
+
+
+def split_component(field: str) -> tuple[str, int | str | None]:
+    """``"vel[1]"`` → ``("vel", 1)``, ``"vel[mag]"`` → ``("vel", "mag")``, ``"v02"`` → ``("v02", None)``."""
+    m = _COMPONENT.match(field)
+    if not m:
+        return field, None
+    w = m["which"]
+    return m["base"], (w if w == "mag" else int(w))
 
 def _read_head(path: Path) -> tuple[bytes, int | None]:
     """The XML text before the appended data, and the file offset just after '_'.
@@ -169,8 +200,8 @@ def scan_vti(path: str | os.PathLike) -> VtiHeader:
             vals = [conv(v) for v in text.split()]
         except ValueError:
             vals = []
-        if len(vals) != n:
-            raise FormatError(f"{path}: <{elem.tag}> {key}={text!r}, expected {n} numbers")
+        if len(vals) != n or not all(np.isfinite(vals)):
+            raise FormatError(f"{path}: <{elem.tag}> {key}={text!r}, expected {n} finite numbers")
         return vals
 
     ext = numbers(piece, "Extent", 6, int, default=numbers(img, "WholeExtent", 6, int))
@@ -180,6 +211,9 @@ def scan_vti(path: str | os.PathLike) -> VtiHeader:
     if not np.allclose(direction, [1, 0, 0, 0, 1, 0, 0, 0, 1]):
         raise FormatError(f"{path}: Direction={direction} is not the identity; only "
                           f"axis-aligned grids are supported")
+    if any(s <= 0 for s in spacing):
+        raise FormatError(f"{path}: <ImageData> Spacing={img.get('Spacing')!r}, expected three "
+                          "finite numbers > 0")
     dims = tuple(ext[2 * i + 1] - ext[2 * i] + 1 for i in range(3))
     if any(d < 1 for d in dims):
         raise FormatError(f"{path}: Extent {ext} gives dims {dims}, expected each >= 1")
@@ -222,10 +256,10 @@ def scan_vti(path: str | os.PathLike) -> VtiHeader:
 
 
 def _decompress(hdr: VtiHeader, block, name: str, size: int) -> bytes:
-    try:
+    try:  # never more than one byte past the block's size (a bomb stops there)
         if hdr.compressor == "vtkZLibDataCompressor":
-            return zlib.decompress(block, bufsize=max(size, 1))
-        return lzma.decompress(block)
+            return zlib.decompressobj().decompress(block, size + 1)
+        return lzma.LZMADecompressor().decompress(block, max_length=size + 1)
     except (zlib.error, lzma.LZMAError) as exc:
         raise FormatError(f"{hdr.path}: array {name!r}: corrupt {hdr.compressor} data ({exc})") from None
 
@@ -242,8 +276,16 @@ class _Source:
         else:
             self.text = None
             self.pos = hdr.appended_start + arr.offset
+        self.size = len(self.text) if self.text is not None else os.fstat(fh.fileno()).st_size
 
     def _text(self, n: int) -> bytes:
+        left = max(0, self.size - self.pos)
+        if n > left:  # check before reading: a crafted header may claim petabytes
+            where = "inline text" if self.text is not None else "file"
+            raise FormatError(f"{self.hdr.path}: array {self.arr.name!r}: {where} ends after "
+                              f"{left} of {n} bytes the header claims (at offset {self.pos}); "
+                              "expected a whole file whose header matches its data (truncated "
+                              "or crafted file)")
         if self.text is not None:
             out = self.text[self.pos:self.pos + n]
         else:
@@ -261,10 +303,18 @@ class _Source:
         if not self.b64:
             return self._text(nbytes)
         nchars = 4 * ((nbytes + 2) // 3)
+        start = self.pos
         try:
-            return base64.b64decode(self._text(nchars))[:nbytes]
+            out = base64.b64decode(self._text(nchars), validate=True)[:nbytes]
         except binascii.Error as exc:
-            raise FormatError(f"{self.hdr.path}: array {self.arr.name!r}: bad base64 ({exc})") from None
+            out, why = b"", str(exc)
+        else:
+            why = f"decodes to {len(out)} bytes"
+        if len(out) != nbytes:
+            raise FormatError(f"{self.hdr.path}: array {self.arr.name!r}: bad base64 data at "
+                              f"character {start} ({why}); expected {nchars} base64 characters "
+                              f"(A-Z, a-z, 0-9, +, /, =) holding {nbytes} bytes")
+        return out
 
     def peek_back(self, n: int) -> bytes:
         """The last ``n`` encoded bytes consumed."""
@@ -330,6 +380,11 @@ def _decode_array(hdr: VtiHeader, arr: VtiArray, fh) -> np.ndarray:
     if (csizes < 0).any() or csizes.sum() > (1 << 40):
         raise FormatError(f"{hdr.path}: array {arr.name!r}: bad compressed block sizes")
     comp = memoryview(src.take(int(csizes.sum())))
+    ratio = _MAX_RATIO[hdr.compressor]
+    if usize > ratio * len(comp) + 1024 * nblocks:  # before allocating the output
+        raise FormatError(f"{hdr.path}: array {arr.name!r}: the header claims {usize} bytes from "
+                          f"{len(comp)} compressed bytes, more than {hdr.compressor} data can "
+                          f"hold (at most {ratio}:1); expected a whole, uncrafted file")
     out = bytearray(usize)
     outv = memoryview(out)
     starts_c = np.concatenate([[0], np.cumsum(csizes)]).tolist()
@@ -398,10 +453,11 @@ def read_vti(path: str | os.PathLike, *, fields=None,
         raise ValueError(f"mask={mask!r}, expected 'ignore' or 'nan'")
     hdr = scan_vti(path)
     if fields is None:
-        names = hdr.field_names
+        names = hdr.scalar_names
         skipped = [n for n, a in hdr.arrays.items() if a.components != 1 and n not in NON_FIELD_ARRAYS]
         if skipped:
-            warnings.warn(f"{hdr.path}: skipping multi-component arrays {skipped}", stacklevel=2)
+            warnings.warn(f"{hdr.path}: skipping multi-component arrays {skipped} (ask for "
+                          f"{skipped[0]}[0] ... or {skipped[0]}[mag] to read one)", stacklevel=2)
         if not names:
             raise FormatError(f"{hdr.path}: no scalar point-data fields (arrays: {list(hdr.arrays)})")
     else:
@@ -416,9 +472,19 @@ def read_vti(path: str | os.PathLike, *, fields=None,
                 raise KeyError(f"{hdr.path}: mask='nan' needs a vtkValidPointMask array; the file "
                                f"has {list(hdr.arrays)}")
             valid = _decode_array(hdr, hdr.arrays["vtkValidPointMask"], fh).reshape(shape) != 0
+        decoded: dict[str, np.ndarray] = {}  # a vector array is decoded once for its parts
         for name in names:
-            arr = hdr.arrays[name]
-            data = _decode_array(hdr, arr, fh)
+            base, which = split_component(name) if name not in hdr.arrays else (name, None)
+            arr = hdr.arrays[base]
+            if base not in decoded:
+                decoded[base] = _decode_array(hdr, arr, fh).reshape(-1, arr.components)
+            raw = decoded[base]
+            if which is None:
+                data = raw[:, 0]
+            elif which == "mag":
+                data = np.sqrt(np.einsum("ij,ij->i", raw, raw, dtype=np.float64))
+            else:
+                data = raw[:, which]
             data = np.ascontiguousarray(data.reshape(shape), dtype=np.float32)
             if valid is not None:
                 data[~valid] = np.nan
