@@ -11,7 +11,10 @@ from volpipe.cli import main
 def run_cli(capsys, *argv) -> tuple[int, str]:
     """``(exit code, stderr)`` of ``volpipe ARGV``; asserts no traceback escaped."""
     capsys.readouterr()
-    rc = main([os.fspath(a) for a in argv])
+    try:
+        rc = main([os.fsdecode(a) if isinstance(a, bytes) else os.fspath(a) for a in argv])
+    except SystemExit as exc:  # argparse's own refusals
+        rc = exc.code
     err = capsys.readouterr().err
     assert "Traceback" not in err, err
     return rc, err
@@ -21,8 +24,9 @@ def assert_refused(rc: int, err: str, *words: str) -> None:
     """Exit status 2 and a one-line ``volpipe CMD: error:`` message holding ``words``
     (file or key, the value, what was expected)."""
     assert rc == 2, (rc, err)
-    line = err.strip().splitlines()[-1]
-    assert line.startswith("volpipe ") and ": error: " in line, err
+    assert ": error: " in err, err
+    line = err[err.rindex("volpipe ", 0, err.rindex(": error: ")):].strip()  # after any progress bar
+    assert "\n" not in line, err
     for w in words:
         assert w in line, (w, line)
 

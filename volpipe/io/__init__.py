@@ -22,7 +22,7 @@ import os
 from pathlib import Path
 
 from ..volume import Timestep
-from ._common import FormatError
+from ._common import FormatError, require_file
 from .fld import read_fld, write_fld
 from .raw import (RAW_NAME_RE, read_dat, read_mhd, read_nrrd, read_raw, write_dat, write_mhd,
                   write_nrrd, write_raw)
@@ -95,7 +95,7 @@ def read(path: str | os.PathLike, *, fields=None) -> Timestep:
     if path.is_dir():
         return read_store(path, fields=fields)
     if not path.exists():
-        raise FileNotFoundError(f"{path}: no such file or directory")
+        require_file(path)  # says why: missing, dangling link, symlink loop
     suffix = path.suffix.lower()
     if suffix in _READERS:
         return _READERS[suffix](path, fields=fields)

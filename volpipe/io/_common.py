@@ -70,24 +70,27 @@ def select_names(available, wanted, *, path) -> list[str]:
     return wanted
 
 
-def require_file(path: str | os.PathLike, *, what: str = "file") -> Path:
-    """``path`` as a Path when it is a readable regular file; else a ``FileNotFoundError``
-    that says why: missing, a directory, a dangling symlink or a symlink loop."""
+def require_file(path: str | os.PathLike, *, what: str | None = None) -> Path:
+    """``path`` as a Path when it is a regular file; else a ``FileNotFoundError`` that says
+    why: missing, a directory, a dangling symlink or a symlink loop. Messages start with
+    ``what 'path'`` (``scene file '/a/s.yaml' not found``), or with the path alone."""
     p = Path(path)
+    name = f"{what} {str(p)!r}" if what else str(p)
     try:
         st = os.stat(p)
     except OSError as exc:
         if exc.errno == errno.ELOOP:
-            raise FileNotFoundError(f"{what} {str(p)!r}: too many levels of symbolic links (a "
-                                    "symlink loop); expected a path to a file") from None
+            raise FileNotFoundError(f"{name}: too many levels of symbolic links (a symlink "
+                                    "loop); expected a path to a file") from None
         if os.path.islink(p):
-            raise FileNotFoundError(f"{what} {str(p)!r}: a symlink to {os.readlink(p)!r}, which "
-                                    "does not exist; expected a path to a file") from None
+            raise FileNotFoundError(f"{name}: a symlink to {os.readlink(p)!r}, which does not "
+                                    "exist; expected a path to a file") from None
         if exc.errno == errno.ENOENT:
-            raise FileNotFoundError(f"{what} {str(p)!r} not found") from None
-        raise FileNotFoundError(f"{what} {str(p)!r}: {exc.strerror}") from None
+            raise FileNotFoundError(f"{name} not found" if what else f"{name}: no such file") \
+                from None
+        raise FileNotFoundError(f"{name}: {exc.strerror}") from None
     if stat.S_ISDIR(st.st_mode):
-        raise FileNotFoundError(f"{what} {str(p)!r} is a directory; expected a file")
+        raise FileNotFoundError(f"{name} is a directory; expected a file")
     return p
 
 

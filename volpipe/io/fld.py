@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..volume import Grid, Timestep, Volume
-from ._common import FormatError, atomic_path, select_names, timestep_from_name
+from ._common import FormatError, atomic_path, require_file, select_names, timestep_from_name
 
 __all__ = ["read_fld", "write_fld", "FLD_TYPES"]
 
@@ -100,8 +100,7 @@ def read_fld(path: str | os.PathLike, *, fields=None) -> Timestep:
         size that does not match the header.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such file")
+    require_file(path)
     size = path.stat().st_size
     with open(path, "rb") as fh:
         head = fh.read(min(size, _MAX_HEADER))

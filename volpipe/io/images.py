@@ -76,6 +76,12 @@ def to_srgb8(rgba: np.ndarray, background=(0.0, 0.0, 0.0)) -> np.ndarray:
     return out
 
 
+def _utf8(value) -> str:
+    """``str(value)`` that OpenImageIO can take: undecodable file-name bytes (surrogate
+    escapes) become ``\\xNN``."""
+    return str(value).encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
 @contextlib.contextmanager
 def _oiio_name(path: Path):
     """A name OpenImageIO takes for ``path``: itself when it is UTF-8, else a UTF-8
@@ -103,7 +109,7 @@ def _write(path, pixels, channels, fmt: str, metadata: dict, *, extra=None) -> P
     spec.channelnames = tuple(channels)
     for k, v in metadata.items():
         if not TIMING_KEY.search(str(k)):  # timings go to the sidecar: same pixels, same bytes
-            spec.attribute(str(k), str(v))
+            spec.attribute(_utf8(k), _utf8(v))
     if path.suffix.lower() == ".exr":
         spec.attribute("DateTime", "")  # an empty DateTime: OpenEXR writes none
     dtype = np.uint8 if fmt == "uint8" else np.float32

@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from ..volume import Grid, Timestep, Volume
-from ._common import FormatError, atomic_write_bytes, select_names, timestep_from_name
+from ._common import (FormatError, atomic_write_bytes, require_file, select_names,
+                      timestep_from_name)
 
 __all__ = ["read_mhd", "write_mhd", "read_nrrd", "write_nrrd", "read_raw", "write_raw",
            "read_dat", "write_dat", "RAW_NAME_RE", "RAW_DTYPES"]
@@ -142,8 +143,7 @@ def read_mhd(path: str | os.PathLike, *, fields=None) -> Timestep:
     and ``Offset``/``Origin``/``Position``; ``TransformMatrix`` must be the identity.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such file")
+    require_file(path)
     keys: dict[str, str] = {}
     names: dict[str, str] = {}  # lower-case key → as written (for messages)
     data_offset = None
@@ -317,8 +317,7 @@ def read_nrrd(path: str | os.PathLike, *, fields=None) -> Timestep:
     or ``axis mins``.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such file")
+    require_file(path)
     with open(path, "rb") as fh:
         magic = fh.readline()
         if not magic.startswith(b"NRRD000"):
@@ -493,8 +492,7 @@ def read_raw(path: str | os.PathLike, *, fields=None, dims=None, dtype=None,
     name unless given. Spacing is unit unless given.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such file")
+    require_file(path)
     if dims is None or dtype is None:
         m = RAW_NAME_RE.match(path.name)
         if not m:
@@ -527,8 +525,7 @@ def write_raw(timestep: Timestep, directory: str | os.PathLike, name: str, *,
 def read_dat(path: str | os.PathLike, *, fields=None) -> Timestep:
     """Read a ``.dat`` volume: uint16 dims (x, y, z), then uint16 voxels, little-endian."""
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such file")
+    require_file(path)
     size = path.stat().st_size
     if size < 6:
         raise FormatError(f"{path}: {size} bytes, expected at least the 6-byte uint16 dims header")

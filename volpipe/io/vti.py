@@ -31,7 +31,7 @@ import numpy as np
 
 from ..volume import Grid, Timestep, Volume
 from ._common import (CONTEST_UNITS, NON_FIELD_ARRAYS, FormatError, atomic_path,
-                      run_from_path, select_names, timestep_from_name)
+                      require_file, run_from_path, select_names, timestep_from_name)
 
 __all__ = ["read_vti", "write_vti", "scan_vti", "VtiHeader", "VtiArray", "component_names",
            "split_component"]
@@ -149,8 +149,7 @@ def scan_vti(path: str | os.PathLike) -> VtiHeader:
         When the file is not VTK XML ImageData or its header is malformed.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such file")
+    require_file(path)
     head, appended_start = _read_head(path)
     if appended_start is not None:
         k = head.rfind(b"<AppendedData")

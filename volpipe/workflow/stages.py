@@ -369,6 +369,9 @@ def render_job(spec: Mapping, store_dir: str | os.PathLike, out_png: str | os.Pa
                unit="step", file=sys.stderr)
     t0 = time.perf_counter()
     scene, ts, used = job_scene(spec, store_dir, stats=stats, progress=bar)
+    from ..render.budget import check_budget, check_job_memory
+    check_budget(scene, ts.grid)  # before any work: samples, then the whole job's memory
+    check_job_memory(scene, ts.grid, outputs=["png"] + (["exr"] if out_exr else []))
     orbit = spec.get("orbit")
     bar.update()
     kw = {}
