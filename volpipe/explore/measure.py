@@ -38,9 +38,12 @@ def measure(resolution: int = 128, *, frames: int = 40, width: int = 384, run: s
         write(ts, Path(tmp) / synth.file_name(resolution, timestep_id))
         ex = Explorer(tmp)
         with ExplorerServer(ex) as srv:
-            state = json.load(urllib.request.urlopen(srv.url + "api/info"))["state"]
+            req = urllib.request.Request(srv.url + "api/info",
+                                         headers={"Authorization": f"token {srv.token}"})
+            state = json.load(urllib.request.urlopen(req))["state"]
             state["image"].update(width=width, height=width)
-            with connect(srv.url.replace("http", "ws") + "ws", max_size=None) as ws:
+            with connect(srv.url.replace("http", "ws") + f"ws?token={srv.token}",
+                         max_size=None) as ws:
                 def frame(i, interactive):
                     ws.send(json.dumps({"type": "render", "id": i, "interactive": interactive,
                                         "state": state}))
