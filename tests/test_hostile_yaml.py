@@ -118,3 +118,13 @@ def test_explorer_load_refuses_hostile_yaml(volume):
             assert exc.value.code == 400
             msg = json.loads(exc.value.read())["error"]
             assert msg.startswith("uploaded scene: line") and "expected" in msg, msg
+
+
+def test_snakemake_parsed_config_is_reread_safely(tmp_path):
+    """Snakemake parses --configfile itself (keeping the last of two keys); load_config
+    rereads the files with the safe loader so the duplicate still stops the run."""
+    from volpipe.workflow.config import ConfigError, load_config
+    p = tmp_path / "c.yaml"
+    p.write_text("name: a\nname: b\n")
+    with pytest.raises(ConfigError, match=r"c\.yaml: line 2, column 1: duplicate key 'name'"):
+        load_config({"name": "b"}, configfiles=[p])

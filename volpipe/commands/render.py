@@ -57,6 +57,9 @@ def run(args) -> int:
     from ..scene import Scene
     if not args.out and not args.exr:
         raise ValueError("give --out IMAGE.png and/or --exr IMAGE.exr")
+    for opt, name, suffix in (("--out", args.out, ".png"), ("--exr", args.exr, ".exr")):
+        if name and Path(name).suffix.lower() != suffix:
+            raise ValueError(f"{opt} {name!r}: expected a file name ending in {suffix}")
     scene = Scene.from_yaml(args.scene)
     if args.overrides:
         scene = scene.with_overrides(parse_overrides(args.overrides))

@@ -238,6 +238,10 @@ def load_config(config: Mapping | str | Path, *, configfiles=(), check_scenes: b
     if isinstance(config, (str, Path)):
         configfiles = [config]
         config = read_yaml(config, what="config file")
+    else:  # parsed by Snakemake: reread with the safe loader (duplicate keys, tags)
+        for f in configfiles or ():
+            if Path(f).is_file():
+                read_yaml(f, what="config file")
     source = str(configfiles[0]) if configfiles else None
     validate_config(config, source=source)
     cfg = fill_defaults(config)
