@@ -29,6 +29,8 @@ HOSTILE = {  # name: (text, words the message must hold)
     "app_tag": (SCENE + "name: !mine hello\n", ["line 3", "'!mine'", "expected"]),
     "set": (SCENE + "name: !!set {a, b}\n", ["line 3", "set", "expected"]),
     "syntax": (SCENE + "render: {step: [\n", ["line", "not valid YAML"]),
+    "deep": (SCENE + "name: " + "[" * 5000 + "]" * 5000 + "\n", ["line 3", "nested deeper",
+                                                                 "expected"]),
 }
 
 

@@ -130,7 +130,8 @@ def load_yaml(text: str | bytes, *, source: str = "<yaml>"):
     ------
     YAMLInputError
         Syntax error, duplicate key, an alias expansion beyond :data:`MAX_NODES` nodes or a
-        recursive alias, or a tag outside :data:`ALLOWED_TAGS`; the message gives the line.
+        recursive alias, a tag outside :data:`ALLOWED_TAGS`, or nesting too deep for the
+        parser; the message gives the line.
     """
     if isinstance(text, bytes):
         try:
@@ -151,6 +152,9 @@ def load_yaml(text: str | bytes, *, source: str = "<yaml>"):
         raise YAMLInputError(f"{at}: not valid YAML ({what})") from None
     except yaml.YAMLError as exc:
         raise YAMLInputError(f"{source}: not valid YAML ({exc})") from None
+    except RecursionError:
+        raise YAMLInputError(f"{source}: nested deeper than the parser can follow (line "
+                             f"{loader.line + 1}); expected plain data a few levels deep") from None
     finally:
         loader.dispose()
 
