@@ -22,7 +22,7 @@ from .render.camera import Camera, CameraError, orbit_camera
 from .render.transfer import TransferError, TransferFunction
 from .volume import Grid
 
-__all__ = ["Scene", "SceneError", "load_schema"]
+__all__ = ["Scene", "SceneError", "load_schema", "absolute_file_paths", "referenced_files"]
 
 ORBIT_KEYS = ("azimuth", "elevation", "distance")
 EXPLICIT_KEYS = ("position", "focal_point")
@@ -131,6 +131,39 @@ def _fill_defaults(d: dict, schema: dict) -> dict:
     return out
 
 
+#: Keys of a transfer entry whose mapping form may name a file (preset, LUT).
+FILE_KEYS = ("colormap", "opacity")
+
+
+def absolute_file_paths(d: Mapping, base_dir=None) -> dict:
+    """A copy of a scene dict whose preset / LUT file references are absolute paths.
+
+    A relative ``transfer.<field>.colormap.file`` or ``.opacity.file`` resolves against
+    ``base_dir`` (the scene file's directory), or the working directory when None.
+    """
+    from .colormaps.sources import resolve_path
+    out = copy.deepcopy(dict(d))
+    transfer = out.get("transfer")
+    if isinstance(transfer, dict):
+        for tf in transfer.values():
+            for k in FILE_KEYS:
+                spec = tf.get(k) if isinstance(tf, dict) else None
+                if isinstance(spec, dict) and isinstance(spec.get("file"), str) and spec["file"]:
+                    spec["file"] = resolve_path(spec["file"], base_dir)
+    return out
+
+
+def referenced_files(d: Mapping) -> list[str]:
+    """The preset / LUT files a (resolved) scene dict refers to, in order, without repeats."""
+    out: list[str] = []
+    for tf in (d.get("transfer") or {}).values():
+        for k in FILE_KEYS:
+            spec = tf.get(k) if isinstance(tf, dict) else None
+            if isinstance(spec, dict) and isinstance(spec.get("file"), str) and spec["file"] not in out:
+                out.append(spec["file"])
+    return out
+
+
 def _set_path(d: dict, key: str, value) -> None:
     parts = key.split(".")
     if not all(parts):
@@ -157,14 +190,17 @@ class Scene:
         The filled-in sections (read-only views of the canonical dict).
     """
 
-    def __init__(self, d: Mapping[str, Any], *, source: str | None = None) -> None:
+    def __init__(self, d: Mapping[str, Any], *, source: str | None = None, base_dir=None) -> None:
         self.source = source
-        self._d = self._validate(d, source)
+        self._d = self._validate(absolute_file_paths(d, base_dir), source)
 
     # -- construction -----------------------------------------------------------------------
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any], *, source: str | None = None) -> "Scene":
-        return cls(d, source=source)
+    def from_dict(cls, d: Mapping[str, Any], *, source: str | None = None,
+                  base_dir=None) -> "Scene":
+        """A scene from a dict; relative preset / LUT paths resolve against ``base_dir``
+        (default: the working directory) and are stored absolute."""
+        return cls(d, source=source, base_dir=base_dir)
 
     @classmethod
     def from_yaml(cls, path) -> "Scene":
@@ -180,7 +216,7 @@ class Scene:
             raise SceneError(f"{p}: not valid YAML: {exc}") from None
         if not isinstance(d, dict):
             raise SceneError(f"{p}: expected a mapping of scene keys at the top, got {type(d).__name__}")
-        return cls(d, source=str(p))
+        return cls(d, source=str(p), base_dir=p.resolve().parent)
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> "Scene":
         """A new scene with dotted keys replaced (``{"render.step": 0.25}``).
@@ -322,8 +358,14 @@ class Scene:
         return copy.deepcopy(self._d)
 
     def hash(self) -> str:
-        """Stable 16-hex-digit digest of the canonical dict (key order independent)."""
-        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"), allow_nan=False)
+        """Stable 16-hex-digit digest of the canonical dict (key order independent) and of
+        the contents of the preset / LUT files it refers to (an edited preset changes it)."""
+        d = self.to_dict()
+        files = referenced_files(d)
+        if files:
+            d = {"scene": d, "files": {f: hashlib.sha256(Path(f).read_bytes()).hexdigest()
+                                       for f in files}}
+        text = json.dumps(d, sort_keys=True, separators=(",", ":"), allow_nan=False)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def __eq__(self, other) -> bool:

@@ -21,11 +21,19 @@ opacity unit length* ``opacity_unit`` (world units): a segment of length Δs has
 ``α = 1 − (1 − a)^(Δs / unit)``. The baked LUT therefore stores, besides the
 colour and ``a``, the extinction ``σ = −ln(1 − a) / unit`` (per world length;
 capped at :data:`SIGMA_MAX` so ``a = 1`` stays finite for interpolation).
+
+Colour and opacity may also be given as data (:mod:`volpipe.colormaps.sources`):
+``colormap`` a mapping of control points, a ParaView preset file or a LUT file;
+``opacity`` a mapping of ``[x, y, midpoint, sharpness]`` points or a preset's ``Points``.
+Both are interpolated as VTK does (:mod:`volpipe.colormaps.interp`) in scale units, as
+``vtkColorTransferFunction`` does with ``SetScaleToLog10``. A preset's NaN, below-range and
+above-range colours are kept (:attr:`TransferFunction.nan_color` …) and used by
+:meth:`TransferFunction.color_of`.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import dataclass, field, replace
+from typing import Literal, Mapping
 
 import numpy as np
 
@@ -62,12 +70,16 @@ class TransferFunction:
     range : (float, float)
         ``[lo, hi]`` data values, ``lo < hi`` (both > 0 for log10).
     scale : {"linear", "log10"}
-    colormap : str, optional
-        Colormap name; ignored when ``color`` is given. Default ``"viridis"``.
+    colormap : str or mapping, optional
+        Colormap name, or a mapping of control points / preset file / LUT file (see
+        :mod:`volpipe.colormaps.sources`; relative paths against the working directory);
+        ignored when ``color`` is given. Default ``"viridis"``.
     color : (r, g, b), optional
         Constant linear RGB in [0, 1].
-    opacity : sequence of (value, opacity)
-        Control points, values strictly increasing, opacities in [0, 1].
+    opacity : sequence of (value, opacity), or mapping
+        Control points, values strictly increasing, opacities in [0, 1]; or a mapping
+        ``{points: [[x, y, midpoint, sharpness], ...], relative}`` or ``{file, name,
+        rescale}`` (a ParaView preset's ``Points``), with VTK's piecewise-function rules.
     primitives : sequence of dict
         ``{"type": "gaussian"|"tent", "center", "width", "height"}``,
         ``{"type": "step", "at", "height", "direction": "up"|"down"}``,
@@ -80,13 +92,15 @@ class TransferFunction:
 
     range: tuple[float, float]
     scale: Literal["linear", "log10"] = "linear"
-    colormap: str | None = "viridis"
+    colormap: str | Mapping | None = "viridis"
     color: tuple[float, float, float] | None = None
     opacity: tuple = ()
     primitives: tuple = ()
     opacity_unit: float = 1.0
     key: str = "transfer"
     _colormap_table: np.ndarray | None = field(default=None, repr=False, compare=False)
+    _color_nodes: object = field(default=None, repr=False, compare=False)
+    _opacity_nodes: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         k = self.key
@@ -106,6 +120,8 @@ class TransferFunction:
             if c.shape != (3,) or not np.all((c >= 0) & (c <= 1)):
                 raise _err(f"{k}.color", self.color, "[r, g, b] linear values in [0, 1]")
             object.__setattr__(self, "color", tuple(float(x) for x in c))
+        elif isinstance(self.colormap, Mapping):
+            object.__setattr__(self, "_colormap_table", self._node_table(k))
         elif self.colormap is not None:
             try:
                 table = colormap_lut(str(self.colormap), LUT_SIZE)
@@ -115,7 +131,9 @@ class TransferFunction:
         else:
             raise _err(f"{k}.colormap", None, "a colormap name or a constant color")
         pts = []
-        for i, p in enumerate(self.opacity):
+        if isinstance(self.opacity, Mapping):
+            object.__setattr__(self, "_opacity_nodes", self._opacity_function(k))
+        for i, p in enumerate(() if isinstance(self.opacity, Mapping) else self.opacity):
             try:
                 v, a = (float(x) for x in p)
             except (TypeError, ValueError):
@@ -129,7 +147,8 @@ class TransferFunction:
             if pts and v <= pts[-1][0]:
                 raise _err(f"{k}.opacity[{i}]", p, f"values strictly increasing (after {pts[-1][0]})")
             pts.append((v, a))
-        object.__setattr__(self, "opacity", tuple(pts))
+        if not isinstance(self.opacity, Mapping):
+            object.__setattr__(self, "opacity", tuple(pts))
         prims = []
         for i, p in enumerate(self.primitives):
             prims.append(self._check_primitive(dict(p), f"{k}.primitives[{i}]"))
@@ -138,6 +157,87 @@ class TransferFunction:
         if not (isinstance(u, (int, float)) and np.isfinite(u) and u > 0):
             raise _err(f"{k}.opacity_unit", u, "a finite length > 0 (world units)")
         object.__setattr__(self, "opacity_unit", float(u))
+
+    def _node_positions(self, x: np.ndarray, relative: bool, key: str) -> np.ndarray:
+        """Node positions in scale units: relative ones over the range, else s(x)."""
+        lo, hi = float(self.s(self.range[0])), float(self.s(self.range[1]))
+        if relative:
+            return lo + x * (hi - lo)
+        if self.scale == "log10" and np.any(x <= 0):
+            raise _err(key, float(x[x <= 0][0]), "node x values > 0 with scale log10 "
+                       "(or relative: true / rescale: true)")
+        return self.s(x)
+
+    def _node_table(self, k: str) -> np.ndarray:
+        """The LUT_SIZE linear-RGB table of a colormap mapping over the range."""
+        from volpipe.colormaps import srgb_to_linear
+        from volpipe.colormaps.sources import resolve_colormap
+        try:
+            nodes = resolve_colormap(self.colormap, key=f"{k}.colormap")
+        except FileNotFoundError as exc:
+            raise TransferError(f"{k}.colormap.file: {exc}") from None
+        except ValueError as exc:
+            raise TransferError(str(exc)) from None
+        object.__setattr__(self, "_color_nodes", nodes)
+        xs = self._node_positions(nodes.x, nodes.relative, f"{k}.colormap")
+        lo, hi = float(self.s(self.range[0])), float(self.s(self.range[1]))
+        q = lo + np.linspace(0.0, 1.0, LUT_SIZE) * (hi - lo)
+        srgb = np.clip(replace(nodes, x=xs, relative=False).srgb(q), 0, 1)
+        return srgb_to_linear(srgb)
+
+    def _opacity_function(self, k: str):
+        """Opacity mapping → OpacityNodes with x in scale units."""
+        from volpipe.colormaps.sources import resolve_opacity
+        try:
+            nodes = resolve_opacity(self.opacity, key=f"{k}.opacity")
+        except FileNotFoundError as exc:
+            raise TransferError(f"{k}.opacity.file: {exc}") from None
+        except ValueError as exc:
+            raise TransferError(str(exc)) from None
+        xs = self._node_positions(nodes.x, nodes.relative, f"{k}.opacity")
+        return replace(nodes, x=xs, relative=False)
+
+    def _special(self, name: str):
+        nodes = self._color_nodes
+        c = None if nodes is None else getattr(nodes, name)
+        if c is None:
+            return None
+        from volpipe.colormaps import srgb_to_linear
+        return srgb_to_linear(np.asarray(c, dtype=np.float64))
+
+    @property
+    def nan_color(self) -> np.ndarray | None:
+        """Linear RGB (3,) for NaN values where the colormap defines one (a preset's NanColor)."""
+        return self._special("nan_color")
+
+    @property
+    def below_color(self) -> np.ndarray | None:
+        """Linear RGB (3,) for values below the range where the colormap defines one."""
+        return self._special("below_color")
+
+    @property
+    def above_color(self) -> np.ndarray | None:
+        """Linear RGB (3,) for values above the range where the colormap defines one."""
+        return self._special("above_color")
+
+    def color_of(self, v) -> np.ndarray:
+        """Linear RGB of data values, shape v.shape + (3,), honouring the special colours.
+
+        Values below / above the range take ``below_color`` / ``above_color`` where defined
+        (else the end colours, clamped); NaN takes ``nan_color`` where defined, else the
+        colour at the bottom of the range.
+        """
+        v = np.asarray(v, dtype=np.float64)
+        nan = np.isnan(v)
+        rgb = self.color_at(self.coordinate(np.where(nan, self.range[0], v)))
+        lo, hi = self.s(self.range[0]), self.s(self.range[1])
+        with np.errstate(invalid="ignore"):
+            sv = self.s(np.where(nan, self.range[0], v))
+            for mask, c in ((sv < lo, self.below_color), (sv > hi, self.above_color),
+                            (nan, self.nan_color)):
+                if c is not None:
+                    rgb = np.where(mask[..., None], c, rgb)
+        return rgb
 
     def _check_primitive(self, p: dict, key: str) -> dict:
         t = p.get("type")
@@ -199,7 +299,9 @@ class TransferFunction:
         x = self.coordinate(v)
         sv = self.s(self.value_at(x))  # clamped to the range, in scale units
         a = np.zeros_like(sv)
-        if self.opacity:
+        if self._opacity_nodes is not None:
+            a = a + self._opacity_nodes(sv)
+        elif self.opacity:
             pv = self.s([p[0] for p in self.opacity])
             pa = np.array([p[1] for p in self.opacity])
             a = a + np.interp(sv, pv, pa)
@@ -250,6 +352,7 @@ class TransferFunction:
         unit = d.get("opacity_unit")
         return cls(range=tuple(d["range"]), scale=d.get("scale", "linear"),
                    colormap=d.get("colormap", "viridis"), color=d.get("color"),
-                   opacity=tuple(tuple(p) for p in d.get("opacity", [])),
+                   opacity=(d["opacity"] if isinstance(d.get("opacity"), Mapping)
+                            else tuple(tuple(p) for p in d.get("opacity", []))),
                    primitives=tuple(d.get("primitives", [])),
                    opacity_unit=default_unit if unit is None else unit, key=key)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Mapping
@@ -203,7 +204,8 @@ def _check_scene(cfg: Mapping, sname: str, scene: dict, path: str) -> None:
         keys = (sc.get("keyframes") or {}).get("keys") or []
         for t in [None] + [k["timestep"] for k in keys]:
             d = base if t is None else scene_at(base, t, keyframes=sc["keyframes"])
-            Scene.from_dict(d, source=where if t is None else f"{where} at keyframe {t}")
+            Scene.from_dict(d, source=where if t is None else f"{where} at keyframe {t}",
+                            base_dir=os.path.dirname(os.path.abspath(path)))
     except KeyframeError as exc:
         raise ConfigError(f"config 'scenes.{sname}': {exc}") from None
     except ConfigError:

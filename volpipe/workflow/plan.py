@@ -146,7 +146,9 @@ def input_files(cfg: Mapping, run: str) -> list[str]:
 
 @lru_cache(maxsize=64)
 def _scene_file(path: str, mtime: float) -> str:
-    return json.dumps(read_yaml(path, what="scene file"))
+    from ..scene import absolute_file_paths  # preset / LUT files: against the scene's directory
+    d = read_yaml(path, what="scene file")
+    return json.dumps(absolute_file_paths(d, os.path.dirname(os.path.abspath(path))))
 
 
 def scene_base(cfg: Mapping, sname: str) -> dict:

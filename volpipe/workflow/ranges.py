@@ -159,7 +159,7 @@ def rescale_transfer(tf: Mapping, new_range, *, rescale: bool = True) -> dict:
             return v  # points at or below zero sit at the LUT's bottom either way
         return _inv(a1 + (_fwd(v, scale) - a0) * k, scale)
 
-    if out.get("opacity"):
+    if isinstance(out.get("opacity"), list):  # a mapping's points are relative or rescaled
         out["opacity"] = [[move(p[0]), p[1]] for p in out["opacity"]]
     prims = []
     for p in out.get("primitives") or []:

@@ -1,0 +1,286 @@
+"""Colormaps and opacity functions given as data, not names: control points, ParaView
+preset files and LUT files (the mapping forms of a scene's ``colormap`` and ``opacity``).
+
+``colormap`` mappings
+---------------------
+* ``{points: [[x, r, g, b], ...], space: rgb|hsv|lab|diverging|step, relative: false}`` —
+  colours are display (sRGB-encoded) values in [0, 1], as in ParaView; a point may carry a
+  fifth and sixth number, its segment's midpoint and sharpness. ``x`` is a data value, or a
+  fraction of the transfer function's range with ``relative: true``. Optional
+  ``nan_color``, ``below_color``, ``above_color`` (sRGB).
+* ``{file: presets.json, name: N, rescale: true}`` — a ParaView preset (see
+  :mod:`volpipe.colormaps.presets`); ``rescale`` maps the preset's first and last x onto the
+  range (what ParaView does when it applies a preset), false keeps its x as data values.
+* ``{file: lut.csv, values: auto|0-1|0-255}`` — rows of r, g, b spaced evenly over the
+  range (see :mod:`volpipe.colormaps.lutfile`).
+
+``opacity`` mappings
+--------------------
+* ``{file: presets.json, name: N, rescale: true}`` — the preset's ``Points``;
+* ``{points: [[x, y], [x, y, midpoint, sharpness], ...], relative: false}``.
+
+Interpolation is VTK's (:mod:`volpipe.colormaps.interp`), in whatever position units the
+caller passes (volpipe's transfer functions pass their scale's units: data values, or
+decades for ``scale: log10``). A relative file path resolves against ``base_dir`` (the
+scene file's directory), else the working directory.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from .interp import SPACES, color_function, piecewise_function
+from .lutfile import LUT_SUFFIXES, VALUE_RANGES, read_lut_file
+from .presets import find_preset
+
+__all__ = ["ColorNodes", "OpacityNodes", "SpecError", "resolve_colormap", "resolve_opacity",
+           "resolve_path", "spec_files", "lut", "lut_srgb", "COLORMAP_KEYS", "OPACITY_KEYS"]
+
+COLORMAP_KEYS = {"points": ("points", "space", "relative", "nan_color", "below_color", "above_color"),
+                 "preset": ("file", "name", "rescale"),
+                 "lut": ("file", "values")}
+OPACITY_KEYS = {"points": ("points", "relative"), "preset": ("file", "name", "rescale")}
+PRESET_SUFFIXES = (".json",)
+
+
+class SpecError(ValueError):
+    """A colormap or opacity mapping that cannot be used; the message names the key path."""
+
+
+@dataclass(frozen=True)
+class ColorNodes:
+    """A colour transfer function: nodes, interpolation space and special colours.
+
+    ``x`` (n,) positions (fractions of the range if ``relative``, else data values);
+    ``rgb`` (n, 3) sRGB-encoded; ``midpoint`` / ``sharpness`` (n,); ``nan_color``,
+    ``below_color``, ``above_color`` sRGB (3,) tuples or None; ``description`` one line
+    saying where it came from.
+    """
+
+    x: np.ndarray
+    rgb: np.ndarray
+    space: str = "rgb"
+    midpoint: np.ndarray | None = None
+    sharpness: np.ndarray | None = None
+    relative: bool = True
+    nan_color: tuple | None = None
+    below_color: tuple | None = None
+    above_color: tuple | None = None
+    description: str = ""
+
+    def srgb(self, q) -> np.ndarray:
+        """sRGB-encoded colours at positions q (units of ``x``), shape q.shape + (3,)."""
+        return color_function(self.x, self.rgb, q, space=self.space, midpoint=self.midpoint,
+                              sharpness=self.sharpness)
+
+    def table(self, n: int) -> np.ndarray:
+        """(n, 3) sRGB table from the first node to the last."""
+        return self.srgb(np.linspace(self.x[0], self.x[-1], n))
+
+
+@dataclass(frozen=True)
+class OpacityNodes:
+    """A piecewise opacity function: ``x`` (n,), ``y`` (n,) in [0, 1], midpoint, sharpness."""
+
+    x: np.ndarray
+    y: np.ndarray
+    midpoint: np.ndarray
+    sharpness: np.ndarray
+    relative: bool = False
+    description: str = ""
+
+    def __call__(self, q) -> np.ndarray:
+        return piecewise_function(self.x, self.y, q, midpoint=self.midpoint, sharpness=self.sharpness)
+
+
+def resolve_path(file, base_dir=None) -> str:
+    """An absolute path: ``file`` as is if absolute, else under ``base_dir`` (default: cwd)."""
+    p = Path(os.path.expanduser(os.fspath(file)))
+    if not p.is_absolute():
+        p = Path(base_dir if base_dir is not None else os.getcwd()) / p
+    return os.path.normpath(str(p))
+
+
+def spec_files(spec) -> list[str]:
+    """The file a colormap / opacity mapping refers to ([] for names and points)."""
+    if isinstance(spec, Mapping) and isinstance(spec.get("file"), str):
+        return [spec["file"]]
+    return []
+
+
+def _keys(spec: Mapping, key: str, forms: dict, what: str) -> str:
+    if "points" in spec and "file" in spec:
+        raise SpecError(f"{key}: got both points and file; expected one of them")
+    if "points" in spec:
+        form = "points"
+    elif "file" in spec:
+        f = spec["file"]
+        if not isinstance(f, str) or not f:
+            raise SpecError(f"{key}.file: got {f!r}, expected a file name (string)")
+        suffix = Path(f).suffix.lower()
+        if suffix in PRESET_SUFFIXES:
+            form = "preset"
+        elif suffix in LUT_SUFFIXES and "lut" in forms:
+            form = "lut"
+        else:
+            allowed = list(PRESET_SUFFIXES) + (list(LUT_SUFFIXES) if "lut" in forms else [])
+            raise SpecError(f"{key}.file: {f!r} has suffix {suffix or '(none)'!r}; expected one of "
+                            f"{allowed} ({what})")
+    else:
+        raise SpecError(f"{key}: got {dict(spec)!r}, expected a mapping with points or file")
+    extra = sorted(set(spec) - set(forms[form]))
+    if extra:
+        raise SpecError(f"{key}: unknown key(s) {extra} for the {form} form; allowed keys are "
+                        f"{sorted(forms[form])}")
+    return form
+
+
+def _bool(spec, name, key, default):
+    v = spec.get(name, default)
+    if not isinstance(v, bool):
+        raise SpecError(f"{key}.{name}: got {v!r}, expected true or false")
+    return v
+
+
+def _rgb(value, key):
+    if value is None:
+        return None
+    ok = isinstance(value, (list, tuple)) and len(value) == 3 and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v <= 1 for v in value)
+    if not ok:
+        raise SpecError(f"{key}: got {value!r}, expected [r, g, b] display (sRGB) values in [0, 1]")
+    return tuple(float(v) for v in value)
+
+
+def _point_rows(points, key, *, width: int, names: str, value_range) -> np.ndarray:
+    if not isinstance(points, (list, tuple)) or len(points) == 0:
+        raise SpecError(f"{key}: got {points!r}, expected a non-empty list of {names}")
+    rows = []
+    for i, p in enumerate(points):
+        ok = isinstance(p, (list, tuple)) and len(p) in (width, width + 2) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in p)
+        if not ok:
+            raise SpecError(f"{key}[{i}]: got {p!r}, expected {names} (optionally followed by "
+                            "midpoint, sharpness), finite numbers")
+        vals = list(p)
+        if not all(value_range[0] <= v <= value_range[1] for v in vals[1:]):
+            raise SpecError(f"{key}[{i}]: got {p!r}, expected {names} with every value after x in [0, 1]")
+        if rows and vals[0] < rows[-1][0]:
+            raise SpecError(f"{key}[{i}]: x = {vals[0]:g} after x = {rows[-1][0]:g}; expected "
+                            "x values increasing (a repeat is a jump)")
+        rows.append(vals + ([0.5, 0.0] if len(p) == width else []))
+    return np.asarray(rows, dtype=np.float64)
+
+
+def _rescaled(x: np.ndarray) -> np.ndarray:
+    span = x[-1] - x[0]
+    return np.zeros_like(x) if span == 0 else (x - x[0]) / span
+
+
+def resolve_colormap(spec: Mapping, *, base_dir=None, key: str = "colormap") -> ColorNodes:
+    """The :class:`ColorNodes` of a colormap mapping (see the module docstring).
+
+    Raises
+    ------
+    SpecError
+        Naming ``key`` (and the file, preset and preset key for preset errors).
+    FileNotFoundError
+        For a missing file.
+    """
+    if not isinstance(spec, Mapping):
+        raise SpecError(f"{key}: got {spec!r}, expected a colormap name or a mapping")
+    form = _keys(spec, key, COLORMAP_KEYS, "a ParaView preset .json or a LUT .csv/.txt")
+    if form == "points":
+        space = spec.get("space", "rgb")
+        if space not in SPACES:
+            raise SpecError(f"{key}.space: got {space!r}, expected one of {list(SPACES)}")
+        a = _point_rows(spec["points"], f"{key}.points", width=4, names="[x, r, g, b]",
+                        value_range=(0.0, 1.0))
+        rel = _bool(spec, "relative", key, False)
+        return ColorNodes(x=a[:, 0], rgb=a[:, 1:4], space=space, midpoint=a[:, 4], sharpness=a[:, 5],
+                          relative=rel, nan_color=_rgb(spec.get("nan_color"), f"{key}.nan_color"),
+                          below_color=_rgb(spec.get("below_color"), f"{key}.below_color"),
+                          above_color=_rgb(spec.get("above_color"), f"{key}.above_color"),
+                          description=f"{len(a)} control points, {space}, "
+                                      f"{'relative' if rel else 'data values'}")
+    path = resolve_path(spec["file"], base_dir)
+    if form == "lut":
+        values = spec.get("values", "auto")
+        if values not in VALUE_RANGES:
+            raise SpecError(f"{key}.values: got {values!r}, expected one of {list(VALUE_RANGES)}")
+        try:
+            lf = read_lut_file(path, values=values)
+        except ValueError as exc:
+            raise SpecError(f"{key}: {exc}") from None
+        n = len(lf.srgb)
+        return ColorNodes(x=np.linspace(0.0, 1.0, n), rgb=lf.srgb, relative=True, description=lf.note)
+    name = spec.get("name")
+    if name is not None and not isinstance(name, str):
+        raise SpecError(f"{key}.name: got {name!r}, expected a preset name (string)")
+    rescale = _bool(spec, "rescale", key, True)
+    try:
+        pr = find_preset(path, name)
+    except ValueError as exc:
+        raise SpecError(f"{key}: {exc}") from None
+    if pr.rgb_points is None:
+        raise SpecError(f"{key}: {path}: preset {pr.name!r}: RGBPoints: missing (it holds only "
+                        "opacity Points); expected x, r, g, b quadruples for a colormap")
+    a = pr.rgb_points
+    x = _rescaled(a[:, 0]) if rescale else a[:, 0]
+    return ColorNodes(x=x, rgb=a[:, 1:4], space=pr.space, relative=rescale, nan_color=pr.nan_color,
+                      below_color=pr.below_color, above_color=pr.above_color,
+                      description=f"{path}: preset {pr.name!r}, {len(a)} points, {pr.space}, "
+                                  f"{'rescaled to the range' if rescale else 'x as data values'}")
+
+
+def resolve_opacity(spec: Mapping, *, base_dir=None, key: str = "opacity") -> OpacityNodes:
+    """The :class:`OpacityNodes` of an opacity mapping (see the module docstring)."""
+    if not isinstance(spec, Mapping):
+        raise SpecError(f"{key}: got {spec!r}, expected control points or a mapping")
+    form = _keys(spec, key, OPACITY_KEYS, "a ParaView preset .json")
+    if form == "points":
+        a = _point_rows(spec["points"], f"{key}.points", width=2, names="[x, opacity]",
+                        value_range=(0.0, 1.0))
+        rel = _bool(spec, "relative", key, False)
+        return OpacityNodes(x=a[:, 0], y=a[:, 1], midpoint=a[:, 2], sharpness=a[:, 3], relative=rel,
+                            description=f"{len(a)} opacity points")
+    path = resolve_path(spec["file"], base_dir)
+    name = spec.get("name")
+    if name is not None and not isinstance(name, str):
+        raise SpecError(f"{key}.name: got {name!r}, expected a preset name (string)")
+    rescale = _bool(spec, "rescale", key, True)
+    try:
+        pr = find_preset(path, name)
+    except ValueError as exc:
+        raise SpecError(f"{key}: {exc}") from None
+    if pr.opacity_points is None:
+        raise SpecError(f"{key}: {path}: preset {pr.name!r}: Points: missing; expected the scalar "
+                        "opacity function as x, y, midpoint, sharpness quadruples")
+    a = pr.opacity_points
+    return OpacityNodes(x=_rescaled(a[:, 0]) if rescale else a[:, 0], y=a[:, 1], midpoint=a[:, 2],
+                        sharpness=a[:, 3], relative=rescale,
+                        description=f"{path}: preset {pr.name!r} opacity, {len(a)} points")
+
+
+def lut_srgb(spec, n: int = 1024, *, base_dir=None) -> np.ndarray:
+    """sRGB-encoded (n, 3) table of any colormap form a scene accepts.
+
+    A name goes to :func:`volpipe.colormaps.registry.lut_srgb`; a mapping is sampled at n
+    positions from its first node to its last (its own x span, data values or relative).
+    """
+    if isinstance(spec, str):
+        from .registry import lut_srgb as by_name
+        return by_name(spec, n)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+        raise ValueError(f"colormap: n must be an integer >= 2, got {n!r}")
+    return np.clip(resolve_colormap(spec, base_dir=base_dir).table(int(n)), 0.0, 1.0)
+
+
+def lut(spec, n: int = 1024, *, base_dir=None) -> np.ndarray:
+    """Linear-RGB (n, 3) table of any colormap form a scene accepts (see :func:`lut_srgb`)."""
+    from ._srgb import srgb_to_linear
+    return srgb_to_linear(lut_srgb(spec, n, base_dir=base_dir))
