@@ -1,4 +1,5 @@
-"""Exports of a colormap: VTK colour transfer function, ParaView preset, CSV, matplotlib.
+"""Exports of a colormap: VTK colour transfer function, ParaView preset, CSV, matplotlib;
+and of a whole 1-D transfer function as a ParaView preset (:func:`transfer_preset`).
 
 Colour spaces, stated once:
 
@@ -112,6 +113,46 @@ def to_paraview_json(name: str, n: int = 256, *, space: NodeSpace = "srgb",
               "Comment": f"volpipe colormap {name}, {len(nodes)} {space} nodes",
               "RGBPoints": [float(v) for v in nodes.ravel()]}
     return json.dumps([preset], indent=1)
+
+
+def transfer_preset(tf, name: str, *, n: int = 256) -> dict:
+    """A volpipe transfer function as one ParaView preset (a JSON-ready dict).
+
+    Parameters
+    ----------
+    tf : volpipe.render.transfer.TransferFunction
+    name : str
+        The preset's ``Name``.
+    n : int, default 256
+        Nodes of ``RGBPoints`` and ``Points``, at ``tf.value_at(k / (n − 1))``: evenly spaced in
+        the scale's units (log-spaced data values for ``scale: log10``).
+
+    Returns
+    -------
+    dict
+        ``RGBPoints`` with sRGB-encoded colours (RGB space), ``Points`` the opacity per
+        ``tf.opacity_unit`` (midpoint 0.5, sharpness 0), and the colormap's NaN and
+        below/above-range colours where it has them. Importing it into a transfer function
+        over the same range and scale (``{file, name}``) gives the same tables within
+        round-off at the nodes and within 1/255 between them.
+    """
+    from ._srgb import linear_to_srgb
+    from .presets import preset_dict
+
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+        raise ValueError(f"n: got {n!r}, expected an integer >= 2")
+    x = np.linspace(0.0, 1.0, int(n))
+    values = tf.value_at(x)
+    srgb = np.clip(linear_to_srgb(np.clip(tf.color_at(x), 0.0, 1.0)), 0.0, 1.0)
+    special = {k: (None if getattr(tf, k) is None
+                   else np.clip(linear_to_srgb(getattr(tf, k)), 0.0, 1.0))
+               for k in ("nan_color", "below_color", "above_color")}
+    return preset_dict(name, rgb_points=np.column_stack([values, srgb]),
+                       opacity_points=np.column_stack([values, tf.opacity_of(values)]),
+                       comment=(f"volpipe transfer function over [{tf.range[0]:g}, {tf.range[1]:g}] "
+                                f"({tf.scale}); opacity per unit length {tf.opacity_unit:g} "
+                                "(ParaView's ScalarOpacityUnitDistance)"),
+                       **special)
 
 
 def to_csv(name: str, n: int = 256) -> str:

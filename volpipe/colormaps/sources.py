@@ -38,13 +38,17 @@ from .lutfile import LUT_SUFFIXES, VALUE_RANGES, read_lut_file
 from .presets import find_preset
 
 __all__ = ["ColorNodes", "OpacityNodes", "SpecError", "resolve_colormap", "resolve_opacity",
-           "resolve_path", "spec_files", "lut", "lut_srgb", "COLORMAP_KEYS", "OPACITY_KEYS"]
+           "resolve_path", "place", "PLACEMENTS", "spec_files", "lut", "lut_srgb", "COLORMAP_KEYS", "OPACITY_KEYS"]
 
 COLORMAP_KEYS = {"points": ("points", "space", "relative", "nan_color", "below_color", "above_color"),
                  "preset": ("file", "name", "rescale"),
                  "lut": ("file", "values")}
 OPACITY_KEYS = {"points": ("points", "relative"), "preset": ("file", "name", "rescale")}
 PRESET_SUFFIXES = (".json",)
+#: How node x values sit on a range: ``data`` values, ``relative`` fractions of the range,
+#: or ``rescale`` (the first node at the bottom, the last at the top, as ParaView applies a
+#: preset; see :func:`place`).
+PLACEMENTS = ("data", "relative", "rescale")
 
 
 class SpecError(ValueError):
@@ -55,8 +59,8 @@ class SpecError(ValueError):
 class ColorNodes:
     """A colour transfer function: nodes, interpolation space and special colours.
 
-    ``x`` (n,) positions (fractions of the range if ``relative``, else data values);
-    ``rgb`` (n, 3) sRGB-encoded; ``midpoint`` / ``sharpness`` (n,); ``nan_color``,
+    ``x`` (n,) positions, placed on a transfer function's range as ``placement`` says
+    (:data:`PLACEMENTS`); ``rgb`` (n, 3) sRGB-encoded; ``midpoint`` / ``sharpness`` (n,); ``nan_color``,
     ``below_color``, ``above_color`` sRGB (3,) tuples or None; ``description`` one line
     saying where it came from.
     """
@@ -66,7 +70,7 @@ class ColorNodes:
     space: str = "rgb"
     midpoint: np.ndarray | None = None
     sharpness: np.ndarray | None = None
-    relative: bool = True
+    placement: str = "relative"
     nan_color: tuple | None = None
     below_color: tuple | None = None
     above_color: tuple | None = None
@@ -84,13 +88,14 @@ class ColorNodes:
 
 @dataclass(frozen=True)
 class OpacityNodes:
-    """A piecewise opacity function: ``x`` (n,), ``y`` (n,) in [0, 1], midpoint, sharpness."""
+    """A piecewise opacity function: ``x`` (n,), ``y`` (n,) in [0, 1], midpoint, sharpness;
+    ``placement`` as for :class:`ColorNodes`."""
 
     x: np.ndarray
     y: np.ndarray
     midpoint: np.ndarray
     sharpness: np.ndarray
-    relative: bool = False
+    placement: str = "data"
     description: str = ""
 
     def __call__(self, q) -> np.ndarray:
@@ -176,9 +181,27 @@ def _point_rows(points, key, *, width: int, names: str, value_range) -> np.ndarr
     return np.asarray(rows, dtype=np.float64)
 
 
-def _rescaled(x: np.ndarray) -> np.ndarray:
-    span = x[-1] - x[0]
-    return np.zeros_like(x) if span == 0 else (x - x[0]) / span
+def place(x, placement: str, lo: float, hi: float, s=None) -> np.ndarray:
+    """Node positions in a range's scale units ``[lo, hi]`` (``s``: the scale function).
+
+    ``data``: ``s(x)``; ``relative``: ``lo + x (hi − lo)``; ``rescale``: the nodes' own span
+    mapped onto [lo, hi], measured in the scale's units where ``s(x)`` is finite for every
+    node (else linearly in x, e.g. a preset spanning zero put on a log10 range).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    s = (lambda v: v) if s is None else s
+    if placement == "data":
+        return np.asarray(s(x), dtype=np.float64)
+    if placement == "relative":
+        return lo + x * (hi - lo)
+    if placement != "rescale":
+        raise ValueError(f"placement {placement!r}: expected one of {list(PLACEMENTS)}")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sx = np.asarray(s(x), dtype=np.float64)
+    u = sx if np.all(np.isfinite(sx)) else x
+    span = u[-1] - u[0]
+    f = np.zeros_like(u) if span == 0 else (u - u[0]) / span
+    return lo + f * (hi - lo)
 
 
 def resolve_colormap(spec: Mapping, *, base_dir=None, key: str = "colormap") -> ColorNodes:
@@ -202,7 +225,7 @@ def resolve_colormap(spec: Mapping, *, base_dir=None, key: str = "colormap") -> 
                         value_range=(0.0, 1.0))
         rel = _bool(spec, "relative", key, False)
         return ColorNodes(x=a[:, 0], rgb=a[:, 1:4], space=space, midpoint=a[:, 4], sharpness=a[:, 5],
-                          relative=rel, nan_color=_rgb(spec.get("nan_color"), f"{key}.nan_color"),
+                          placement="relative" if rel else "data", nan_color=_rgb(spec.get("nan_color"), f"{key}.nan_color"),
                           below_color=_rgb(spec.get("below_color"), f"{key}.below_color"),
                           above_color=_rgb(spec.get("above_color"), f"{key}.above_color"),
                           description=f"{len(a)} control points, {space}, "
@@ -217,7 +240,8 @@ def resolve_colormap(spec: Mapping, *, base_dir=None, key: str = "colormap") -> 
         except ValueError as exc:
             raise SpecError(f"{key}: {exc}") from None
         n = len(lf.srgb)
-        return ColorNodes(x=np.linspace(0.0, 1.0, n), rgb=lf.srgb, relative=True, description=lf.note)
+        return ColorNodes(x=np.linspace(0.0, 1.0, n), rgb=lf.srgb, placement="relative",
+                          description=lf.note)
     name = spec.get("name")
     if name is not None and not isinstance(name, str):
         raise SpecError(f"{key}.name: got {name!r}, expected a preset name (string)")
@@ -230,8 +254,8 @@ def resolve_colormap(spec: Mapping, *, base_dir=None, key: str = "colormap") -> 
         raise SpecError(f"{key}: {path}: preset {pr.name!r}: RGBPoints: missing (it holds only "
                         "opacity Points); expected x, r, g, b quadruples for a colormap")
     a = pr.rgb_points
-    x = _rescaled(a[:, 0]) if rescale else a[:, 0]
-    return ColorNodes(x=x, rgb=a[:, 1:4], space=pr.space, relative=rescale, nan_color=pr.nan_color,
+    return ColorNodes(x=a[:, 0], rgb=a[:, 1:4], space=pr.space,
+                      placement="rescale" if rescale else "data", nan_color=pr.nan_color,
                       below_color=pr.below_color, above_color=pr.above_color,
                       description=f"{path}: preset {pr.name!r}, {len(a)} points, {pr.space}, "
                                   f"{'rescaled to the range' if rescale else 'x as data values'}")
@@ -246,7 +270,8 @@ def resolve_opacity(spec: Mapping, *, base_dir=None, key: str = "opacity") -> Op
         a = _point_rows(spec["points"], f"{key}.points", width=2, names="[x, opacity]",
                         value_range=(0.0, 1.0))
         rel = _bool(spec, "relative", key, False)
-        return OpacityNodes(x=a[:, 0], y=a[:, 1], midpoint=a[:, 2], sharpness=a[:, 3], relative=rel,
+        return OpacityNodes(x=a[:, 0], y=a[:, 1], midpoint=a[:, 2], sharpness=a[:, 3],
+                            placement="relative" if rel else "data",
                             description=f"{len(a)} opacity points")
     path = resolve_path(spec["file"], base_dir)
     name = spec.get("name")
@@ -261,8 +286,8 @@ def resolve_opacity(spec: Mapping, *, base_dir=None, key: str = "opacity") -> Op
         raise SpecError(f"{key}: {path}: preset {pr.name!r}: Points: missing; expected the scalar "
                         "opacity function as x, y, midpoint, sharpness quadruples")
     a = pr.opacity_points
-    return OpacityNodes(x=_rescaled(a[:, 0]) if rescale else a[:, 0], y=a[:, 1], midpoint=a[:, 2],
-                        sharpness=a[:, 3], relative=rescale,
+    return OpacityNodes(x=a[:, 0], y=a[:, 1], midpoint=a[:, 2], sharpness=a[:, 3],
+                        placement="rescale" if rescale else "data",
                         description=f"{path}: preset {pr.name!r} opacity, {len(a)} points")
 
 

@@ -8,6 +8,7 @@ Examples::
     volpipe colormap design --point 20,19,262 --point 96,7,210 -o blues.npy
     volpipe colormap design --config mymap.yaml -o mymap.csv
     volpipe colormap export volpipe:water --format paraview -o water.json
+    volpipe colormap import presets.json --name "SciVis2018_prs_a" --verify --scene-fragment prs.yaml
 
 ``verify`` exits 0 when the map passes, 1 when it fails a check, 2 on bad input.
 """
@@ -82,6 +83,25 @@ def register(subparsers) -> None:
                    help="scalar range of the nodes (vtk-json, paraview)")
     e.add_argument("-o", "--output", help="output file (default: standard output)")
     e.set_defaults(func=_export)
+
+    i = sub.add_parser("import", help="list a ParaView preset file (or LUT file), verify it, "
+                                      "write a scene fragment",
+                       description="List the presets of a ParaView preset file (or a .csv/.txt "
+                                   "LUT file), optionally verify them and write the transfer-entry "
+                                   "keys that use one. Exit status 1 when a verified map fails a check.")
+    i.add_argument("file", metavar="presets.json|lut.csv")
+    i.add_argument("--name", help="only this preset (required for --scene-fragment when the file "
+                                  "holds several)")
+    i.add_argument("--verify", action="store_true",
+                   help="run volpipe's perceptual verifier on each preset's colours")
+    i.add_argument("--kind", choices=("sequential", "diverging", "isoluminant"),
+                   help="design to verify against (default: diverging for Diverging presets, "
+                        "else sequential)")
+    i.add_argument("--n", type=int, default=256, help="entries sampled for --verify (default 256)")
+    i.add_argument("--scene-fragment", metavar="OUT.yaml",
+                   help="write the colormap (and opacity, if the preset has Points) keys of a "
+                        "scene's transfer entry, the file path relative to OUT.yaml's directory")
+    i.set_defaults(func=_import)
 
 
 def _write_text(path: str | None, text: str) -> None:
@@ -229,3 +249,71 @@ def _export(args) -> int:
         text = to_csv(args.name, args.n)
     _write_text(args.output, text)
     return 0
+
+
+def _import(args) -> int:
+    from ..colormaps import find_preset, lut, read_presets, verify
+    from ..colormaps.lutfile import LUT_SUFFIXES, read_lut_file
+    from ..colormaps.sources import resolve_path
+
+    path = resolve_path(args.file)
+    is_lut = Path(path).suffix.lower() in LUT_SUFFIXES
+    if is_lut:
+        if args.name:
+            raise UserError(f"--name {args.name!r}: {args.file} is a LUT file (one map, no names)")
+        lf = read_lut_file(path)
+        entries = [({"file": path}, None, "lut")]
+        print(lf.note)
+    else:
+        presets = [find_preset(path, args.name)] if args.name else read_presets(path)
+        entries = []
+        for pr in presets:
+            rgb, op = pr.rgb_points, pr.opacity_points
+            parts = [f"{pr.name!r}: ColorSpace {pr.space}"]
+            if rgb is not None:
+                parts.append(f"{len(rgb)} RGBPoints over [{rgb[0, 0]:g}, {rgb[-1, 0]:g}]")
+            if op is not None:
+                parts.append(f"{len(op)} opacity Points over [{op[0, 0]:g}, {op[-1, 0]:g}]")
+            for label, c in (("NanColor", pr.nan_color), ("BelowRangeColor", pr.below_color),
+                             ("AboveRangeColor", pr.above_color)):
+                if c is not None:
+                    parts.append(f"{label} {[round(v, 4) for v in c]}")
+            print("; ".join(parts))
+            entries.append(({"file": path, "name": pr.name}, pr, pr.space))
+    failed = 0
+    if args.verify:
+        for spec, pr, space in entries:
+            if pr is not None and pr.rgb_points is None:
+                print(f"{pr.name!r}: opacity only, nothing to verify")
+                continue
+            kind = args.kind or ("diverging" if space == "diverging" else "sequential")
+            report = verify(lut(spec, max(int(args.n), 4)), kind=kind, n=max(int(args.n), 4))
+            report.name = pr.name if pr is not None else Path(path).name
+            print(report.summary())
+            failed += not report.passed
+    if args.scene_fragment:
+        if len(entries) != 1:
+            names = [pr.name for _, pr, _ in entries]
+            raise UserError(f"--scene-fragment: {args.file} holds {len(entries)} presets {names}; "
+                            "pick one with --name")
+        _write_fragment(args.scene_fragment, *entries[0])
+    return 1 if failed else 0
+
+
+def _write_fragment(out: str, spec: dict, preset, space) -> None:
+    import yaml
+
+    from ..io._common import atomic_path
+    target = Path(out).resolve()
+    rel = os.path.relpath(spec["file"], target.parent)
+    entry = {"colormap": {**spec, "file": rel}}
+    if preset is not None and preset.rgb_points is None:
+        entry = {}
+    if preset is not None and preset.opacity_points is not None:
+        entry["opacity"] = {"file": rel, "name": preset.name}
+    head = ("# transfer-entry keys written by `volpipe colormap import`; put them under\n"
+            "# transfer.<field> (next to range) in a scene file in this directory. Preset x values\n"
+            "# are rescaled onto the entry's range (rescale: false keeps them as data values).\n")
+    with atomic_path(target) as tmp:
+        tmp.write_text(head + yaml.safe_dump(entry, sort_keys=False, default_flow_style=False))
+    print(f"wrote {target}")

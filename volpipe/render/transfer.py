@@ -158,15 +158,15 @@ class TransferFunction:
             raise _err(f"{k}.opacity_unit", u, "a finite length > 0 (world units)")
         object.__setattr__(self, "opacity_unit", float(u))
 
-    def _node_positions(self, x: np.ndarray, relative: bool, key: str) -> np.ndarray:
-        """Node positions in scale units: relative ones over the range, else s(x)."""
-        lo, hi = float(self.s(self.range[0])), float(self.s(self.range[1]))
-        if relative:
-            return lo + x * (hi - lo)
-        if self.scale == "log10" and np.any(x <= 0):
+    def _node_positions(self, nodes, key: str) -> np.ndarray:
+        """Node positions in scale units (see :func:`volpipe.colormaps.sources.place`)."""
+        from volpipe.colormaps.sources import place
+        x = nodes.x
+        if nodes.placement == "data" and self.scale == "log10" and np.any(x <= 0):
             raise _err(key, float(x[x <= 0][0]), "node x values > 0 with scale log10 "
                        "(or relative: true / rescale: true)")
-        return self.s(x)
+        lo, hi = float(self.s(self.range[0])), float(self.s(self.range[1]))
+        return place(x, nodes.placement, lo, hi, self.s)
 
     def _node_table(self, k: str) -> np.ndarray:
         """The LUT_SIZE linear-RGB table of a colormap mapping over the range."""
@@ -179,10 +179,10 @@ class TransferFunction:
         except ValueError as exc:
             raise TransferError(str(exc)) from None
         object.__setattr__(self, "_color_nodes", nodes)
-        xs = self._node_positions(nodes.x, nodes.relative, f"{k}.colormap")
+        xs = self._node_positions(nodes, f"{k}.colormap")
         lo, hi = float(self.s(self.range[0])), float(self.s(self.range[1]))
         q = lo + np.linspace(0.0, 1.0, LUT_SIZE) * (hi - lo)
-        srgb = np.clip(replace(nodes, x=xs, relative=False).srgb(q), 0, 1)
+        srgb = np.clip(replace(nodes, x=xs, placement="data").srgb(q), 0, 1)
         return srgb_to_linear(srgb)
 
     def _opacity_function(self, k: str):
@@ -194,8 +194,8 @@ class TransferFunction:
             raise TransferError(f"{k}.opacity.file: {exc}") from None
         except ValueError as exc:
             raise TransferError(str(exc)) from None
-        xs = self._node_positions(nodes.x, nodes.relative, f"{k}.opacity")
-        return replace(nodes, x=xs, relative=False)
+        xs = self._node_positions(nodes, f"{k}.opacity")
+        return replace(nodes, x=xs, placement="data")
 
     def _special(self, name: str):
         nodes = self._color_nodes
