@@ -50,11 +50,12 @@ def _read(path: str, values: str, mtime_ns: int, size: int) -> LutFile:
             if not rows and header is None:
                 header = text
                 continue
-            raise LutFileError(f"{path}: line {lineno}: {text!r} is not numbers; expected r, g, b") from None
+            raise LutFileError(f"{path}: line {lineno}: not numbers (after the first line, which may be "
+                               "a header); expected r, g, b") from None
         if len(nums) != 3:
             raise LutFileError(f"{path}: line {lineno}: {len(nums)} values; expected 3 (r, g, b)")
         if not all(np.isfinite(nums)):
-            raise LutFileError(f"{path}: line {lineno}: expected finite numbers, got {text!r}")
+            raise LutFileError(f"{path}: line {lineno}: NaN or infinity; expected finite r, g, b")
         rows.append(nums)
     if len(rows) < 2:
         raise LutFileError(f"{path}: {len(rows)} colour row(s); expected at least 2 rows of r, g, b")

@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Preset", "PresetError", "read_presets", "find_preset", "preset_dict", "COLOR_SPACES"]
+__all__ = ["Preset", "PresetError", "read_presets", "parse_presets", "find_preset", "preset_dict",
+           "COLOR_SPACES"]
 
 #: ParaView ``ColorSpace`` value → volpipe's interpolation space (volpipe.colormaps.interp).
 COLOR_SPACES = {"RGB": "rgb", "HSV": "hsv", "Lab": "lab", "Diverging": "diverging", "Step": "step"}
@@ -148,7 +149,12 @@ def _parse(obj, file: str, index: int | None) -> Preset:
 
 @functools.lru_cache(maxsize=64)
 def _read_cached(path: str, mtime_ns: int, size: int) -> tuple[Preset, ...]:
-    text = Path(path).read_text(encoding="utf-8-sig")
+    return tuple(parse_presets(Path(path).read_text(encoding="utf-8-sig"), source=path))
+
+
+def parse_presets(text: str, *, source: str = "(text)") -> list[Preset]:
+    """The presets in the JSON text of a preset file; ``source`` names it in errors."""
+    path = source
     if not text.strip():
         raise PresetError(f"{path}: empty file; expected a ParaView preset (a JSON object) or a "
                           "list of presets")
@@ -157,13 +163,13 @@ def _read_cached(path: str, mtime_ns: int, size: int) -> tuple[Preset, ...]:
     except json.JSONDecodeError as exc:
         raise PresetError(f"{path}: not valid JSON ({exc}); expected a ParaView preset file") from None
     if isinstance(data, dict):
-        return (_parse(data, path, None),)
+        return [_parse(data, path, None)]
     if not isinstance(data, list):
         raise PresetError(f"{path}: expected a ParaView preset (a JSON object) or a list of presets, "
                           f"got {type(data).__name__}")
     if not data:
         raise PresetError(f"{path}: an empty list; expected at least one preset")
-    return tuple(_parse(obj, path, i) for i, obj in enumerate(data))
+    return [_parse(obj, path, i) for i, obj in enumerate(data)]
 
 
 def read_presets(path) -> list[Preset]:
@@ -178,9 +184,10 @@ def read_presets(path) -> list[Preset]:
     return list(_read_cached(p, st.st_mtime_ns, st.st_size))
 
 
-def find_preset(path, name: str | None = None) -> Preset:
-    """The preset called ``name`` in a file (``None``: the file's only preset)."""
-    presets = read_presets(path)
+def find_preset(path, name: str | None = None, *, presets=None) -> Preset:
+    """The preset called ``name`` in a file (``None``: the file's only preset); ``presets``:
+    already-parsed presets of that file (``path`` then only names it in errors)."""
+    presets = read_presets(path) if presets is None else presets
     names = [p.name for p in presets]
     if name is None:
         if len(presets) == 1:

@@ -38,7 +38,7 @@ from .lutfile import LUT_SUFFIXES, VALUE_RANGES, read_lut_file
 from .presets import find_preset
 
 __all__ = ["ColorNodes", "OpacityNodes", "SpecError", "resolve_colormap", "resolve_opacity",
-           "resolve_path", "place", "PLACEMENTS", "spec_files", "lut", "lut_srgb", "COLORMAP_KEYS", "OPACITY_KEYS"]
+           "resolve_path", "place", "PLACEMENTS", "preset_colors", "preset_opacity", "spec_files", "lut", "lut_srgb", "COLORMAP_KEYS", "OPACITY_KEYS"]
 
 COLORMAP_KEYS = {"points": ("points", "space", "relative", "nan_color", "below_color", "above_color"),
                  "preset": ("file", "name", "rescale"),
@@ -253,12 +253,25 @@ def resolve_colormap(spec: Mapping, *, base_dir=None, key: str = "colormap") -> 
     if pr.rgb_points is None:
         raise SpecError(f"{key}: {path}: preset {pr.name!r}: RGBPoints: missing (it holds only "
                         "opacity Points); expected x, r, g, b quadruples for a colormap")
+    return preset_colors(pr, rescale=rescale)
+
+
+def preset_colors(pr, *, rescale: bool = True) -> ColorNodes:
+    """The :class:`ColorNodes` of a :class:`~volpipe.colormaps.presets.Preset`'s RGBPoints."""
     a = pr.rgb_points
     return ColorNodes(x=a[:, 0], rgb=a[:, 1:4], space=pr.space,
                       placement="rescale" if rescale else "data", nan_color=pr.nan_color,
                       below_color=pr.below_color, above_color=pr.above_color,
-                      description=f"{path}: preset {pr.name!r}, {len(a)} points, {pr.space}, "
+                      description=f"{pr.file or 'preset'}: {pr.name!r}, {len(a)} points, {pr.space}, "
                                   f"{'rescaled to the range' if rescale else 'x as data values'}")
+
+
+def preset_opacity(pr, *, rescale: bool = True) -> OpacityNodes:
+    """The :class:`OpacityNodes` of a :class:`~volpipe.colormaps.presets.Preset`'s Points."""
+    a = pr.opacity_points
+    return OpacityNodes(x=a[:, 0], y=a[:, 1], midpoint=a[:, 2], sharpness=a[:, 3],
+                        placement="rescale" if rescale else "data",
+                        description=f"{pr.file or 'preset'}: {pr.name!r} opacity, {len(a)} points")
 
 
 def resolve_opacity(spec: Mapping, *, base_dir=None, key: str = "opacity") -> OpacityNodes:
@@ -285,10 +298,7 @@ def resolve_opacity(spec: Mapping, *, base_dir=None, key: str = "opacity") -> Op
     if pr.opacity_points is None:
         raise SpecError(f"{key}: {path}: preset {pr.name!r}: Points: missing; expected the scalar "
                         "opacity function as x, y, midpoint, sharpness quadruples")
-    a = pr.opacity_points
-    return OpacityNodes(x=a[:, 0], y=a[:, 1], midpoint=a[:, 2], sharpness=a[:, 3],
-                        placement="rescale" if rescale else "data",
-                        description=f"{path}: preset {pr.name!r} opacity, {len(a)} points")
+    return preset_opacity(pr, rescale=rescale)
 
 
 def lut_srgb(spec, n: int = 1024, *, base_dir=None) -> np.ndarray:

@@ -10,6 +10,7 @@ Routes
 ``POST /api/scene``  ``{state}`` → ``{yaml, scene}`` (the YAML *Save scene* writes)
 ``POST /api/save``   ``{path, state}`` → writes the YAML inside the data directory
 ``POST /api/load``   ``{path}`` (inside the data directory) or ``{yaml}`` → ``{state}``
+``POST /api/preset/{list,load,save}``  ParaView presets (see :mod:`volpipe.explore.presets`)
 ``WS /ws``           ``{"type": "render", "id", "state", "interactive"}`` in; ``frame`` JSON
                      + PNG bytes (or ``error`` JSON) out; see :mod:`volpipe.explore.frames`
 
@@ -26,6 +27,7 @@ from pathlib import Path
 
 from ..scene import Scene, SceneError
 from .data import DataDir, ExploreError
+from .presets import confined_scene, preset_routes
 from .state import capabilities, default_state, scene_to_state, state_to_scene
 
 __all__ = ["Explorer", "create_app", "scene_yaml", "ExplorerServer", "LOCAL_HOSTS", "check_host"]
@@ -212,12 +214,13 @@ def create_app(explorer: Explorer):
         from ..scene import yaml_load
         i = data.index(body.get("timestep", 0))
         if body.get("path"):
-            scene = Scene.from_yaml(data.safe_path(body["path"], must_exist=True))
+            p = data.safe_path(body["path"], must_exist=True)
+            scene = confined_scene(p.read_text(), data, source=str(p), base_dir=p.parent)
         elif isinstance(body.get("yaml"), str):
             d = yaml_load(body["yaml"])
             if not isinstance(d, dict):
                 raise ExploreError("scene: expected a mapping of scene keys")
-            scene = Scene.from_dict(d, source="uploaded scene")
+            scene = confined_scene(d, data, source="uploaded scene")
         else:
             raise ExploreError("load: give a path inside the data directory or the YAML text")
         have = data.fields(i)
@@ -267,6 +270,7 @@ def create_app(explorer: Explorer):
               Route("/api/scene", handler(scene), methods=["POST"]),
               Route("/api/save", handler(save), methods=["POST"]),
               Route("/api/load", handler(load), methods=["POST"]),
+              *preset_routes(explorer, handler),
               WebSocketRoute("/ws", ws_endpoint),
               Mount("/static", StaticFiles(directory=STATIC), name="static")]
     return Starlette(routes=routes)

@@ -45,6 +45,7 @@ from typing import Any, Mapping
 
 from ..scene import Scene, SceneError, load_schema
 from .data import ExploreError
+from .presets import colorbar, inline_colormap, layer_colormap, layer_points
 
 __all__ = ["capabilities", "state_to_scene", "scene_to_state", "default_state", "MODES",
            "PREVIEW_KEYS"]
@@ -135,8 +136,7 @@ def _layer_to_entry(k: int, layer: Mapping, caps: dict) -> tuple[str, dict]:
     if color is not None:
         entry["color"] = [_num(c, f"{where}.color", lo=0.0, hi=1.0) for c in color]
     else:
-        cmap = layer.get("colormap") or "viridis"
-        entry["colormap"] = str(cmap)
+        entry["colormap"] = layer_colormap(layer.get("colormap"), where)
     extra = dict(layer.get("extra") or {})
     unknown = sorted(set(extra) - set(EXTRA_KEYS))
     if unknown:
@@ -271,12 +271,18 @@ def scene_to_state(scene: Scene | Mapping, grid, *, timestep: int = 0) -> dict:
         prims = list(tf.get("primitives") or [])
         gauss = [p for p in prims if p.get("type") == "gaussian"]
         others = [p for p in prims if p.get("type") != "gaussian"]
+        cmap = inline_colormap(tf.get("colormap", "viridis"), range=tf["range"],
+                               scale=tf.get("scale", "linear"))
+        op = layer_points(tf)  # an opacity mapping (preset Points) as editor points
         layer = {"field": field, "enabled": True, "range": list(tf["range"]),
-                 "scale": tf.get("scale", "linear"), "colormap": tf.get("colormap", "viridis"),
+                 "scale": tf.get("scale", "linear"), "colormap": cmap,
                  "color": tf.get("color"), "opacity_mode": "points",
-                 "points": [list(p) for p in tf.get("opacity", [])], "channels": [],
+                 "points": op if op is not None else [list(p) for p in tf.get("opacity", [])],
+                 "channels": [],
                  "levoy": list(tf.get("levoy", [])), "triangles": list(tf.get("triangles", [])),
                  "extra": {}}
+        if isinstance(cmap, Mapping):  # the UI draws a name's bar from /api/info
+            layer["colorbar"] = colorbar({**tf, "colormap": cmap})
         if gauss and not others and not tf.get("opacity"):
             layer["opacity_mode"] = "channels"
             layer["channels"] = [{"enabled": True, "mean": p["center"], "width": p["width"],
