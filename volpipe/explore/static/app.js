@@ -245,7 +245,7 @@ function drawTF1D() {
     }
   }
   // colour bar
-  const lut = L.color ? null : vp.info.colormaps[L.colormap];
+  const lut = L.color ? null : (typeof L.colormap === "string" ? vp.info.colormaps[L.colormap] : L.colorbar);
   for (let x = TF.pad; x < W - TF.pad; x++) {
     const t = (x - TF.pad) / (W - 2 * TF.pad);
     let rgb;
@@ -507,7 +507,11 @@ function refreshLayer() {
   fillSelect($("field"), vp.fields, L.field);
   $("layer-enabled").checked = L.enabled !== false;
   $("scale").value = L.scale; $("range-lo").value = L.range[0]; $("range-hi").value = L.range[1];
-  fillSelect($("colormap"), Object.keys(vp.info.colormaps), L.colormap);
+  const cmNames = Object.keys(vp.info.colormaps);
+  if (L.colormap && typeof L.colormap === "object") {   // control points from a preset
+    const lab = "preset: " + (L.preset_name || "control points");
+    fillSelect($("colormap"), [lab].concat(cmNames), lab);
+  } else fillSelect($("colormap"), cmNames, L.colormap);
   $("use-color").checked = !!L.color; if (L.color) $("color").value = linToHex(L.color);
   $("opmode-" + L.opacity_mode).checked = true;
   drawChannels(); drawPrims2D();
@@ -580,7 +584,11 @@ function setupControls() {
     const L = layer(), h = await loadHist(L);
     if (h && h.min !== null) { L.range = [L.scale === "log10" ? h.positive_min : h.min, h.max]; refreshLayer(); requestRender(false); }
   };
-  $("colormap").onchange = () => { layer().colormap = $("colormap").value; layer().color = null; $("use-color").checked = false; changed(false); };
+  $("colormap").onchange = () => {
+    if ($("colormap").value.startsWith("preset: ")) return;
+    const L = layer(); L.colormap = $("colormap").value; L.color = null; delete L.colorbar; delete L.preset_name;
+    $("use-color").checked = false; refreshLayer(); changed(false);
+  };
   const col = () => { layer().color = $("use-color").checked ? hexToLin($("color").value) : null; changed(false); };
   $("use-color").onchange = col; $("color").onchange = col;
   for (const m of ["points", "channels"]) $("opmode-" + m).onchange = () => {
@@ -620,6 +628,27 @@ function setupControls() {
   $("load").onclick = async () => {
     try { loaded(await api("/api/load", { path: $("load-path").value, timestep: vp.state.timestep })); }
     catch (e) { say(e.message); }
+  };
+  const presetLoaded = (r) => { vp.state.layers[current] = r.layer; refreshLayer(); changed(false); say(r.note, true); };
+  $("preset-load").onclick = async () => {
+    try { presetLoaded(await api("/api/preset/load", { path: $("preset-path").value, name: $("preset-name").value, layer: layer() })); }
+    catch (e) { say(e.message); }
+  };
+  $("preset-upload").onchange = async (e) => {
+    const f = e.target.files[0]; if (!f) return;
+    try { presetLoaded(await api("/api/preset/load", { json: await f.text(), name: $("preset-name").value, layer: layer() })); }
+    catch (err) { say(err.message); }
+  };
+  $("preset-save").onclick = async () => {
+    try {
+      const path = $("preset-path").value.trim();
+      const r = await api("/api/preset/save", { state: vp.state, layer: current, name: $("preset-name").value || layer().field,
+                                                path: path || undefined });
+      if (r.path) { say(`saved preset ${r.name} into ${r.path}`, true); return; }
+      const a = document.createElement("a");
+      a.href = URL.createObjectURL(new Blob([r.json], { type: "application/json" }));
+      a.download = `${r.name}.json`; a.click(); say(`downloaded preset ${r.name}`, true);
+    } catch (e) { say(e.message); }
   };
   $("upload").onchange = async (e) => {
     const f = e.target.files[0]; if (!f) return;
