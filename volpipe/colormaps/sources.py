@@ -192,8 +192,8 @@ def place(x, placement: str, lo: float, hi: float, s=None) -> np.ndarray:
     s = (lambda v: v) if s is None else s
     if placement == "data":
         return np.asarray(s(x), dtype=np.float64)
-    if placement == "relative":
-        return lo + x * (hi - lo)
+    if placement == "relative":  # lo (1 − x) + hi x: the ends land exactly on lo and hi
+        return lo * (1.0 - x) + hi * x
     if placement != "rescale":
         raise ValueError(f"placement {placement!r}: expected one of {list(PLACEMENTS)}")
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -201,7 +201,7 @@ def place(x, placement: str, lo: float, hi: float, s=None) -> np.ndarray:
     u = sx if np.all(np.isfinite(sx)) else x
     span = u[-1] - u[0]
     f = np.zeros_like(u) if span == 0 else (u - u[0]) / span
-    return lo + f * (hi - lo)
+    return lo * (1.0 - f) + hi * f
 
 
 def resolve_colormap(spec: Mapping, *, base_dir=None, key: str = "colormap") -> ColorNodes:
