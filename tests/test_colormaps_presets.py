@@ -507,3 +507,46 @@ def test_colormap_forms_do_not_import_matplotlib_or_colour(tmp_path):
             "assert not bad, bad\n")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
     subprocess.run([sys.executable, "-c", code], check=True, env=env)
+
+
+# ----------------------------------------------------------------- render path, workflow
+def test_render_with_a_preset_equals_the_same_points_inline(preset_file):
+    """Through the real renderer: a preset file, the same nodes inline, and (for a grey RGB
+    ramp) matplotlib's 'gray' give the same image."""
+    from volpipe.render.api import render
+    from volpipe.volume import Grid, Timestep, Volume
+    g = Grid((12, 12, 12), spacing=(0.1, 0.1, 0.1))
+    z, y, x = np.meshgrid(*(np.arange(12) / 11.0,) * 3, indexing="ij")
+    ts = Timestep({"v": Volume((x * 0.6 + y * 0.4).astype(np.float32), g, name="v")})
+    ramp = preset_file.with_name("ramp.json")
+    ramp.write_text(json.dumps({"Name": "ramp", "ColorSpace": "RGB",
+                                "RGBPoints": [-1, 0, 0, 0, 1, 1, 1, 1]}))
+
+    def img(colormap, opacity=None):
+        d = {"fields": ["v"], "image": {"width": 24, "height": 20},
+             "camera": {"azimuth": 30, "elevation": 20},
+             "transfer": {"v": {"range": [0.0, 1.0], "colormap": colormap,
+                                "opacity": opacity or [[0.0, 0.0], [1.0, 0.3]]}}}
+        return render(Scene.from_dict(d), ts).rgba
+
+    pre = img({"file": str(preset_file), "name": "Lab Blue Yellow"},
+              {"file": str(preset_file), "name": "Lab Blue Yellow"})
+    inline = img({"points": [[0.0, 0.05, 0.1, 0.5], [0.6, 0.5, 0.6, 0.4], [1.0, 1, 0.95, 0.3]],
+                  "space": "lab"},
+                 {"points": [[0, 0], [0.4, 0.1, 0.3, 0.6], [0.7, 0.8, 0.7, 0.2], [1, 0.4]],
+                  "relative": True})
+    assert np.abs(pre - inline).max() < 1e-6 and pre[..., 3].max() > 0.1
+    grey = img({"file": str(ramp)})
+    assert np.abs(grey - img("gray")).max() < 1e-3
+
+
+def test_workflow_scene_files_resolve_preset_paths_against_their_directory(preset_file, tmp_path,
+                                                                           monkeypatch):
+    from volpipe.workflow import plan
+    sdir = tmp_path / "scenes"
+    sdir.mkdir()
+    (sdir / "s.yaml").write_text("fields: [v]\ntransfer:\n  v:\n    range: [0, 1]\n"
+                                 "    colormap: {file: ../presets.json, name: Cool to Warm}\n")
+    monkeypatch.chdir(sdir.parent.parent)
+    base = plan.scene_base({"scenes": {"s": {"file": str(sdir / "s.yaml")}}}, "s")
+    assert base["transfer"]["v"]["colormap"]["file"] == str(preset_file)
