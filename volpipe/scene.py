@@ -22,7 +22,8 @@ from .render.camera import Camera, CameraError, orbit_camera
 from .render.transfer import TransferError, TransferFunction
 from .volume import Grid
 
-__all__ = ["Scene", "SceneError", "load_schema", "absolute_file_paths", "referenced_files"]
+__all__ = ["Scene", "SceneError", "load_schema", "absolute_file_paths", "referenced_files",
+           "scene_yaml_dict"]
 
 ORBIT_KEYS = ("azimuth", "elevation", "distance")
 EXPLICIT_KEYS = ("position", "focal_point")
@@ -55,6 +56,18 @@ def yaml_load(text: str):
 
 class SceneError(ValueError):
     """A scene value outside what the schema allows; the message names the key path."""
+
+
+def scene_yaml_dict(text: str, source: str) -> dict:
+    """The mapping of a scene's YAML text (SceneError naming ``source`` if it is not one)."""
+    import yaml
+    try:
+        d = yaml_load(text)
+    except yaml.YAMLError as exc:
+        raise SceneError(f"{source}: not valid YAML: {exc}") from None
+    if not isinstance(d, dict):
+        raise SceneError(f"{source}: expected a mapping of scene keys at the top, got {type(d).__name__}")
+    return d
 
 
 @functools.lru_cache(maxsize=1)
@@ -204,19 +217,12 @@ class Scene:
 
     @classmethod
     def from_yaml(cls, path) -> "Scene":
-        import yaml
         p = Path(path)
         try:
             text = p.read_text()
         except FileNotFoundError:
             raise FileNotFoundError(f"scene file {str(p)!r} not found") from None
-        try:
-            d = yaml_load(text)
-        except yaml.YAMLError as exc:
-            raise SceneError(f"{p}: not valid YAML: {exc}") from None
-        if not isinstance(d, dict):
-            raise SceneError(f"{p}: expected a mapping of scene keys at the top, got {type(d).__name__}")
-        return cls(d, source=str(p), base_dir=p.resolve().parent)
+        return cls(scene_yaml_dict(text, str(p)), source=str(p), base_dir=p.resolve().parent)
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> "Scene":
         """A new scene with dotted keys replaced (``{"render.step": 0.25}``).

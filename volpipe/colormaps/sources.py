@@ -204,6 +204,18 @@ def place(x, placement: str, lo: float, hi: float, s=None) -> np.ndarray:
     return lo * (1.0 - f) + hi * f
 
 
+def _preset(spec: Mapping, path: str, key: str):
+    """The preset a ``{file, name, rescale}`` mapping picks, and its ``rescale``."""
+    name = spec.get("name")
+    if name is not None and not isinstance(name, str):
+        raise SpecError(f"{key}.name: got {name!r}, expected a preset name (string)")
+    rescale = _bool(spec, "rescale", key, True)
+    try:
+        return find_preset(path, name), rescale
+    except ValueError as exc:
+        raise SpecError(f"{key}: {exc}") from None
+
+
 def resolve_colormap(spec: Mapping, *, base_dir=None, key: str = "colormap") -> ColorNodes:
     """The :class:`ColorNodes` of a colormap mapping (see the module docstring).
 
@@ -242,14 +254,7 @@ def resolve_colormap(spec: Mapping, *, base_dir=None, key: str = "colormap") -> 
         n = len(lf.srgb)
         return ColorNodes(x=np.linspace(0.0, 1.0, n), rgb=lf.srgb, placement="relative",
                           description=lf.note)
-    name = spec.get("name")
-    if name is not None and not isinstance(name, str):
-        raise SpecError(f"{key}.name: got {name!r}, expected a preset name (string)")
-    rescale = _bool(spec, "rescale", key, True)
-    try:
-        pr = find_preset(path, name)
-    except ValueError as exc:
-        raise SpecError(f"{key}: {exc}") from None
+    pr, rescale = _preset(spec, path, key)
     if pr.rgb_points is None:
         raise SpecError(f"{key}: {path}: preset {pr.name!r}: RGBPoints: missing (it holds only "
                         "opacity Points); expected x, r, g, b quadruples for a colormap")
@@ -287,14 +292,7 @@ def resolve_opacity(spec: Mapping, *, base_dir=None, key: str = "opacity") -> Op
                             placement="relative" if rel else "data",
                             description=f"{len(a)} opacity points")
     path = resolve_path(spec["file"], base_dir)
-    name = spec.get("name")
-    if name is not None and not isinstance(name, str):
-        raise SpecError(f"{key}.name: got {name!r}, expected a preset name (string)")
-    rescale = _bool(spec, "rescale", key, True)
-    try:
-        pr = find_preset(path, name)
-    except ValueError as exc:
-        raise SpecError(f"{key}: {exc}") from None
+    pr, rescale = _preset(spec, path, key)
     if pr.opacity_points is None:
         raise SpecError(f"{key}: {path}: preset {pr.name!r}: Points: missing; expected the scalar "
                         "opacity function as x, y, midpoint, sharpness quadruples")

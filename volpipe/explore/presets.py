@@ -128,14 +128,9 @@ def confined_scene(d, data, *, source: str, base_dir=None):
     ``d``: a scene dict, or YAML text. ``base_dir``: where relative file names resolve
     (default: the data directory).
     """
-    import yaml
-
-    from ..scene import Scene, SceneError, absolute_file_paths, referenced_files, yaml_load
+    from ..scene import Scene, absolute_file_paths, referenced_files, scene_yaml_dict
     if isinstance(d, str):
-        try:
-            d = yaml_load(d)
-        except yaml.YAMLError as exc:
-            raise SceneError(f"{source}: not valid YAML: {exc}") from None
+        d = scene_yaml_dict(d, source)
     if not isinstance(d, Mapping):
         raise ExploreError(f"{source}: expected a mapping of scene keys")
     d = absolute_file_paths(d, data.root if base_dir is None else base_dir)

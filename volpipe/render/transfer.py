@@ -168,16 +168,21 @@ class TransferFunction:
         lo, hi = float(self.s(self.range[0])), float(self.s(self.range[1]))
         return place(x, nodes.placement, lo, hi, self.s)
 
+    @staticmethod
+    def _resolved(resolve, spec, key: str):
+        """``resolve(spec, key=key)`` with its errors as TransferErrors naming ``key``."""
+        try:
+            return resolve(spec, key=key)
+        except FileNotFoundError as exc:
+            raise TransferError(f"{key}.file: {exc}") from None
+        except ValueError as exc:
+            raise TransferError(str(exc)) from None
+
     def _node_table(self, k: str) -> np.ndarray:
         """The LUT_SIZE linear-RGB table of a colormap mapping over the range."""
         from volpipe.colormaps import srgb_to_linear
         from volpipe.colormaps.sources import resolve_colormap
-        try:
-            nodes = resolve_colormap(self.colormap, key=f"{k}.colormap")
-        except FileNotFoundError as exc:
-            raise TransferError(f"{k}.colormap.file: {exc}") from None
-        except ValueError as exc:
-            raise TransferError(str(exc)) from None
+        nodes = self._resolved(resolve_colormap, self.colormap, f"{k}.colormap")
         object.__setattr__(self, "_color_nodes", nodes)
         xs = self._node_positions(nodes, f"{k}.colormap")
         lo, hi = float(self.s(self.range[0])), float(self.s(self.range[1]))
@@ -188,12 +193,7 @@ class TransferFunction:
     def _opacity_function(self, k: str):
         """Opacity mapping → OpacityNodes with x in scale units."""
         from volpipe.colormaps.sources import resolve_opacity
-        try:
-            nodes = resolve_opacity(self.opacity, key=f"{k}.opacity")
-        except FileNotFoundError as exc:
-            raise TransferError(f"{k}.opacity.file: {exc}") from None
-        except ValueError as exc:
-            raise TransferError(str(exc)) from None
+        nodes = self._resolved(resolve_opacity, self.opacity, f"{k}.opacity")
         xs = self._node_positions(nodes, f"{k}.opacity")
         return replace(nodes, x=xs, placement="data")
 
