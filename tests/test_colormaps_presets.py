@@ -548,5 +548,13 @@ def test_workflow_scene_files_resolve_preset_paths_against_their_directory(prese
     (sdir / "s.yaml").write_text("fields: [v]\ntransfer:\n  v:\n    range: [0, 1]\n"
                                  "    colormap: {file: ../presets.json, name: Cool to Warm}\n")
     monkeypatch.chdir(sdir.parent.parent)
-    base = plan.scene_base({"scenes": {"s": {"file": str(sdir / "s.yaml")}}}, "s")
+    cfg = {"name": "c", "scenes": {"s": {"file": str(sdir / "s.yaml")}}}
+    base = plan.scene_base(cfg, "s")
     assert base["transfer"]["v"]["colormap"]["file"] == str(preset_file)
+    # the job's params cover the preset's contents: editing it re-renders the scene
+    h = plan.job_spec(cfg, "s", "r", 1)["hash"]
+    assert plan.job_spec(cfg, "s", "r", 1)["hash"] == h
+    data = json.loads(preset_file.read_text())
+    data[0]["RGBPoints"][1] = 0.5
+    preset_file.write_text(json.dumps(data))
+    assert plan.job_spec(cfg, "s", "r", 1)["hash"] != h

@@ -281,8 +281,32 @@ def job_spec(cfg: Mapping, sname: str, run: str, tid: int, camera: int | None = 
     spec = {"config": cfg["name"], "scene_name": sname, "run": run, "timestep": int(tid),
             "scene": scene, "ranges": ranges, "orbit": orbit,
             "exr": bool(cfg.get("render", {}).get("exr", True))}
+    files = _file_digests(scene)
+    if files:  # an edited preset / LUT file re-renders the scenes that use it
+        spec["files"] = files
     spec["hash"] = stable_hash(spec)
     return spec
+
+
+@lru_cache(maxsize=64)
+def _digest(path: str, mtime_ns: int, size: int) -> str:
+    import hashlib
+    with open(path, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
+
+
+def _file_digests(scene: Mapping) -> dict:
+    """``{path: sha256}`` of the preset / LUT files a scene dict refers to (missing: "")."""
+    from ..scene import referenced_files
+    out = {}
+    for f in referenced_files(scene):
+        try:
+            st = os.stat(f)
+        except OSError:
+            out[f] = ""  # the scene check reports it
+            continue
+        out[f] = _digest(f, st.st_mtime_ns, st.st_size)
+    return out
 
 
 def _scene_dir(cfg: Mapping, sname: str, run: str) -> str:
