@@ -109,8 +109,10 @@ def _check_nodes(x, values, mid, sharp, width):
 
 
 def _segments(x, q, side):
-    """Per query: index of the segment's right node (clipped into 1..n-1) and the position s
-    in it after the midpoint remap; plus masks of queries below / above the nodes."""
+    """Per query: index j of the segment's right node (clipped into 1..n-1), the fraction s
+    of the way from node j−1 to node j, and masks of queries before / after the nodes.
+    ``side``: "left" finds the first node at or right of q (vtkColorTransferFunction's walk),
+    "right" the first strictly right of it (vtkPiecewiseFunction's upper bound)."""
     n = len(x)
     hi = np.searchsorted(x, q, side=side)
     below, above = hi == 0, hi == n
