@@ -218,6 +218,31 @@ def test_transfer_function_from_a_preset_matches_vtk_through_the_renderer_lut(pr
             assert np.abs(linear_to_srgb(tf.color_of(v)) - ref256).max() < TOL, (p.name, scale)
 
 
+def test_many_point_presets_in_every_colour_space_match_vtk(tmp_path):
+    """A preset file of 96-point presets, one per ParaView ColorSpace, through the scene's
+    file form and the renderer's LUT, against VTK at 256 values: within 1/255 in sRGB."""
+    rng = np.random.default_rng(11)
+    presets = []
+    for space in SPACES:
+        x = np.sort(rng.uniform(-50, 350, 96))
+        rgb = rng.uniform(0, 1, (96, 3))
+        presets.append({"Name": f"many {space}", "ColorSpace": VTK_SPACE[space],
+                        "RGBPoints": np.column_stack([x, rgb]).ravel().tolist()})
+    p = tmp_path / "many.json"
+    p.write_text(json.dumps(presets))
+    for pre in presets:
+        a = np.asarray(pre["RGBPoints"]).reshape(-1, 4)
+        space = [k for k, v in VTK_SPACE.items() if v == pre["ColorSpace"]][0]
+        tf = TransferFunction(range=(a[0, 0], a[-1, 0]),
+                              colormap={"file": str(p), "name": pre["Name"], "rescale": False})
+        c = vtk_ctf(a[:, 0], a[:, 1:], space)
+        # the renderer's LUT entries are VTK's table at the same 1024 values
+        lut_err = np.abs(linear_to_srgb(tf.bake(1024)[:, :3]) - vtk_table(c, a[0, 0], a[-1, 0], 1024))
+        assert lut_err.max() < TOL and lut_err.max() < 1e-9, space
+        exact = lut_srgb({"file": str(p), "name": pre["Name"]}, 256)
+        assert np.abs(exact - vtk_table(c, a[0, 0], a[-1, 0], 256)).max() < 1e-9, space
+
+
 def test_opacity_from_a_preset_is_vtk_piecewise_function(preset_file):
     pr = find_preset(preset_file, "Lab Blue Yellow")
     op = pr.opacity_points
