@@ -1,7 +1,7 @@
 """Slow, obviously-correct NumPy references for the Numba kernels (float64 throughout).
 
 One Python loop per ray; each step written the plain way. The sample model is
-the one documented in ``volpipe/render/_kernels.py``.
+the one documented in ``volpipe/render/kernels/composite.py``.
 """
 from __future__ import annotations
 

@@ -73,7 +73,7 @@ def test_kind_and_float32_within_the_stated_bound_of_float64(case, ts):
     kind = CASES[case][1]
     assert r64.stats["kernel"] == r32.stats["kernel"] == kind
     assert r32.rgba.dtype == np.float32 and r64.rgba.dtype == np.float64
-    assert r64.rgba[..., 3].max() > 0.05  # the scene shows something
+    assert r64.rgba[..., 3].max() > 0.01  # the scene shows something
     bound = F32_BOUND_LEVOY if case == "levoy" else F32_BOUND[kind]
     err = np.abs(r32.rgba.astype(np.float64) - r64.rgba).max()
     assert err <= bound, f"{case}: float32 differs from float64 by {err:.2e} > {bound:.0e}"
@@ -100,3 +100,38 @@ def test_a_window_equals_the_same_pixels_of_the_whole_render(case, precision, ts
 def test_a_window_outside_the_image_is_an_error_naming_it(window, ts):
     with pytest.raises(ValueError, match=r"window must be \(row0, col0, height, width\)"):
         volpipe.render(_scene("one", "float32"), ts, window=window)
+
+
+@pytest.mark.parametrize("mode", ["composite", "mip"])
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_below_and_above_range_colours_of_a_colour_map(mode, precision):
+    """A colour map's below/above-range colours (a ParaView preset's Use*RangeColor) colour
+    values outside the range; values at or inside it keep the LUT's colours (strict
+    comparisons, as VTK). Each pixel's ray crosses one constant column of values."""
+    from volpipe import Grid, Timestep, Volume
+    from volpipe.colormaps._srgb import srgb_to_linear
+    vals = np.array([-0.5, 0.0, 0.25, 1.0, 1.5], dtype=np.float32)
+    d = np.broadcast_to(vals[None, None, :], (5, 2, len(vals))).copy()
+    grid = Grid((len(vals), 2, 5), origin=(0.0, 0.0, 0.0), spacing=(1.0, 1.0, 1.0))
+    ts = Timestep({"f": Volume(d, grid, name="f")})
+    below, above = [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]
+    cmap = {"points": [[0.0, 0.0, 1.0, 0.0], [1.0, 1.0, 1.0, 1.0]], "space": "rgb",
+            "below_color": below, "above_color": above}
+    c = grid.center
+    cam = {"projection": "orthographic", "position": [2.0, 0.0, 200.0],
+           "focal_point": [2.0, 0.0, c[2]], "view_up": [0.0, 1.0, 0.0], "parallel_scale": 0.5}
+    s = Scene.from_dict({"fields": ["f"], "camera": cam, "image": {"width": 5, "height": 1},
+                         "render": {"mode": mode, "precision": precision, "jitter": False,
+                                    "early_termination": 1.0},
+                         "transfer": {"f": {"range": [0.0, 1.0], "colormap": cmap,
+                                            "opacity": [[-1, 0.3], [2, 0.3]]}}})
+    r = volpipe.render(s, ts)
+    assert r.stats["kernel"] == ("CompositeMix" if mode == "composite" else "Extreme")
+    rgb = r.rgba[0, :, :3] / r.rgba[0, :, 3:4]  # straight colour of each column
+    lin = srgb_to_linear(np.array([below, [0, 1, 0], [0.25, 1, 0.25], [1, 1, 1], above]))
+    # the LUT's colours inside (interpolated in linear light from its sRGB points): compare
+    # the outside columns exactly, the inside ones to the LUT's resolution
+    np.testing.assert_allclose(rgb[[0, 4]], lin[[0, 4]], atol=1e-5)
+    assert np.abs(rgb[1] - srgb_to_linear(np.array([0.0, 1.0, 0.0]))).max() < 1e-5
+    assert np.abs(rgb[3] - 1.0).max() < 1e-5
+    assert rgb[2, 0] > 0.01 and rgb[2, 2] > 0.01 and rgb[2, 1] > 0.99

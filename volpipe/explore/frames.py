@@ -30,8 +30,9 @@ from .state import capabilities, state_to_scene
 
 __all__ = ["FrameWorker", "encode_png", "preview_scene", "PREVIEW_TARGET_S"]
 
-#: Render time a preview aims at (≈ 7 frames/s with encoding and transfer).
-PREVIEW_TARGET_S = 0.12
+#: Render time a preview aims at: with scene set-up, encoding and transfer about 10-15
+#: previews/s (``python -m volpipe.explore.measure``); the final frame is the full scene.
+PREVIEW_TARGET_S = 0.05
 PREVIEW_MIN_STEP = 2.0     # voxels: previews sample at least this coarsely
 MIN_SCALE, MAX_SCALE = 1.0 / 8.0, 1.0
 

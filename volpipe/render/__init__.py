@@ -2,7 +2,7 @@
 
 Modules: ``camera`` (views), ``transfer`` / ``transfer2d`` (1-D and 2-D transfer
 functions), ``shading`` (Phong / Blinn–Phong), ``gradient`` (central differences),
-``macrocells`` (empty-space skipping), the Numba kernels (``_kernels``), the validating
+``macrocells`` (empty-space skipping), the Numba kernels (``kernels``), the validating
 API (``api``: :func:`render`, :class:`RenderResult`) and ``slices``.
 
 ``volpipe.render`` is both this package and the function: the module itself is made

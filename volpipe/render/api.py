@@ -10,6 +10,7 @@ march *kind* the scene needs, so that only that march is compiled. See
 from __future__ import annotations
 
 import os
+import threading
 import time
 import weakref
 from dataclasses import dataclass, field
@@ -23,7 +24,7 @@ from .transfer import LUT_SIZE, SIGMA_MAX, TransferFunction
 from ..volume import Grid, Timestep, Volume
 from .kernels import inputs as KI
 from .kernels.classify import L_ASTEP, L_SIGMA, LUT_COLUMNS
-from .kernels.driver import render_image
+from .kernels.driver import render_bands
 
 __all__ = ["render", "RenderResult", "prepare", "channel_luts"]
 
@@ -164,6 +165,23 @@ def _kind(scene: Scene, tfs: dict, shaded: bool, t2: dict, comp: dict, gcomp: di
     return KI.CompositeMix()
 
 
+def kernel_transfer(scene: Scene, grid: Grid) -> dict:
+    """``{field: TransferFunction}`` of the entries the kernel reads: all of them in
+    composite mode, the first alone in the others (MIP, MinIP, average, isosurface)."""
+    tfs = scene.transfer_functions(grid)
+    if scene.render["mode"] != "composite":
+        first = next(iter(tfs))
+        tfs = {first: tfs[first]}
+    return tfs
+
+
+def used_fields(scene: Scene, tfs: dict) -> list[str]:
+    """The scene's fields the kernel samples: those of the entries in ``tfs`` and their
+    colour fields, in the scene's order."""
+    return [n for n in scene.fields if n in tfs or any(
+        scene.transfer[t].get("color_field") == n for t in tfs)]
+
+
 def thicken(timestep: Timestep) -> Timestep:
     """The stated rule for axes with a single point (1×1×1, 1×N×N volumes).
 
@@ -199,12 +217,8 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     grid = timestep.grid
     r, img = scene.render, scene.image
     dtype = np.float32 if r["precision"] == "float32" else np.float64
-    tfs = scene.transfer_functions(grid)
-    if r["mode"] != "composite":  # the other modes read the first entry alone
-        first = next(iter(tfs))
-        tfs = {first: tfs[first]}
-    used = [n for n in scene.fields if n in tfs or any(
-        scene.transfer[t].get("color_field") == n for t in tfs)]
+    tfs = kernel_transfer(scene, grid)
+    used = used_fields(scene, tfs)
     from .shading import Shading
     from .transfer2d import pack, scene_tf2d
     sh = scene.shading
@@ -212,9 +226,12 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     t2 = scene_tf2d(scene, grid)
     nonfinite = _check_nonfinite(scene, timestep, used)
     gnames = gradient_fields(scene, tfs, shading.enabled, t2)
+    from .budget import check_budget
+    check_budget(scene, grid)  # samples bound against render.max_samples, before any work
     check_memory(scene, grid, dtype, len(gnames), n_fields=len(used))  # before any allocation
     step = r["step"] * grid.min_spacing
     lut, ch_norm, ch_log, ch_diffnorm = channel_luts(scene, tfs, step)
+    crange, crgb = range_colors(scene, tfs)
     t = time.perf_counter()
     grads = _gradients(timestep, gnames, gradients)
     gradient_s = time.perf_counter() - t
@@ -233,7 +250,8 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
         np.array([gcomp.get(n, -1) for n in tfs], dtype=np.int64),
         ch_norm, ch_log, ch_diffnorm, lut.astype(dtype),
         np.array([[scene.transfer[n].get("weight", 1.0), 1.0 / tf.opacity_unit]
-                  for n, tf in tfs.items()], dtype=np.float64))
+                  for n, tf in tfs.items()], dtype=np.float64),
+        crange, crgb.astype(dtype))
     iso = r["isovalue"] if r["isovalue"] is not None else 0.0
     ray = KI.RayIn(dtype(step), dtype(r["early_termination"]), bool(r["jitter"]), int(r["seed"]),
                    r["interpolation"] == "nearest", dtype(iso))
@@ -246,7 +264,7 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     skip_build_s = time.perf_counter() - t
     skip_fraction = float((empty > 0).mean()) if empty.size > 1 else 0.0
     cells = KI.CellsIn(empty, cellval, int(block))
-    kind = _kind(scene, tfs, shading.enabled, t2, comp, gcomp, ch_diffnorm)
+    kind = _kind(scene, tfs, shading.enabled, t2, comp, gcomp, ch_diffnorm | crange)
     view = _view(cam, img["width"], img["height"], img["supersample"])
     return Prepared(kind, view, vol, chans, cells, ray, extra, int(img["width"]),
                     int(img["height"]), dtype, cam, grid, tfs, skip_build_s, skip_fraction,
@@ -318,15 +336,14 @@ def check_memory(scene: Scene, grid: Grid, dtype, n_gradients: int, *, n_fields:
     components when there is more than one component) and raise a clear
     ``ValueError`` *before* allocating when they exceed :func:`available_memory`.
     Returns the estimate in bytes."""
+    from .budget import estimate_job_memory
     img = scene.image
     w, h = int(img["width"]), int(img["height"])
-    itemsize = np.dtype(dtype).itemsize
-    image_b = w * h * 5 * itemsize  # rgba (4) + depth (1); supersampling adds no buffer
-    nvox = int(np.prod(grid.shape))
-    grad_b = n_gradients * 3 * nvox * 4
+    parts = estimate_job_memory(scene, grid, outputs=(), n_fields=n_fields,
+                                n_gradients=n_gradients)
+    image_b, grad_b, fields_b = parts["render"], parts["gradients"], parts["fields"]
     comps = n_fields + 3 * n_gradients
-    fields_b = comps * nvox * 4 if comps > 1 else 0  # one field is used in place
-    need = image_b + grad_b + fields_b
+    need = parts["total"]
     avail = available_memory()
     if need > avail:
         where = f"{scene.source}: " if scene.source else ""
@@ -488,6 +505,21 @@ def channel_luts(scene: Scene, tfs: dict, step: float):
     return lut, ch_norm, ch_log, ch_diffnorm
 
 
+def range_colors(scene: Scene, tfs: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Per channel: flags (bit 0 below, bit 1 above) and the linear-RGB colours (K, 2, 3)
+    that values outside the colour range take, where the entry's colour map has them
+    (a ParaView preset's ``UseBelowRangeColor`` / ``UseAboveRangeColor``)."""
+    flags = np.zeros(len(tfs), dtype=np.int64)
+    rgb = np.zeros((len(tfs), 2, 3), dtype=np.float64)
+    for c, (name, tf) in enumerate(tfs.items()):
+        ctf = _color_tf(tf, scene.transfer[name], name)
+        for e, col in enumerate((ctf.below_color, ctf.above_color)):
+            if col is not None:
+                flags[c] |= 1 << e
+                rgb[c, e] = col
+    return flags, rgb
+
+
 def _color_tf(tf: TransferFunction, spec: dict, name: str) -> TransferFunction:
     """The transfer function whose colour column is used (colour from another field)."""
     if spec.get("color_field") is None and spec.get("color_range") is None \
@@ -513,6 +545,29 @@ def _check_window(window, width: int, height: int) -> tuple[int, int, int, int]:
     return r0, c0, h, w
 
 
+def _run_threads(n: int, fn) -> None:
+    """``fn(0)``, …, ``fn(n - 1)`` on n threads (the kernels release the GIL); the first on
+    this thread. An exception in any is raised here."""
+    if n == 1:
+        fn(0)
+        return
+    errors = []
+
+    def run(i):
+        try:
+            fn(i)
+        except BaseException as exc:  # noqa: BLE001 - re-raised on the caller's thread
+            errors.append(exc)
+    threads = [threading.Thread(target=run, args=(i,), daemon=True) for i in range(1, n)]
+    for th in threads:
+        th.start()
+    run(0)
+    for th in threads:
+        th.join()
+    if errors:
+        raise errors[0]
+
+
 def run_kernel(prep: Prepared, *, window=None) -> tuple[np.ndarray, np.ndarray, int, int, float, float]:
     """Run the kernel over the image, or over ``window`` = (row0, col0, height, width)
     of it (the same pixels, bit for bit, as those of the whole image); returns rgba,
@@ -527,17 +582,19 @@ def run_kernel(prep: Prepared, *, window=None) -> tuple[np.ndarray, np.ndarray, 
         # Compile (or load from the on-disk cache) on a 1x1 window so the timing of the
         # real render below is the ray casting alone.
         t = time.perf_counter()
-        render_image(*args, np.zeros((1, 1, 4), ft), np.zeros((1, 1), ft), np.zeros(1, np.int64),
-                     np.zeros(1, np.int64))
+        render_bands(*args, np.zeros((1, 1, 4), ft), np.zeros((1, 1), ft), np.zeros(1, np.int64),
+                     np.zeros(1, np.int64), 0, 1)
         compile_s = time.perf_counter() - t
         _WARM.add(sig)
     rgba = np.zeros((h, w, 4), dtype=ft)
     depth = np.zeros((h, w), dtype=ft)
-    nb = 4 * max(1, get_num_threads())  # interleaved bands of tiles (parallel grain)
+    nthreads = max(1, get_num_threads())
+    nb = 4 * nthreads  # interleaved bands of tiles (the parallel grain)
     samples = np.zeros(nb, dtype=np.int64)
     skipped = np.zeros(nb, dtype=np.int64)
     t = time.perf_counter()
-    render_image(*args, rgba, depth, samples, skipped)
+    _run_threads(nthreads, lambda i: render_bands(*args, rgba, depth, samples, skipped, i,
+                                                  nthreads))
     render_s = time.perf_counter() - t
     return rgba, depth, int(samples.sum()), int(skipped.sum()), render_s, compile_s
 

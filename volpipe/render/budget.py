@@ -72,12 +72,11 @@ def check_budget(scene: Scene, grid: Grid) -> int:
 
 def _job_parts(scene: Scene, grid: Grid) -> tuple[int, int]:
     """(fields used, gradient volumes) of a render, as the renderer decides them."""
-    from .api import gradient_fields
+    from .api import gradient_fields, kernel_transfer, used_fields
     from .shading import Shading
     from .transfer2d import scene_tf2d
-    tfs = scene.transfer_functions(grid)
-    used = [n for n in scene.fields if n in tfs or any(
-        scene.transfer[t].get("color_field") == n for t in tfs)]
+    tfs = kernel_transfer(scene, grid)
+    used = used_fields(scene, tfs)
     sh = scene.shading
     shaded = Shading.from_config(sh if sh["model"] != "none" else None).enabled
     return len(used), len(gradient_fields(scene, tfs, shaded, scene_tf2d(scene, grid)))
@@ -117,7 +116,9 @@ def estimate_job_memory(scene: Scene, grid: Grid, *, outputs: Iterable[str] = ("
     nvox = int(np.prod(grid.shape))
     parts = {"render": px * 5 * itemsize,  # rgba + depth; supersampling adds no buffer
              "gradients": n_gradients * 3 * nvox * 4,
-             "fields": n_fields * nvox * 4 if n_fields > 1 else 0,  # one field is used in place
+             # the interleaved float32 copy of fields and gradient components (one field
+             # alone is used in place): volpipe.render.api._components
+             "fields": (n_fields + 3 * n_gradients) * nvox * 4 if n_fields + 3 * n_gradients > 1 else 0,
              "encode": (sum(ENCODE_BYTES_PER_PIXEL[o] for o in outputs) * px + ENCODE_SLACK
                         if outputs else 0)}
     parts["total"] = sum(parts.values())

@@ -67,3 +67,37 @@ def lut_at(row, p, col, ref):
     """Column ``col`` of LUT ``row`` at float64 position p >= 0."""
     i, f = lut_index(p, row.shape[0], ref)
     return lerp(row, i, f, col)
+
+
+@njit(cache=True, inline="always")
+def range_side(v, lo, inv, uselog, n):
+    """-1 where value v lies below the colour range, 1 above it, 0 inside or not finite
+    (strict comparisons, as VTK's: a value at an end keeps the LUT's end colour)."""
+    x = np.float64(v)
+    if not math.isfinite(x):
+        return 0
+    if uselog:
+        if not x > 0:
+            return -1
+        x = math.log10(x)
+    p = (x - lo) * inv
+    if p < 0:
+        return -1
+    if p > n - 1:
+        return 1
+    return 0
+
+
+@njit(cache=True, inline="always")
+def range_color(chans, c, v, r, g, b):
+    """Channel c's colour (r, g, b) replaced by its below/above-range colour where the
+    colour value v lies outside the colour range and the entry has one."""
+    fl = chans.crange[c]
+    if fl == 0:
+        return r, g, b
+    side = range_side(v, chans.norm[c, 2], chans.norm[c, 3], chans.log[c, 1] != 0,
+                      chans.lut.shape[1])
+    if (side < 0 and (fl & 1) != 0) or (side > 0 and (fl & 2) != 0):
+        e = 0 if side < 0 else 1
+        return chans.crgb[c, e, 0], chans.crgb[c, e, 1], chans.crgb[c, e, 2]
+    return r, g, b

@@ -1,7 +1,7 @@
 """The image driver: tiles of pixels in parallel, primary rays, supersampling, and
 the dispatch to the march of the scene's kind (:mod:`.inputs`).
 
-``render_image`` is compiled once per kind type (and precision): the overload
+``render_bands`` is compiled once per kind type (and precision): the overload
 :func:`march` resolves the kind to its module's ``ray`` at compile time, so a scene
 compiles only the march it uses.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from numba.extending import overload
 
 from . import march_average, march_composite, march_extreme, march_iso, march_mix
@@ -57,7 +57,8 @@ def _borrowed(vol, chans, cells, extra):
                     (vol.inv_sp[0], vol.inv_sp[1], vol.inv_sp[2]), vol.finite)
     c = ChannelsIn(borrow(chans.comp), borrow(chans.ccomp), borrow(chans.gcomp),
                    borrow(chans.norm), borrow(chans.log), borrow(chans.diffnorm),
-                   borrow(chans.lut), borrow(chans.wu))
+                   borrow(chans.lut), borrow(chans.wu), borrow(chans.crange),
+                   borrow(chans.crgb))
     m = CellsIn(borrow(cells.empty), borrow(cells.cellval), cells.block)
     e = ExtraIn(borrow(extra.shade), borrow(extra.levoy), borrow(extra.lspan),
                 borrow(extra.tris), borrow(extra.tspan))
@@ -136,10 +137,16 @@ def _tile(kind, i0, i1, j0, j1, view, vol_, chans_, cells_, rayin, extra_, out_r
     return nsamp, nskip
 
 
-@njit(cache=True, parallel=True, error_model="numpy", fastmath=FASTMATH)
-def render_image(kind, view, vol, chans, cells, rayin, extra, out_rgba, out_depth, out_samples,
-                 out_skipped):
-    """Render the window ``out_rgba.shape[:2]`` of the image (parallel over bands of tiles).
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
+def render_bands(kind, view, vol, chans, cells, rayin, extra, out_rgba, out_depth, out_samples,
+                 out_skipped, first, stride):
+    """Render bands ``first, first + stride, …`` of the window ``out_rgba.shape[:2]``.
+
+    The tiles (16 × 16 pixels) are dealt out interleaved, tile t to band t % nb, so that
+    every thread gets a share of the busy middle of the image. Threads are started by
+    the caller (:func:`volpipe.render.api.run_kernel`), each calling this function, which
+    releases the GIL: no Numba ``parallel=True`` region, whose compilation would cost
+    seconds per march kind.
 
     Parameters
     ----------
@@ -150,18 +157,17 @@ def render_image(kind, view, vol, chans, cells, rayin, extra, out_rgba, out_dept
         (view.row0 + i, view.col0 + j).
     out_depth : working float (h, w)
     out_samples, out_skipped : int64 (nb,)
-        Samples taken and skipped per band; ``nb`` (>= 1) sets how many interleaved
-        bands the tiles are dealt into (the parallel grain).
+        Samples taken and skipped per band; ``nb`` (>= 1) is the number of bands.
+    first, stride : int
+        The bands this call renders.
     """
     h = out_rgba.shape[0]
     w = out_rgba.shape[1]
-    # tiles dealt out interleaved (tile t to band t % nb) so the static schedule of
-    # prange gives every thread a share of the busy middle of the image
     ntx = (w + TILE - 1) // TILE
     nty = (h + TILE - 1) // TILE
     ntiles = ntx * nty
     nb = out_samples.shape[0]
-    for band in prange(nb):
+    for band in range(first, nb, stride):
         nsamp = 0
         nskip = 0
         for tile in range(band, ntiles, nb):

@@ -123,6 +123,11 @@ class ChannelsIn(NamedTuple):
         ``r, g, b, a, sigma, alpha_step`` (``volpipe.render.kernels.classify``).
     wu : float64 (K, 2)
         Weight and 1 / opacity_unit (the 2-D primitives' extinction).
+    crange : int64 (K,)
+        Bit 0: values below the colour range take ``crgb[k, 0]``; bit 1: values above
+        it take ``crgb[k, 1]`` (a preset's below/above-range colours); 0: clamped.
+    crgb : working (K, 2, 3)
+        The below- and above-range colours, linear RGB.
     """
 
     comp: np.ndarray
@@ -133,6 +138,8 @@ class ChannelsIn(NamedTuple):
     diffnorm: np.ndarray
     lut: np.ndarray
     wu: np.ndarray
+    crange: np.ndarray
+    crgb: np.ndarray
 
 
 class CellsIn(NamedTuple):

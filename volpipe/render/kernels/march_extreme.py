@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from ..macrocells import cell_of, cube_exit_t, steps_to_skip
-from .classify import L_A, L_B, L_G, L_R, lut_at, lut_pos
+from .classify import L_A, L_B, L_G, L_R, lut_at, lut_pos, range_color
 from .composite import last_k, overlap, u_at
 from .march_composite import ray_frame
 from .sampling import FASTMATH, ft, sample
@@ -175,8 +175,10 @@ def project(chans, rayin, best, depth, out):
     if pc < 0:
         pc = 0.0
     a = lut_at(lut, p, L_A, step)
-    out[0] = a * lut_at(lut, pc, L_R, step)
-    out[1] = a * lut_at(lut, pc, L_G, step)
-    out[2] = a * lut_at(lut, pc, L_B, step)
+    r, g, b = range_color(chans, 0, best, lut_at(lut, pc, L_R, step), lut_at(lut, pc, L_G, step),
+                          lut_at(lut, pc, L_B, step))
+    out[0] = a * r
+    out[1] = a * g
+    out[2] = a * b
     out[3] = a
     out[4] = depth

@@ -8,7 +8,7 @@ import math
 from numba import njit
 
 from ..shading import P_MODEL, MODEL_NONE, lighting_terms
-from .classify import L_B, L_G, L_R, lut_at, lut_pos
+from .classify import L_B, L_G, L_R, lut_at, lut_pos, range_color
 from .composite import u_at
 from .march_composite import ray_frame
 from .sampling import FASTMATH, ft, sample
@@ -65,9 +65,8 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     pc = lut_pos(iso, chans.norm[0, 2], chans.norm[0, 3], chans.log[0, 1] != 0, n)
     if pc < 0:
         pc = 0.0
-    qr = lut_at(lut, pc, L_R, step)
-    qg = lut_at(lut, pc, L_G, step)
-    qb = lut_at(lut, pc, L_B, step)
+    qr, qg, qb = range_color(chans, 0, iso, lut_at(lut, pc, L_R, step),
+                             lut_at(lut, pc, L_G, step), lut_at(lut, pc, L_B, step))
     p = lut_pos(iso, chans.norm[0, 0], chans.norm[0, 1], chans.log[0, 0] != 0, n)
     if p < 0:
         return k

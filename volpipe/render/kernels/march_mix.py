@@ -20,7 +20,7 @@ from numba import njit
 from ..shading import P_MODEL, MODEL_NONE, lighting_terms
 from ..transfer import SIGMA_MAX
 from ..transfer2d import tf2d_eval_rows
-from .classify import L_ASTEP, L_B, L_G, L_R, L_SIGMA, lerp, lut_index, lut_pos
+from .classify import L_ASTEP, L_B, L_G, L_R, L_SIGMA, lerp, lut_index, lut_pos, range_color
 from .composite import over_mix, partial_alpha, skip_empty, u_at
 from .march_composite import ray_frame
 from .sampling import FASTMATH, ft, sample_all
@@ -63,9 +63,8 @@ def _classify_mix(chans, extra, shaded, vals, full, step, dx, dy, dz):
             pc = lut_pos(vals[chans.ccomp[c]], chans.norm[c, 2], chans.norm[c, 3],
                          chans.log[c, 1] != 0, n)
             li, lf = lut_index(pc if pc >= 0 else 0.0, n, step)
-        qr = lerp(row, li, lf, L_R)
-        qg = lerp(row, li, lf, L_G)
-        qb = lerp(row, li, lf, L_B)
+        qr, qg, qb = range_color(chans, c, vals[chans.ccomp[c]], lerp(row, li, lf, L_R),
+                                 lerp(row, li, lf, L_G), lerp(row, li, lf, L_B))
         gi = chans.gcomp[c]
         gxv = zero
         gyv = zero
