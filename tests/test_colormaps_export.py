@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import json
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -146,3 +148,33 @@ def test_cli_compare(capsys):
     row = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("coolwarm")][0]
     assert row.split()[1] == "diverging" and row.rstrip().endswith("pass")
     assert main(["colormap", "compare", "viridis@cyclic"]) == 2
+
+
+def _fresh(code: str) -> str:
+    import subprocess
+    import sys
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
+def test_import_volpipe_registers_maps_without_importing_matplotlib():
+    # a fresh interpreter: importing volpipe must not load matplotlib, yet once the user
+    # imports it the maps are there, with the same colours as lut_srgb
+    out = _fresh("import sys, volpipe\n"
+                 "print('matplotlib' in sys.modules)\n"
+                 "import matplotlib, numpy as np\n"
+                 "from volpipe.colormaps import lut_srgb\n"
+                 "cm = matplotlib.colormaps['volpipe:water']\n"
+                 "print(np.abs(cm(np.arange(256))[:, :3] - lut_srgb('volpipe:water', 256)).max())\n"
+                 "print(matplotlib.colormaps['volpipe:heat_r'](0.0)[:3] == "
+                 "tuple(lut_srgb('volpipe:heat', 8)[-1]))\n")
+    before, err, rev = out.split()
+    assert before == "False" and float(err) < 1e-12 and rev == "True"
+
+
+def test_import_after_matplotlib_registers_at_once():
+    out = _fresh("import matplotlib, volpipe\nprint('volpipe:asteroid' in matplotlib.colormaps)")
+    assert out.strip() == "True"

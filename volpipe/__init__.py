@@ -10,6 +10,10 @@ import importlib
 __version__ = "0.1.0"
 
 from .volume import FieldStats, Grid, Timestep, Volume, VolumeError  # noqa: E402
+from .colormaps import mpl as _colormaps_mpl  # noqa: E402
+
+# volpipe:* maps in matplotlib's registry, as cmocean does, without importing matplotlib
+_colormaps_mpl.install()
 
 _LAZY = {
     "read": ("volpipe.io", "read"),

@@ -126,18 +126,9 @@ def to_csv(name: str, n: int = 256) -> str:
 def register_matplotlib(n: int = 256) -> list[str]:
     """Register volpipe's maps (and their ``_r`` reverses) with matplotlib.
 
-    Afterwards ``matplotlib.colormaps["volpipe:water"]`` and ``cmap="volpipe:water"`` work.
-    Registering again replaces the entries silently. Returns the registered names.
+    ``import volpipe`` already does this (see :mod:`volpipe.colormaps.mpl`); call it
+    again for another table size. Afterwards ``matplotlib.colormaps["volpipe:water"]``
+    and ``cmap="volpipe:water"`` work. Returns the registered names.
     """
-    import matplotlib
-    from matplotlib.colors import ListedColormap
-
-    done = []
-    for full in names("volpipe"):
-        for nm in (full, full + "_r"):
-            cmap = ListedColormap(lut_srgb(nm, n), name=nm)
-            if nm in matplotlib.colormaps:      # re-registration: replace without a warning
-                matplotlib.colormaps.unregister(nm)
-            matplotlib.colormaps.register(cmap, name=nm)
-            done.append(nm)
-    return done
+    from .mpl import register
+    return register(n)
