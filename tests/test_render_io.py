@@ -52,6 +52,60 @@ def test_png_is_srgb_over_background(tmp_path):
         write_png(np.zeros((3, 3)), tmp_path / "b.png")
 
 
+def _srgb(lin):
+    lin = np.clip(lin, 0, 1)
+    return np.where(lin <= 0.0031308, 12.92 * lin, 1.055 * lin ** (1 / 2.4) - 0.055)
+
+
+def _linear(enc):
+    return np.where(enc <= 0.04045, enc / 12.92, ((enc + 0.055) / 1.055) ** 2.4)
+
+
+def premultiplied(rng, shape):
+    """Random valid premultiplied linear RGBA: colour <= alpha, alpha spanning 0..1."""
+    a = rng.random(shape + (1,)) ** 2
+    a[0, 0] = 0.0
+    a[0, 1] = 1.0
+    return np.concatenate([rng.random(shape + (3,)) * a, a], axis=2)
+
+
+@pytest.mark.parametrize("background", [(0.0, 0.0, 0.0, 0.0), (0.8, 0.3, 0.1, 0.4),
+                                        (1.0, 1.0, 1.0, 0.999)])
+def test_transparent_png_composites_like_rendering_over_that_colour(tmp_path, background):
+    # The PNG stores straight alpha and sRGB colour; compositing it over any colour k in
+    # linear light must equal the render written over the opaque background
+    # a·b + (1 − a)·k (what "b at opacity a over k" is), within one 8-bit code value.
+    rng = np.random.default_rng(3)
+    rgba = premultiplied(rng, (40, 50))
+    scene = Scene.from_dict({"fields": ["f"], "image": {"background": list(background)},
+                             "transfer": {"f": {"range": [0, 1]}}})
+    p = write_png(rgba, tmp_path / "t.png", background=scene.image["background"])
+    px, meta = read_image(p)
+    assert meta["channels"] == ["R", "G", "B", "A"] and px.shape == (40, 50, 4)
+    col, alpha = px[..., :3].astype(np.float64), px[..., 3:4].astype(np.float64)
+    b, a_bg = np.asarray(background[:3]), background[3]
+    assert alpha[0, 0, 0] == pytest.approx(a_bg, abs=1 / 65535)   # empty: the background's
+    assert alpha[0, 1, 0] == 1.0
+    for k in [(0, 0, 0), (1, 1, 1), (0.05, 0.5, 0.9), tuple(rng.random(3))]:
+        over = _linear(col) * alpha + np.asarray(k) * (1 - alpha)
+        got = np.round(_srgb(over) * 255)
+        want = to_srgb8(rgba, tuple(a_bg * b + (1 - a_bg) * np.asarray(k))).astype(float)
+        assert np.abs(got - want).max() <= 1, k
+
+
+def test_background_alpha_one_is_plain_rgb_and_bad_backgrounds_name_the_key(tmp_path):
+    rgba = premultiplied(np.random.default_rng(1), (6, 5))
+    p = write_png(rgba, tmp_path / "o.png", background=(0.2, 0.4, 0.6, 1.0))
+    px, meta = read_image(p)
+    assert meta["channels"] == ["R", "G", "B"]
+    assert np.array_equal(np.round(px * 255), to_srgb8(rgba, (0.2, 0.4, 0.6)))
+    assert to_srgb8(rgba, (0.2, 0.4, 0.6, 0.5)).shape == (6, 5, 4)
+    from volpipe.scene import SceneError
+    with pytest.raises(SceneError, match=r"image.background: got \[0, 0\], expected between 3 and 4"):
+        Scene.from_dict({"fields": ["f"], "image": {"background": [0, 0]},
+                         "transfer": {"f": {"range": [0, 1]}}})
+
+
 def test_slice_axis_aligned_known_colours():
     g = Grid((11, 4, 5), (0, 0, 0), (1.0, 2.0, 1.5))  # extents 10, 6, 6
     x = np.broadcast_to(np.arange(11.0) / 10.0, g.shape)

@@ -141,7 +141,7 @@ def converged_reference(scene: Scene, timestep: Timestep, *, step: float = MAX_S
     if min(img["width"], img["height"]) < 11:
         raise ValueError(f"image {img['width']}x{img['height']}: the convergence check "
                          "(SSIM/ΔE metrics) needs at least 11x11 pixels")
-    bg = tuple(img["background"])
+    bg = tuple(img["background"][:3])  # metrics composite over an opaque colour
     levels: list[dict] = []
 
     def level(st, ss):

@@ -287,7 +287,7 @@ def run_point(cfg: Mapping, point_id: str, tid: int, ref_exr, out_json) -> dict:
            "kernel_ms_median": None, "compile_s": first.stats["compile_s"],
            "samples": int(res.stats["samples"]), "rays": int(res.stats["rays"]),
            "wall_s": wall, "scene_hash": scene.hash(), "notes": []}
-    rec.update(_score(_read_reference(ref_exr), res.rgba, scene.image["background"]))
+    rec.update(_score(_read_reference(ref_exr), res.rgba, scene.image["background"][:3]))
     _write_json(out_json, rec)
     return rec
 

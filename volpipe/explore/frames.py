@@ -46,7 +46,7 @@ def encode_png(result, *, compress: int = 1) -> bytes:
         from ..render.slices import bbox_overlay
         px = bbox_overlay(result.grid, result.camera, scene.image["bbox_color"])(px)
     buf = io.BytesIO()
-    Image.fromarray(px, "RGB").save(buf, format="PNG", compress_level=compress)
+    Image.fromarray(px, "RGBA" if px.shape[2] == 4 else "RGB").save(buf, format="PNG", compress_level=compress)
     return buf.getvalue()
 
 

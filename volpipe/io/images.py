@@ -3,7 +3,10 @@
 * :func:`write_exr` keeps the renderer's raw float32 linear premultiplied RGBA
   (no background) and the depth as channel ``Z`` (``inf`` where no depth).
 * :func:`write_png` composites over the background (linear), encodes sRGB and
-  rounds to 8 bits (3 channels, RGB).
+  rounds to 8 bits (3 channels, RGB). A background ``[r, g, b, a]`` with ``a < 1``
+  gives a 16-bit RGBA PNG instead: straight (unassociated) alpha, sRGB-encoded colour,
+  so compositing it over any colour in linear light equals rendering over that colour
+  (16 bits keep that within a fraction of an 8-bit code where alpha is small).
 * Both carry string metadata ``volpipe:version``, ``volpipe:scene_hash``,
   ``volpipe:render_s``, ``volpipe:samples`` (and whatever else is passed), and are
   written to a temporary name and renamed when complete.
@@ -17,7 +20,8 @@ import numpy as np
 
 from volpipe.colormaps._srgb import linear_to_srgb
 
-__all__ = ["write_png", "write_exr", "read_image", "to_srgb8", "ImageError"]
+__all__ = ["write_png", "write_exr", "read_image", "to_srgb8", "composite", "split_background",
+           "ImageError"]
 
 
 class ImageError(OSError, ValueError):
@@ -39,15 +43,59 @@ def _parts(result):
     return arr, None, {}
 
 
-def to_srgb8(rgba: np.ndarray, background=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """Premultiplied linear RGBA over a linear background → sRGB uint8 (H, W, 3)."""
+def split_background(background) -> tuple[np.ndarray, float]:
+    """``(rgb (3,), alpha)`` of a linear ``[r, g, b]`` or ``[r, g, b, a]`` in [0, 1]."""
     bg = np.asarray(background, dtype=np.float64)
-    if bg.shape != (3,) or not np.all((bg >= 0) & (bg <= 1)):
-        raise ImageError(f"background must be linear [r, g, b] in [0, 1], got {background!r}")
-    rgba = np.asarray(rgba, dtype=np.float64)
-    lin = rgba[..., :3] + (1.0 - rgba[..., 3:4]) * bg
-    enc = _linear_to_srgb(np.clip(np.nan_to_num(lin, nan=0.0), 0.0, 1.0))
-    return np.clip(np.round(enc * 255.0), 0, 255).astype(np.uint8)
+    if bg.shape not in ((3,), (4,)) or not np.all((bg >= 0) & (bg <= 1)):
+        raise ImageError(f"background must be linear [r, g, b] or [r, g, b, a] in [0, 1], "
+                         f"got {background!r}")
+    return bg[:3], (float(bg[3]) if bg.size == 4 else 1.0)
+
+
+def composite(rgba: np.ndarray, background=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray | None]:
+    """Premultiplied linear RGBA over a linear background, as sRGB-encoded colour.
+
+    Parameters
+    ----------
+    rgba : ndarray (H, W, 4)
+        Linear premultiplied RGBA (the renderer's output).
+    background : [r, g, b] or [r, g, b, a]
+        Linear colour in [0, 1]; ``a`` (default 1) its opacity.
+
+    Returns
+    -------
+    colour : ndarray (H, W, 3), float64
+        sRGB-encoded colour in [0, 1]; straight (not premultiplied) when ``alpha`` is given.
+    alpha : ndarray (H, W) or None
+        Coverage ``A + (1 − A)·a`` of the image over the background; ``None`` when the
+        background is opaque (``a == 1``).
+    """
+    bg, a_bg = split_background(background)
+    rgba = np.nan_to_num(np.asarray(rgba, dtype=np.float64), nan=0.0)
+    col, cov = rgba[..., :3], np.clip(rgba[..., 3:4], 0.0, 1.0)
+    if a_bg >= 1.0:
+        return _linear_to_srgb(col + (1.0 - cov) * bg), None
+    alpha = cov + (1.0 - cov) * a_bg
+    prem = col + (1.0 - cov) * a_bg * bg
+    with np.errstate(divide="ignore", invalid="ignore"):
+        straight = np.where(alpha > 0, prem / np.where(alpha > 0, alpha, 1.0), 0.0)
+    return _linear_to_srgb(straight), alpha[..., 0]
+
+
+def _quantise(v: np.ndarray, top: int, dtype) -> np.ndarray:
+    return np.clip(np.round(v * top), 0, top).astype(dtype)
+
+
+def to_srgb8(rgba: np.ndarray, background=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Premultiplied linear RGBA over a linear background → sRGB uint8.
+
+    (H, W, 3) for an opaque background; (H, W, 4) with straight alpha for a background
+    ``[r, g, b, a]`` with ``a < 1`` (see :func:`composite`).
+    """
+    colour, alpha = composite(rgba, background)
+    if alpha is not None:
+        colour = np.concatenate([colour, alpha[..., None]], axis=2)
+    return _quantise(colour, 255, np.uint8)
 
 
 def _write(path, pixels: np.ndarray, channels, fmt: str, metadata: dict) -> Path:
@@ -58,6 +106,9 @@ def _write(path, pixels: np.ndarray, channels, fmt: str, metadata: dict) -> Path
     h, w, c = pixels.shape
     spec = oiio.ImageSpec(w, h, c, fmt)
     spec.channelnames = tuple(channels)
+    if "A" in channels and fmt != "float":
+        # straight alpha as given: OIIO would otherwise un-premultiply it on writing a PNG
+        spec.attribute("oiio:UnassociatedAlpha", 1)
     for k, v in metadata.items():
         spec.attribute(str(k), str(v))
     buf = oiio.ImageBuf(spec)
@@ -73,15 +124,17 @@ def _write(path, pixels: np.ndarray, channels, fmt: str, metadata: dict) -> Path
 
 
 def write_png(result, path, *, background=None, metadata=None, overlay=None) -> Path:
-    """Write an sRGB 8-bit PNG composited over ``background``.
+    """Write an sRGB PNG composited over ``background``.
 
     Parameters
     ----------
     result : RenderResult or ndarray (H, W, 4)
         Linear premultiplied RGBA.
     path : path-like
-    background : (r, g, b), optional
-        Linear RGB in [0, 1]; default the scene's ``image.background`` (or black).
+    background : (r, g, b) or (r, g, b, a), optional
+        Linear RGB in [0, 1] and optional opacity; default the scene's
+        ``image.background`` (or black). With ``a < 1`` the PNG is 16-bit RGBA, straight
+        alpha (see the module docstring).
     metadata : dict, optional
         Extra string attributes (added to the result's own).
     overlay : callable, optional
@@ -92,10 +145,18 @@ def write_png(result, path, *, background=None, metadata=None, overlay=None) -> 
         scene = getattr(result, "scene", None)
         background = scene.image["background"] if scene is not None else (0.0, 0.0, 0.0)
     meta.update(metadata or {})
-    px = to_srgb8(rgba, background)
-    if overlay is not None:
-        px = overlay(px)
-    return _write(path, px, ("R", "G", "B"), "uint8", meta)
+    colour, alpha = composite(rgba, background)
+    px = _quantise(colour, 255, np.uint8)
+    if alpha is None:
+        return _write(path, overlay(px) if overlay is not None else px, ("R", "G", "B"),
+                      "uint8", meta)
+    out = _quantise(np.concatenate([colour, alpha[..., None]], axis=2), 65535, np.uint16)
+    if overlay is not None:  # drawn pixels become opaque, in the overlay's 8-bit colour
+        drawn = overlay(px)
+        hit = np.any(drawn != px, axis=2)
+        out[hit, :3] = drawn[hit].astype(np.uint16) * 257
+        out[hit, 3] = 65535
+    return _write(path, out, ("R", "G", "B", "A"), "uint16", meta)
 
 
 def write_exr(result, path, *, metadata=None) -> Path:

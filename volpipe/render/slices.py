@@ -102,7 +102,8 @@ def slice_image(volume: Volume, tf: TransferFunction, *, axis: str = "z", point=
 
 
 def bbox_overlay(grid: Grid, camera: Camera, color=(1.0, 1.0, 1.0)):
-    """A ``write_png`` overlay drawing the 12 box edges (1-pixel lines, no occlusion)."""
+    """A ``write_png`` overlay drawing the 12 box edges (1-pixel lines, no occlusion) into
+    uint8 RGB or straight-alpha RGBA (H, W, 3 | 4)."""
     from ..io.images import _linear_to_srgb
     col = np.round(_linear_to_srgb(np.asarray(color, dtype=np.float64)) * 255).astype(np.uint8)
     b = grid.bounds
@@ -122,6 +123,8 @@ def bbox_overlay(grid: Grid, camera: Camera, color=(1.0, 1.0, 1.0)):
             r = np.floor(rc[ok, 0]).astype(np.int64)
             cc = np.floor(rc[ok, 1]).astype(np.int64)
             m = (r >= 0) & (r < h) & (cc >= 0) & (cc < w)
-            out[r[m], cc[m]] = col
+            out[r[m], cc[m], :3] = col
+            if out.shape[2] == 4:  # straight-alpha RGBA: the lines are opaque
+                out[r[m], cc[m], 3] = 255
         return out
     return draw
