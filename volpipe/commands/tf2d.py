@@ -4,9 +4,6 @@ surfaces and triangle widgets drawn over it — where to place a 2-D transfer
 function."""
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import numpy as np
 
 
@@ -74,69 +71,6 @@ def value_gradient_histogram(volume, *, bins=(256, 256), value_range=None, gradi
     return counts.astype(np.int64), ve, ge
 
 
-def _srgb(c):
-    from volpipe.colormaps._srgb import linear_to_srgb
-    return tuple(linear_to_srgb(np.clip(np.asarray(c, dtype=float), 0, 1)))
-
-
-def write_histogram_png(counts, value_edges, gradient_edges, path, *, tf2d=None, field="",
-                        units="", unit_length="world unit"):
-    """Plot log10 counts (value on x, |∇f| on y) with the 2-D TF widgets; atomic write."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Polygon
-
-    fig, ax = plt.subplots(figsize=(7.5, 5.5), dpi=120)
-    with np.errstate(divide="ignore"):
-        logc = np.where(counts > 0, np.log10(np.maximum(counts, 1)), np.nan)
-    extent = (value_edges[0], value_edges[-1], gradient_edges[0], gradient_edges[-1])
-    im = ax.imshow(logc.T, origin="lower", extent=extent, aspect="auto", cmap="viridis",
-                   interpolation="nearest")
-    fig.colorbar(im, ax=ax, label="log10(count)")
-    gtop = gradient_edges[-1]
-    if tf2d:
-        for k, s in enumerate(tf2d.levoy):
-            # support of eq. 3: |f − f_v| ≤ r·|∇f|, a wedge with apex (f_v, 0)
-            poly = [(s.value, 0.0), (s.value + s.radius * gtop, gtop), (s.value - s.radius * gtop, gtop)]
-            col = _srgb(s.color)
-            ax.add_patch(Polygon(poly, closed=True, facecolor=(*col, 0.15 + 0.25 * s.opacity),
-                                 edgecolor=col, linewidth=1.5))
-            ax.plot([s.value, s.value], [0, gtop], color=col, linewidth=0.8, linestyle="--")
-            ax.annotate(f"levoy[{k}] f={s.value:g}", (s.value, 0.97 * gtop), color=col, fontsize=8,
-                        ha="center", va="top")
-        for k, t in enumerate(tf2d.triangles):
-            g0, g1 = t.gradient_range
-            g1 = min(g1, gtop)
-            if g0 >= g1:  # the widget's band lies above the plotted range
-                continue
-            h0, h1 = t.width * g0 / t.gradient, t.width * g1 / t.gradient
-            poly = [(t.value - h0, g0), (t.value + h0, g0), (t.value + h1, g1), (t.value - h1, g1)]
-            col = _srgb(t.color)
-            ax.add_patch(Polygon(poly, closed=True, facecolor=(*col, 0.15 + 0.25 * t.opacity),
-                                 edgecolor=col, linewidth=1.5))
-            ax.annotate(f"triangles[{k}]", (t.value, 0.97 * g1), color=col, fontsize=8, ha="center",
-                        va="top")
-    ax.set_xlim(extent[0], extent[1])
-    ax.set_ylim(extent[2], extent[3])
-    u = f" [{units}]" if units else ""
-    ax.set_xlabel(f"{field}{u}")
-    ax.set_ylabel(f"|∇{field}| [{units or 'value'} / {unit_length}]")
-    ax.set_title(f"{field}: value vs gradient magnitude ({int(counts.sum())} points)")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, path)
-    finally:
-        plt.close(fig)
-        if tmp.exists():
-            tmp.unlink()
-    return path
-
-
 def scene_tf2d(scene_path, field, grid):
     """The 2-D transfer function of ``transfer.<field>`` in a scene file (may be empty);
     the scene is validated as ``volpipe render`` would."""
@@ -156,5 +90,12 @@ def run(args) -> int:
     tf2d = scene_tf2d(args.scene, args.field, vol.grid) if args.scene else None
     counts, ve, ge = value_gradient_histogram(vol, bins=args.bins, value_range=args.value_range,
                                               gradient_max=args.gradient_max)
-    write_histogram_png(counts, ve, ge, args.out, tf2d=tf2d, field=args.field, units=vol.units)
+    from ..report.labels import field_label
+    from ..report.tf2d_plot import plot_value_gradient
+    entry = None
+    if args.scene:
+        from ..scene import Scene
+        entry = Scene.from_yaml(args.scene).transfer.get(args.field)
+    plot_value_gradient(counts, ve, ge, args.out, tf2d=tf2d,
+                        label=field_label(args.field, file_unit=vol.units, entry=entry))
     return 0

@@ -456,7 +456,8 @@ def transfer_figures(spec: Mapping, store_dir: str | os.PathLike, outputs: Mappi
     histogram of that timestep (``gradient_json[field]``, the gradients stage's JSON)
     with the entry's Levoy / triangle widgets drawn over it.
     """
-    from ..commands.tf2d import write_histogram_png
+    from ..report.labels import field_label
+    from ..report.tf2d_plot import plot_value_gradient
     from ..report.figures import plot_transfer_function
     from ..render.transfer2d import scene_tf2d
 
@@ -492,10 +493,11 @@ def transfer_figures(spec: Mapping, store_dir: str | os.PathLike, outputs: Mappi
                 raise ValueError(f"{src}: no 'histogram2d' (field {field!r} has no finite values)")
             if t2 is None:
                 t2 = scene_tf2d(scene, grid)
-            write_histogram_png(np.asarray(h["counts"], dtype=np.float64),
+            plot_value_gradient(np.asarray(h["counts"], dtype=np.float64),
                                 np.asarray(h["value_edges"]), np.asarray(h["gradient_edges"]),
-                                path, tf2d=t2.get(field), field=field,
-                                units=ts[field].units)
+                                path, tf2d=t2.get(field),
+                                label=field_label(field, file_unit=ts[field].units,
+                                                  entry=scene.transfer.get(field)))
         else:
             raise ValueError(f"transfer figure key {key!r}: expected 'tf:<field>' or "
                              "'tf2d:<field>'")

@@ -1,0 +1,215 @@
+"""Legends of volume renders: colour *and* opacity of a transfer function, in data units.
+
+A 1-D legend is a colour ramp over the transfer function's range with the opacity
+curve drawn over it: the colour fills the area under the curve (what the render can
+show at that opacity), the full ramp runs along the bottom, the curve itself is black.
+The x axis is in data units, logarithmic for ``scale: log10``, with ticks at both
+ends of the range; the y axis is opacity *per opacity unit* (the scene's
+``opacity_unit``, stated on the axis). Optionally the field's histogram is drawn
+behind (grey, log counts). :func:`legend_data` computes every number a legend
+shows (the tests check them against the transfer function); :func:`draw_legend`
+draws them into a matplotlib axes, vector in PDF and SVG.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..render.transfer import TransferFunction
+from .labels import FieldLabel, length_text
+
+__all__ = ["LegendData", "legend_data", "legend_ticks", "draw_legend", "histogram_in_data_units"]
+
+#: Samples of the colour ramp and opacity curve.
+SAMPLES = 256
+
+
+@dataclass(frozen=True)
+class LegendData:
+    """Everything a 1-D legend shows.
+
+    Attributes
+    ----------
+    label : FieldLabel
+    range : (lo, hi)
+        The transfer function's range, data units.
+    scale : {"linear", "log10"}
+    values : ndarray (n,)
+        Sample positions, data units, from ``lo`` to ``hi`` (log-spaced for log10).
+    colour : ndarray (n, 3)
+        sRGB-encoded colour in [0, 1] at ``values``.
+    opacity : ndarray (n,)
+        Opacity per opacity unit at ``values`` (:meth:`TransferFunction.opacity_of`).
+    ticks : ndarray (k,)
+        Tick positions, data units; the first and last are ``lo`` and ``hi``.
+    tick_labels : list of str
+    opacity_unit : float
+        World length the opacities are per.
+    opacity_label : str
+        The y axis: ``opacity per 93.8 m``.
+    """
+
+    label: FieldLabel
+    range: tuple
+    scale: str
+    values: np.ndarray
+    colour: np.ndarray
+    opacity: np.ndarray
+    ticks: np.ndarray
+    tick_labels: list
+    opacity_unit: float
+    opacity_label: str
+
+    def same_as(self, other: "LegendData") -> bool:
+        """Whether two legends show the same thing (so a figure can share one)."""
+        return (self.label == other.label and self.range == other.range
+                and self.scale == other.scale and self.opacity_unit == other.opacity_unit
+                and np.array_equal(self.opacity, other.opacity)
+                and np.array_equal(self.colour, other.colour))
+
+
+def _fmt(v: float) -> str:
+    if v == 0:
+        return "0"
+    a = abs(v)
+    if 1e-3 <= a < 1e4:
+        return f"{v:.4g}"
+    m, e = f"{v:.2e}".split("e")
+    m = m.rstrip("0").rstrip(".")
+    return f"{m}e{int(e)}"
+
+
+def legend_ticks(lo: float, hi: float, scale: str, *, n: int = 5) -> np.ndarray:
+    """Ticks of a legend axis, data units: ``lo``, round values inside, ``hi``.
+
+    Linear: matplotlib's MaxNLocator steps (1, 2, 2.5, 5 × 10^k); log10: whole decades
+    (or 1-2-5 steps within one decade). Interior ticks closer than 8 % of the axis to
+    an end are dropped so labels do not collide.
+    """
+    from matplotlib.ticker import LogLocator, MaxNLocator
+    if scale == "log10":
+        inner = LogLocator(base=10.0, subs=(1.0,), numticks=n + 2).tick_values(lo, hi)
+        if np.count_nonzero((inner > lo) & (inner < hi)) < 1:
+            inner = LogLocator(base=10.0, subs=(1.0, 2.0, 5.0), numticks=n + 2).tick_values(lo, hi)
+        span, pos = np.log10(hi) - np.log10(lo), lambda v: np.log10(v) - np.log10(lo)
+    else:
+        inner = MaxNLocator(nbins=n, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi)
+        span, pos = hi - lo, lambda v: v - lo
+    inner = np.asarray([v for v in inner if lo < v < hi and 0.08 < pos(v) / span < 0.92])
+    return np.concatenate([[lo], inner, [hi]]).astype(np.float64)
+
+
+def legend_data(tf: TransferFunction, label: FieldLabel, *, world_unit: str | None = "cm",
+                voxel: float | None = None, n: int = SAMPLES) -> LegendData:
+    """The numbers of a transfer function's legend.
+
+    Parameters
+    ----------
+    tf : TransferFunction
+    label : FieldLabel
+        Field name and unit (:func:`volpipe.report.labels.field_label`).
+    world_unit : str or None
+        The grid's length unit (``"cm"`` for the contest data), for the opacity axis.
+    voxel : float, optional
+        The smallest grid spacing; when the opacity unit equals it the axis says so.
+    n : int
+        Samples of the ramp and the curve.
+    """
+    from ..colormaps import linear_to_srgb
+    lo, hi = tf.range
+    x = np.linspace(0.0, 1.0, n)
+    values = tf.value_at(x)
+    values[0], values[-1] = lo, hi  # exact ends (10 ** log10(v) may differ in the last bit)
+    colour = np.clip(linear_to_srgb(np.clip(tf.color_at(x), 0.0, 1.0)), 0.0, 1.0)
+    opacity = tf.opacity_of(values)
+    ticks = legend_ticks(lo, hi, tf.scale)
+    unit = length_text(tf.opacity_unit, world_unit)
+    if voxel is not None and np.isclose(tf.opacity_unit, voxel, rtol=1e-9):
+        unit += " (1 voxel)"
+    return LegendData(label=label, range=(lo, hi), scale=tf.scale, values=values, colour=colour,
+                      opacity=opacity, ticks=ticks, tick_labels=[_fmt(t) for t in ticks],
+                      opacity_unit=tf.opacity_unit, opacity_label=f"opacity per {unit}")
+
+
+def histogram_in_data_units(counts, edges, binning: str):
+    """``(counts, edges)`` with edges in data units from a store histogram
+    (``binning`` ``"log10"``: edges are log10 of values)."""
+    c = np.asarray(counts, dtype=np.float64)
+    e = np.asarray(edges, dtype=np.float64)
+    if c.ndim != 1 or e.shape != (c.size + 1,):
+        raise ValueError(f"histogram: counts shape {c.shape} and edges shape {e.shape} do not "
+                         "fit (expected n and n + 1)")
+    if binning == "log10":
+        e = 10.0 ** e
+    elif binning != "linear":
+        raise ValueError(f"histogram binning: got {binning!r}, expected 'linear' or 'log10'")
+    return c, e
+
+
+def draw_legend(ax, data: LegendData, *, histogram=None, fontsize: float = 7.0,
+                show_opacity_axis: bool = True) -> None:
+    """Draw a legend into ``ax`` (a matplotlib Axes, horizontal ramp).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    data : LegendData
+    histogram : (counts, edges), optional
+        Counts (n,) and edges (n + 1,) in data units (see :func:`histogram_in_data_units`),
+        drawn behind in grey on a log count axis (bins outside the range are left out).
+    fontsize : float
+        Points.
+    show_opacity_axis : bool
+        Label the y axis with the opacity unit (else only its ticks).
+    """
+    from matplotlib.colors import ListedColormap
+
+    lo, hi = data.range
+    log = data.scale == "log10"
+    if log:
+        ax.set_xscale("log")
+    ax.set_xlim(lo, hi)
+    strip = 0.14  # the full ramp under the curve's area, in axes-height fractions of [0, 1]
+    ax.set_ylim(-strip * 1.08, 1.04)
+    if histogram is not None:
+        c, e = histogram
+        keep = (e[1:] > lo) & (e[:-1] < hi) & (c > 0)
+        if log:
+            keep &= e[:-1] > 0
+        if keep.any():
+            hax = ax.twinx()
+            hax.set_zorder(ax.get_zorder() - 1)
+            ax.patch.set_visible(False)
+            idx = np.flatnonzero(keep)
+            left, right = np.clip(e[idx], lo, hi), np.clip(e[idx + 1], lo, hi)
+            hax.bar(left, c[idx], width=right - left, align="edge", color="0.85", linewidth=0)
+            hax.set_yscale("log")
+            top = c[keep].max()
+            hax.set_ylim(0.5, top * 1.3)
+            hax.set_yticks([])
+            hax.set_xlim(lo, hi)
+    edges = np.concatenate([[lo], 0.5 * (data.values[1:] + data.values[:-1]), [hi]])
+    if log:
+        edges[1:-1] = np.sqrt(data.values[1:] * data.values[:-1])
+    cmap = ListedColormap(data.colour)
+    z = np.arange(len(data.values))[None, :]
+    ax.pcolormesh(edges, [-strip * 1.08, -0.04 * strip], z, cmap=cmap, shading="flat",
+                  vmin=0, vmax=len(data.values) - 1)
+    area = ax.fill_between(data.values, 0.0, data.opacity, facecolor="none", edgecolor="none")
+    mesh = ax.pcolormesh(edges, [0.0, 1.0], z, cmap=cmap, shading="flat", vmin=0,
+                         vmax=len(data.values) - 1)
+    mesh.set_clip_path(area.get_paths()[0], ax.transData)
+    ax.plot(data.values, data.opacity, color="k", linewidth=1.0)
+    ax.axhline(0.0, color="0.3", linewidth=0.4)
+    ax.set_xticks(data.ticks)
+    ax.set_xticklabels(data.tick_labels, fontsize=fontsize)
+    ax.minorticks_off()
+    ax.set_yticks([0.0, 0.5, 1.0])
+    ax.set_yticklabels(["0", "0.5", "1"], fontsize=fontsize)
+    ax.set_xlabel(data.label.text + ("  (log scale)" if log else ""), fontsize=fontsize + 0.5)
+    if show_opacity_axis:
+        ax.set_ylabel(data.opacity_label, fontsize=fontsize)
+    for side in ("top", "right"):
+        ax.spines[side].set_visible(False)
+    ax.tick_params(length=2.5, width=0.6, pad=1.5)

@@ -1,0 +1,112 @@
+"""The value × |∇f| plot of a 2-D transfer function: log10 counts of the field's
+(value, gradient magnitude) histogram with the Levoy isovalue surfaces (wedges) and
+triangle widgets drawn over it in their colours. :func:`draw_value_gradient` draws into
+an axes (a figure's legend panel); :func:`plot_value_gradient` writes a figure file."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .labels import FieldLabel
+
+__all__ = ["draw_value_gradient", "plot_value_gradient"]
+
+
+def _srgb(c):
+    from ..colormaps import linear_to_srgb
+    return tuple(linear_to_srgb(np.clip(np.asarray(c, dtype=float), 0, 1)))
+
+
+def draw_value_gradient(ax, counts, value_edges, gradient_edges, *, tf2d=None,
+                        label: FieldLabel | None = None, unit_length: str = "world unit",
+                        fontsize: float = 8.0, colorbar: bool = True):
+    """Draw the histogram (value on x, |∇f| on y, log10 counts) and the 2-D TF widgets.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    counts : array (nv, ng)
+    value_edges : array (nv + 1,), data units
+    gradient_edges : array (ng + 1,), data units per ``unit_length``
+    tf2d : TransferFunction2D, optional
+        Its ``levoy`` and ``triangles`` are drawn.
+    label : FieldLabel, optional
+        Axis names and units.
+    unit_length : str
+        The length |∇f| is per (``"cm"``).
+    colorbar : bool
+        Add a log10(count) colour bar beside ``ax``.
+
+    Returns
+    -------
+    The image artist.
+    """
+    from matplotlib.patches import Polygon
+
+    counts = np.asarray(counts, dtype=np.float64)
+    with np.errstate(divide="ignore"):
+        logc = np.where(counts > 0, np.log10(np.maximum(counts, 1)), np.nan)
+    extent = (value_edges[0], value_edges[-1], gradient_edges[0], gradient_edges[-1])
+    im = ax.imshow(logc.T, origin="lower", extent=extent, aspect="auto", cmap="viridis",
+                   interpolation="nearest")
+    if colorbar:
+        cb = ax.figure.colorbar(im, ax=ax)
+        cb.set_label("log10(count)", fontsize=fontsize)
+        cb.ax.tick_params(labelsize=fontsize)
+    gtop = gradient_edges[-1]
+    if tf2d:
+        for k, s in enumerate(tf2d.levoy):
+            # support of Levoy's eq. 3: |f − f_v| ≤ r·|∇f|, a wedge with apex (f_v, 0)
+            poly = [(s.value, 0.0), (s.value + s.radius * gtop, gtop), (s.value - s.radius * gtop, gtop)]
+            col = _srgb(s.color)
+            ax.add_patch(Polygon(poly, closed=True, facecolor=(*col, 0.15 + 0.25 * s.opacity),
+                                 edgecolor=col, linewidth=1.5))
+            ax.plot([s.value, s.value], [0, gtop], color=col, linewidth=0.8, linestyle="--")
+            ax.annotate(f"levoy[{k}] f={s.value:g}", (s.value, 0.97 * gtop), color=col,
+                        fontsize=fontsize, ha="center", va="top")
+        for k, t in enumerate(tf2d.triangles):
+            g0, g1 = t.gradient_range
+            g1 = min(g1, gtop)
+            if g0 >= g1:  # the widget's band lies above the plotted range
+                continue
+            h0, h1 = t.width * g0 / t.gradient, t.width * g1 / t.gradient
+            poly = [(t.value - h0, g0), (t.value + h0, g0), (t.value + h1, g1), (t.value - h1, g1)]
+            col = _srgb(t.color)
+            ax.add_patch(Polygon(poly, closed=True, facecolor=(*col, 0.15 + 0.25 * t.opacity),
+                                 edgecolor=col, linewidth=1.5))
+            ax.annotate(f"triangles[{k}]", (t.value, 0.97 * g1), color=col, fontsize=fontsize,
+                        ha="center", va="top")
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    label = label or FieldLabel("f", "", "")
+    ax.set_xlabel(label.text, fontsize=fontsize)
+    ax.set_ylabel(f"|∇{label.field}| [{label.unit or 'value'} / {unit_length}]", fontsize=fontsize)
+    ax.tick_params(labelsize=fontsize)
+    return im
+
+
+def plot_value_gradient(counts, value_edges, gradient_edges, path: str | os.PathLike, *,
+                        tf2d=None, label: FieldLabel | None = None,
+                        unit_length: str = "world unit") -> Path:
+    """:func:`draw_value_gradient` as a figure file (PNG, PDF or SVG by suffix); atomic."""
+    import matplotlib
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    from ..io._common import atomic_path
+    path = Path(path)
+    fmt = path.suffix.lstrip(".").lower()
+    if fmt not in ("png", "pdf", "svg"):
+        raise ValueError(f"figure {str(path)!r}: suffix must be .png, .pdf or .svg")
+    fig = Figure(figsize=(7.5, 5.5), dpi=120, layout="constrained")
+    ax = fig.add_subplot()
+    draw_value_gradient(ax, counts, value_edges, gradient_edges, tf2d=tf2d, label=label,
+                        unit_length=unit_length)
+    field = (label or FieldLabel("f", "", "")).field
+    ax.set_title(f"{field}: value vs gradient magnitude ({int(np.sum(counts))} points)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=fmt)
+    return path
