@@ -309,6 +309,11 @@ class Scene:
         return self._d["shading"]
 
     @property
+    def annotations(self) -> dict:
+        """The ``annotations`` section (empty when the scene has none: a bare render)."""
+        return self._d.get("annotations", {})
+
+    @property
     def strict(self) -> bool:
         """Non-finite voxels in a used field are an error (True) or empty (False)."""
         return bool(self._d.get("strict", False))

@@ -16,6 +16,10 @@ def register(subparsers) -> None:
                    help="sRGB 8-bit PNG composited over the scene background")
     p.add_argument("--exr", metavar="IMAGE.exr", default=None,
                    help="linear float32 EXR: premultiplied RGBA + depth channel Z")
+    p.add_argument("--annotated", metavar="IMAGE.png", default=None,
+                   help="also write a copy of the PNG with the scene's annotations (run/timestep "
+                        "label, scale bar, box outline; label and scale bar when the scene has no "
+                        "annotations section); --out stays the plain render")
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
                    help="override a scene key, value parsed as YAML (repeatable), "
                         "e.g. --set render.step=0.25 --set camera.azimuth=45")
@@ -41,8 +45,8 @@ def run(args) -> int:
     from ..render import render
     from ..render.slices import bbox_overlay
     from ..scene import Scene
-    if not args.out and not args.exr:
-        raise ValueError("give --out IMAGE.png and/or --exr IMAGE.exr")
+    if not args.out and not args.exr and not args.annotated:
+        raise ValueError("give --out IMAGE.png, --exr IMAGE.exr and/or --annotated IMAGE.png")
     scene = Scene.from_yaml(args.scene)
     if args.overrides:
         scene = scene.with_overrides(parse_overrides(args.overrides))
@@ -58,6 +62,19 @@ def run(args) -> int:
         overlay = (bbox_overlay(res.grid, res.camera, scene.image["bbox_color"])
                    if scene.image["bbox"] else None)
         write_png(res, args.out, metadata=meta, overlay=overlay)
+    if args.annotated:
+        from .figure import figure_annotations
+        from ..report.annotate import annotate_image, frame_label
+        ann = figure_annotations(scene)
+        label = (frame_label(ann.label, run=ts.run, timestep=ts.timestep,
+                             time=getattr(ts, "time", None), scene=scene.name)
+                 if ann.label else None)
+
+        def annotated(px):
+            if scene.image["bbox"]:
+                px = bbox_overlay(res.grid, res.camera, scene.image["bbox_color"])(px)
+            return annotate_image(px, ann, camera=res.camera, grid=res.grid, label=label)
+        write_png(res, args.annotated, metadata=meta, overlay=annotated)
     write_s = time.perf_counter() - t0
     st = res.stats
     if args.timings:

@@ -4,7 +4,9 @@ surfaces and triangle widgets drawn over it — where to place a 2-D transfer
 function."""
 from __future__ import annotations
 
-import numpy as np
+from ..report.tf2d_plot import value_gradient_histogram
+
+__all__ = ["register", "run", "value_gradient_histogram", "scene_tf2d"]
 
 
 def register(subparsers) -> None:
@@ -25,50 +27,6 @@ def register(subparsers) -> None:
     p.add_argument("--gradient-max", type=float, default=None, metavar="G",
                    help="top of the |grad f| axis (default: the 99.9th percentile)")
     p.set_defaults(func=run)
-
-
-def value_gradient_histogram(volume, *, bins=(256, 256), value_range=None, gradient_max=None):
-    """Counts of (value, |∇f|) over the finite grid points of a field.
-
-    Parameters
-    ----------
-    volume : Volume
-    bins : (nv, ng)
-    value_range : (lo, hi), optional — default the finite min and max
-    gradient_max : float, optional — default the 99.9th percentile of |∇f|
-
-    Returns
-    -------
-    counts : int64 (nv, ng); value_edges (nv + 1,); gradient_edges (ng + 1,)
-    """
-    from ..render.gradient import gradient_magnitude
-    nv, ng = (int(b) for b in bins)
-    if nv < 2 or ng < 2:
-        raise ValueError(f"--bins {list(bins)}: expected two integers >= 2")
-    gm = gradient_magnitude(volume)
-    f = volume.data
-    ok = np.isfinite(f) & np.isfinite(gm)
-    if not ok.any():
-        raise ValueError(f"field {volume.name!r}: no finite values to histogram")
-    fv, gv = f[ok], gm[ok]
-    if value_range is None:
-        lo, hi = float(fv.min()), float(fv.max())
-        if hi == lo:
-            lo, hi = lo - 0.5, hi + 0.5
-    else:
-        lo, hi = (float(x) for x in value_range)
-        if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
-            raise ValueError(f"--value-range {list(value_range)}: expected finite LO < HI")
-    if gradient_max is None:
-        gtop = float(np.quantile(gv, 0.999))
-        if not gtop > 0:
-            gtop = float(gv.max()) or 1.0
-    else:
-        gtop = float(gradient_max)
-        if not (np.isfinite(gtop) and gtop > 0):
-            raise ValueError(f"--gradient-max {gradient_max!r}: expected a finite number > 0")
-    counts, ve, ge = np.histogram2d(fv, gv, bins=(nv, ng), range=((lo, hi), (0.0, gtop)))
-    return counts.astype(np.int64), ve, ge
 
 
 def scene_tf2d(scene_path, field, grid):

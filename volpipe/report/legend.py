@@ -19,7 +19,8 @@ import numpy as np
 from ..render.transfer import TransferFunction
 from .labels import FieldLabel, length_text
 
-__all__ = ["LegendData", "legend_data", "legend_ticks", "draw_legend", "histogram_in_data_units"]
+__all__ = ["LegendData", "legend_data", "legend_ticks", "draw_legend", "histogram_in_data_units",
+           "field_histogram", "opacity_axis_top"]
 
 #: Samples of the colour ramp and opacity curve.
 SAMPLES = 256
@@ -47,7 +48,9 @@ class LegendData:
     opacity_unit : float
         World length the opacities are per.
     opacity_label : str
-        The y axis: ``opacity per 93.8 m``.
+        The y axis: ``opacity per⏎93.8 m (1 voxel)`` (two lines).
+    histogram : (counts, edges) or None
+        Drawn behind the curve (:func:`field_histogram`).
     """
 
     label: FieldLabel
@@ -60,6 +63,13 @@ class LegendData:
     tick_labels: list
     opacity_unit: float
     opacity_label: str
+    histogram: tuple | None = None
+
+    def with_histogram(self, counts, edges) -> "LegendData":
+        """A copy drawn over a histogram (counts (n,), edges (n + 1,) in data units)."""
+        from dataclasses import replace
+        return replace(self, histogram=(np.asarray(counts, dtype=np.float64),
+                                        np.asarray(edges, dtype=np.float64)))
 
     def same_as(self, other: "LegendData") -> bool:
         """Whether two legends show the same thing (so a figure can share one)."""
@@ -129,7 +139,7 @@ def legend_data(tf: TransferFunction, label: FieldLabel, *, world_unit: str | No
         unit += " (1 voxel)"
     return LegendData(label=label, range=(lo, hi), scale=tf.scale, values=values, colour=colour,
                       opacity=opacity, ticks=ticks, tick_labels=[_fmt(t) for t in ticks],
-                      opacity_unit=tf.opacity_unit, opacity_label=f"opacity per {unit}")
+                      opacity_unit=tf.opacity_unit, opacity_label=f"opacity per\n{unit}")
 
 
 def histogram_in_data_units(counts, edges, binning: str):
@@ -145,6 +155,30 @@ def histogram_in_data_units(counts, edges, binning: str):
     elif binning != "linear":
         raise ValueError(f"histogram binning: got {binning!r}, expected 'linear' or 'log10'")
     return c, e
+
+
+def opacity_axis_top(opacity) -> float:
+    """Top of a legend's opacity axis: the smallest of 1, 2, 2.5, 5 × 10^k at or above the
+    curve's maximum (1 when it reaches 1; 1 for an all-zero curve)."""
+    m = float(np.max(opacity)) if np.size(opacity) else 0.0
+    if not m > 0:
+        return 1.0
+    k = np.floor(np.log10(m))
+    for f in (1.0, 2.0, 2.5, 5.0, 10.0):
+        if f * 10.0 ** k >= m * (1 - 1e-12):
+            return float(min(1.0, f * 10.0 ** k))
+    return 1.0
+
+
+def field_histogram(tf: TransferFunction, values, *, bins: int = 96):
+    """``(counts, edges)`` of the finite ``values`` inside the transfer function's range,
+    bins equal in its scale (log-spaced for log10), edges in data units."""
+    edges = tf.value_at(np.linspace(0.0, 1.0, int(bins) + 1))
+    edges[0], edges[-1] = tf.range
+    v = np.asarray(values).ravel()
+    v = v[np.isfinite(v)]
+    counts, _ = np.histogram(v, bins=edges)
+    return counts.astype(np.float64), edges
 
 
 def draw_legend(ax, data: LegendData, *, histogram=None, fontsize: float = 7.0,
@@ -167,11 +201,15 @@ def draw_legend(ax, data: LegendData, *, histogram=None, fontsize: float = 7.0,
 
     lo, hi = data.range
     log = data.scale == "log10"
+    histogram = data.histogram if histogram is None else histogram
     if log:
         ax.set_xscale("log")
     ax.set_xlim(lo, hi)
-    strip = 0.14  # the full ramp under the curve's area, in axes-height fractions of [0, 1]
-    ax.set_ylim(-strip * 1.08, 1.04)
+    # the opacity axis runs to a round number above the curve's maximum (opacities per
+    # unit length are often a few percent), the full ramp sits in a strip below 0
+    top = opacity_axis_top(data.opacity)
+    strip = 0.14 * top
+    ax.set_ylim(-strip * 1.08, 1.04 * top)
     if histogram is not None:
         c, e = histogram
         keep = (e[1:] > lo) & (e[:-1] < hi) & (c > 0)
@@ -185,10 +223,12 @@ def draw_legend(ax, data: LegendData, *, histogram=None, fontsize: float = 7.0,
             left, right = np.clip(e[idx], lo, hi), np.clip(e[idx + 1], lo, hi)
             hax.bar(left, c[idx], width=right - left, align="edge", color="0.85", linewidth=0)
             hax.set_yscale("log")
-            top = c[keep].max()
-            hax.set_ylim(0.5, top * 1.3)
+            hax.set_ylim(0.5, c[keep].max() * 1.3)
             hax.set_yticks([])
+            hax.minorticks_off()
             hax.set_xlim(lo, hi)
+            for side in ("top", "right", "left"):
+                hax.spines[side].set_visible(False)
     edges = np.concatenate([[lo], 0.5 * (data.values[1:] + data.values[:-1]), [hi]])
     if log:
         edges[1:-1] = np.sqrt(data.values[1:] * data.values[:-1])
@@ -197,7 +237,7 @@ def draw_legend(ax, data: LegendData, *, histogram=None, fontsize: float = 7.0,
     ax.pcolormesh(edges, [-strip * 1.08, -0.04 * strip], z, cmap=cmap, shading="flat",
                   vmin=0, vmax=len(data.values) - 1)
     area = ax.fill_between(data.values, 0.0, data.opacity, facecolor="none", edgecolor="none")
-    mesh = ax.pcolormesh(edges, [0.0, 1.0], z, cmap=cmap, shading="flat", vmin=0,
+    mesh = ax.pcolormesh(edges, [0.0, top], z, cmap=cmap, shading="flat", vmin=0,
                          vmax=len(data.values) - 1)
     mesh.set_clip_path(area.get_paths()[0], ax.transData)
     ax.plot(data.values, data.opacity, color="k", linewidth=1.0)
@@ -205,8 +245,8 @@ def draw_legend(ax, data: LegendData, *, histogram=None, fontsize: float = 7.0,
     ax.set_xticks(data.ticks)
     ax.set_xticklabels(data.tick_labels, fontsize=fontsize)
     ax.minorticks_off()
-    ax.set_yticks([0.0, 0.5, 1.0])
-    ax.set_yticklabels(["0", "0.5", "1"], fontsize=fontsize)
+    ax.set_yticks([0.0, 0.5 * top, top])
+    ax.set_yticklabels(["0", f"{0.5 * top:.3g}", f"{top:.3g}"], fontsize=fontsize)
     ax.set_xlabel(data.label.text + ("  (log scale)" if log else ""), fontsize=fontsize + 0.5)
     if show_opacity_axis:
         ax.set_ylabel(data.opacity_label, fontsize=fontsize)

@@ -5,13 +5,90 @@ an axes (a figure's legend panel); :func:`plot_value_gradient` writes a figure f
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .labels import FieldLabel
 
-__all__ = ["draw_value_gradient", "plot_value_gradient"]
+__all__ = ["value_gradient_histogram", "ValueGradient", "value_gradient", "draw_value_gradient",
+           "plot_value_gradient"]
+
+
+def value_gradient_histogram(volume, *, bins=(256, 256), value_range=None, gradient_max=None):
+    """Counts of (value, |∇f|) over the finite grid points of a field.
+
+    Parameters
+    ----------
+    volume : Volume
+    bins : (nv, ng)
+    value_range : (lo, hi), optional — default the finite min and max
+    gradient_max : float, optional — default the 99.9th percentile of |∇f|
+
+    Returns
+    -------
+    counts : int64 (nv, ng); value_edges (nv + 1,); gradient_edges (ng + 1,)
+    """
+    from ..render.gradient import gradient_magnitude
+    nv, ng = (int(b) for b in bins)
+    if nv < 2 or ng < 2:
+        raise ValueError(f"--bins {list(bins)}: expected two integers >= 2")
+    gm = gradient_magnitude(volume)
+    f = volume.data
+    ok = np.isfinite(f) & np.isfinite(gm)
+    if not ok.any():
+        raise ValueError(f"field {volume.name!r}: no finite values to histogram")
+    fv, gv = f[ok], gm[ok]
+    if value_range is None:
+        lo, hi = float(fv.min()), float(fv.max())
+        if hi == lo:
+            lo, hi = lo - 0.5, hi + 0.5
+    else:
+        lo, hi = (float(x) for x in value_range)
+        if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
+            raise ValueError(f"--value-range {list(value_range)}: expected finite LO < HI")
+    if gradient_max is None:
+        gtop = float(np.quantile(gv, 0.999))
+        if not gtop > 0:
+            gtop = float(gv.max()) or 1.0
+    else:
+        gtop = float(gradient_max)
+        if not (np.isfinite(gtop) and gtop > 0):
+            raise ValueError(f"--gradient-max {gradient_max!r}: expected a finite number > 0")
+    counts, ve, ge = np.histogram2d(fv, gv, bins=(nv, ng), range=((lo, hi), (0.0, gtop)))
+    return counts.astype(np.int64), ve, ge
+
+
+
+@dataclass(frozen=True)
+class ValueGradient:
+    """A 2-D transfer function's legend: the (value, |∇f|) histogram and the widgets."""
+
+    counts: np.ndarray
+    value_edges: np.ndarray
+    gradient_edges: np.ndarray
+    tf2d: object
+    label: FieldLabel
+    unit_length: str = "world unit"
+
+    def same_as(self, other) -> bool:
+        return (isinstance(other, ValueGradient) and self.label == other.label
+                and self.tf2d == other.tf2d and np.array_equal(self.counts, other.counts)
+                and np.array_equal(self.value_edges, other.value_edges)
+                and np.array_equal(self.gradient_edges, other.gradient_edges))
+
+    def draw(self, ax, *, fontsize: float = 7.0) -> None:
+        draw_value_gradient(ax, self.counts, self.value_edges, self.gradient_edges,
+                            tf2d=self.tf2d, label=self.label, unit_length=self.unit_length,
+                            fontsize=fontsize)
+
+
+def value_gradient(volume, tf2d, label: FieldLabel, *, value_range=None, bins=(128, 96),
+                   unit_length: str = "world unit") -> ValueGradient:
+    """The :class:`ValueGradient` legend of one field's 2-D transfer function."""
+    counts, ve, ge = value_gradient_histogram(volume, bins=bins, value_range=value_range)
+    return ValueGradient(counts, ve, ge, tf2d, label, unit_length)
 
 
 def _srgb(c):
