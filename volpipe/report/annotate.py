@@ -162,6 +162,12 @@ def _outline(fontsize: float):
     return [pe.withStroke(linewidth=max(1.0, fontsize / 5.0), foreground="black")]
 
 
+def _backing() -> dict:
+    """Text on a translucent dark box: reads on any render, and stays text in PDF/SVG
+    (a stroke path effect would turn it into outlines that pdftotext cannot read)."""
+    return {"boxstyle": "round,pad=0.25", "facecolor": "black", "alpha": 0.45, "linewidth": 0}
+
+
 def draw_annotations(ax, ann: Annotations, *, width: int, height: int, camera: Camera | None = None,
                      grid: Grid | None = None, label: str | None = None,
                      fontsize: float = 8.0, color=(1.0, 1.0, 1.0)) -> None:
@@ -188,7 +194,7 @@ def draw_annotations(ax, ann: Annotations, *, width: int, height: int, camera: C
     pad = 0.025 * min(width, height)
     if ann.label and label:
         ax.text(pad, pad, label, color=color, fontsize=fontsize, ha="left", va="top",
-                path_effects=fx)
+                bbox=_backing())
     if ann.box:
         if camera is None or grid is None:
             raise ValueError("annotations.box needs the camera and the grid")
@@ -217,7 +223,7 @@ def draw_annotations(ax, ann: Annotations, *, width: int, height: int, camera: C
             y = float(np.clip(m[0] + off[0], pad + 2.5 * fontsize, height - pad - 3.2 * fontsize))
             ha = "right" if x > 0.7 * width else "left" if x < 0.3 * width else "center"
             ax.text(x, y, f"{name}: {lo} … {hi}", color=color, fontsize=0.85 * fontsize,
-                    ha=ha, va="center", path_effects=fx)
+                    ha=ha, va="center", bbox=_backing())
     if ann.scale_bar:
         if camera is None:
             raise ValueError("annotations.scale_bar needs the camera")
@@ -228,7 +234,7 @@ def draw_annotations(ax, ann: Annotations, *, width: int, height: int, camera: C
         ax.plot([x0, x1], [y, y], color=color, linewidth=max(1.5, fontsize / 4.0),
                 solid_capstyle="butt", path_effects=fx)
         ax.text(0.5 * (x0 + x1), y - 0.5 * fontsize, text, color=color, fontsize=fontsize,
-                ha="center", va="bottom", path_effects=fx)
+                ha="center", va="bottom", bbox=_backing())
 
 
 def _display_length_range(bounds, world_unit: str | None) -> tuple[str, str]:
