@@ -187,7 +187,9 @@ def write_figure(panels, path: str | os.PathLike, *, annotations: Annotations | 
                                         _legend_height_mm(lg) - bmar - 1.5))
                 _draw(lax, lg, fontsize)
             y += lh
-    with atomic_path(path) as tmp:
+    # text stays text: SVG <text> elements, PDF TrueType (editable, and pdftotext reads it)
+    with matplotlib.rc_context({"svg.fonttype": "none", "pdf.fonttype": 42}), \
+            atomic_path(path) as tmp:
         fig.savefig(tmp, format=fmt, dpi=dpi, facecolor="white",
                     metadata=({"Creator": "volpipe"} if fmt in ("pdf", "svg") else None))
     return path
