@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["read_frame", "draw_label", "png_text"]
+__all__ = ["read_frame", "draw_label", "png_text", "append_below"]
 
 
 def read_frame(path: str | os.PathLike, *, background=(0, 0, 0)) -> np.ndarray:
@@ -79,3 +79,15 @@ def png_text(metadata: dict | None):
     for k, v in (metadata or {}).items():
         info.add_text(str(k), str(v))
     return info
+
+
+def append_below(rgb: np.ndarray, strip: np.ndarray) -> np.ndarray:
+    """``rgb`` (uint8 (h, w, 3)) with ``strip`` (uint8 (hs, ws, 3), e.g. a legend) resized
+    to width ``w`` (keeping its aspect, Lanczos) stacked under it."""
+    from PIL import Image
+    h, w = rgb.shape[:2]
+    hs, ws = strip.shape[:2]
+    if ws != w:
+        im = Image.fromarray(np.ascontiguousarray(strip[..., :3]))
+        strip = np.asarray(im.resize((w, max(1, round(hs * w / ws))), Image.LANCZOS))
+    return np.concatenate([rgb, strip[..., :3]], axis=0)

@@ -18,7 +18,7 @@ from typing import Literal, Sequence
 
 import numpy as np
 
-from ._frames import draw_label, read_frame
+from ._frames import append_below, draw_label, read_frame
 
 __all__ = ["write_animation", "pad_even", "probe"]
 
@@ -33,7 +33,7 @@ def pad_even(rgb: np.ndarray) -> np.ndarray:
     return np.pad(rgb, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
 
 
-def _frames(paths, labels, background):
+def _frames(paths, labels, background, legend=None):
     from tqdm import tqdm
     first = None
     for i, path in enumerate(tqdm(paths, desc="frames", unit="frame", mininterval=1.0)):
@@ -45,13 +45,16 @@ def _frames(paths, labels, background):
                              f"expected {first[1]}x{first[0]} like the first frame {str(paths[0])!r}")
         if labels is not None and labels[i]:
             rgb = draw_label(rgb, labels[i])
+        if legend is not None:
+            rgb = append_below(rgb, legend)
         yield rgb
 
 
 def write_animation(frames: Sequence[str | os.PathLike], path: str | os.PathLike, *,
                     fps: float = 4.0, labels: Sequence[str] | None = None,
                     format: Format | None = None, crf: int = 18,
-                    background=(0, 0, 0), metadata: dict | None = None) -> Path:
+                    background=(0, 0, 0), metadata: dict | None = None,
+                    legend: str | os.PathLike | None = None) -> Path:
     """Encode a sequence of image files as an MP4 or GIF.
 
     Parameters
@@ -71,6 +74,9 @@ def write_animation(frames: Sequence[str | os.PathLike], path: str | os.PathLike
         sRGB 8-bit colour under transparent pixels.
     metadata : dict, optional
         Written into the MP4 ``comment`` tag (as ``key=value; ...``).
+    legend : path, optional
+        An image (the scene's legends, ``volpipe workflow legend``) appended below every
+        frame, resized to the frame width.
 
     Returns
     -------
@@ -96,7 +102,8 @@ def write_animation(frames: Sequence[str | os.PathLike], path: str | os.PathLike
         raise ValueError(f"animation {str(path)!r}: crf {crf!r}; expected 0..51")
 
     ffmpeg = imageio_ffmpeg.get_ffmpeg_exe()
-    gen = _frames(frames, labels, background)
+    strip = read_frame(legend) if legend is not None else None
+    gen = _frames(frames, labels, background, strip)
     first = pad_even(next(gen))
     h, w = first.shape[:2]
     comment = "; ".join(f"{k}={v}" for k, v in (metadata or {}).items())

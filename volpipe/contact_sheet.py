@@ -12,7 +12,9 @@ import os
 from pathlib import Path
 from typing import Sequence
 
-from ._frames import _font, png_text, read_frame
+import numpy as np
+
+from ._frames import _font, append_below, png_text, read_frame
 
 __all__ = ["contact_sheet", "grid_shape"]
 
@@ -31,7 +33,7 @@ def grid_shape(n: int, columns: int = 0) -> tuple[int, int]:
 def contact_sheet(frames: Sequence[str | os.PathLike], path: str | os.PathLike, *,
                   labels: Sequence[str] | None = None, columns: int = 0, tile_width: int = 0,
                   title: str | None = None, background=(255, 255, 255),
-                  metadata: dict | None = None) -> Path:
+                  metadata: dict | None = None, legend: str | os.PathLike | None = None) -> Path:
     """Write a grid image of ``frames``.
 
     Parameters
@@ -52,6 +54,8 @@ def contact_sheet(frames: Sequence[str | os.PathLike], path: str | os.PathLike, 
         Sheet colour, sRGB 8-bit.
     metadata : dict, optional
         PNG text chunks (config hash, versions, ...).
+    legend : path, optional
+        An image (the scene's legends) appended below the grid, resized to its width.
 
     Returns
     -------
@@ -104,6 +108,8 @@ def contact_sheet(frames: Sequence[str | os.PathLike], path: str | os.PathLike, 
             text = labels[i]
             w = draw.textlength(text, font=font)
             draw.text((x + max(0, (tw - w) / 2), y + th + gap // 2), text, fill=ink, font=font)
+    if legend is not None:
+        sheet = Image.fromarray(append_below(np.asarray(sheet), read_frame(legend, background=bg)))
     with atomic_path(path) as tmp:
         sheet.save(tmp, format="PNG", pnginfo=png_text(metadata))
         os.chmod(tmp, 0o644)  # mkstemp makes 0600 files

@@ -18,6 +18,9 @@ def register(subparsers) -> None:
                    help="a JSON list with one label per frame (overrides --label)")
     p.add_argument("--meta-json", default=None, metavar="JSON",
                    help="a JSON object written into the MP4 comment tag")
+    p.add_argument("--legend", default=None, metavar="IMAGE.png",
+                   help="an image (the scene's legends, from `volpipe workflow legend`) appended "
+                        "below every frame, resized to its width")
     p.set_defaults(func=run)
 
 
@@ -48,5 +51,6 @@ def run(args) -> int:
     elif args.label:
         labels = frame_labels(args.frames, args.label)
     meta = json.loads(args.meta_json) if args.meta_json else None
-    write_animation(args.frames, args.out, fps=args.fps, crf=args.crf, labels=labels, metadata=meta)
+    write_animation(args.frames, args.out, fps=args.fps, crf=args.crf, labels=labels, metadata=meta,
+                    legend=args.legend)
     return 0

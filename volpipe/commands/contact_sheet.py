@@ -17,6 +17,9 @@ def register(subparsers) -> None:
     p.add_argument("--labels-json", default=None, metavar="JSON", help="one caption per frame")
     p.add_argument("--background", nargs=3, type=int, default=(255, 255, 255), metavar=("R", "G", "B"))
     p.add_argument("--meta-json", default=None, metavar="JSON", help="PNG text chunks")
+    p.add_argument("--legend", default=None, metavar="IMAGE.png",
+                   help="an image (the scene's legends, from `volpipe workflow legend`) appended "
+                        "below the sheet, resized to its width")
     p.set_defaults(func=run)
 
 
@@ -34,5 +37,6 @@ def run(args) -> int:
         labels = None
     contact_sheet(args.frames, args.out, labels=labels, columns=args.columns,
                   tile_width=args.tile_width, title=args.title, background=args.background,
-                  metadata=json.loads(args.meta_json) if args.meta_json else None)
+                  metadata=json.loads(args.meta_json) if args.meta_json else None,
+                  legend=args.legend)
     return 0
