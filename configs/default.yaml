@@ -46,8 +46,13 @@ scenes:
     set: {shading.model: phong}
     ranges:
       prs: {mode: global, percentiles: [1, 99.9]}
-animate: {enabled: true, formats: [mp4, gif], fps: 4, crf: 18, label: "{run}  t = {timestep:05d}"}
-contact_sheet: {enabled: true, columns: 4, tile_width: 0, label: "t = {timestep:05d}"}
+animate: {enabled: true, formats: [mp4, gif], fps: 4, crf: 18, label: "{run}  t = {timestep:05d}",
+          legend: true}
+contact_sheet: {enabled: true, columns: 4, tile_width: 0, label: "t = {timestep:05d}", legend: true}
+# A figure per scene and run for papers: 4 timesteps in a row, labelled, with a scale bar and
+# the legends (colour under the opacity curve, over the histogram), 180 mm wide; PDF + PNG.
+figure: {enabled: true, timesteps: {count: 4}, formats: [pdf, png], width_mm: 180, dpi: 200,
+         annotations: {label: true, scale_bar: true, box: false}}
 # The same frames through pyvista/VTK for the report's side-by-side comparisons: the middle
 # timestep of each run and scene, with both VTK mappers (12 reference + 12 compare jobs).
 compare: {enabled: true, timesteps: middle, mappers: [gpu, fixed_point], repeats: 3}

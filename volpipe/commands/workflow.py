@@ -6,6 +6,8 @@
   synthetic timestep (what the synth rule runs);
 - ``volpipe workflow gradients --store DIR --field F --out F.gradient.json`` records |grad f|
   statistics and the (value, |grad f|) histogram (what the gradients rule runs);
+- ``volpipe workflow figure --spec J --store D --frame F ... --out fig.pdf`` composes one
+  scene's figure over timesteps; ``volpipe workflow legend`` draws its legends as a PNG;
 - ``volpipe workflow check CONFIG`` validates a config and prints the planned jobs;
 - ``volpipe workflow run CONFIG [-- SNAKEMAKE ARGS]`` runs Snakemake on a config.
 """
@@ -69,6 +71,29 @@ def register(subparsers) -> None:
     t.add_argument("--gradient-json", action="append", default=[], metavar="FIELD=PATH",
                    help="the gradients stage's JSON of a field (for tf2d figures)")
     t.set_defaults(func=_figures)
+
+    fg = sub.add_parser("figure", help="one scene's composed figure over timesteps (the figure rule)")
+    fg.add_argument("--spec", action="append", required=True, metavar="JSON",
+                    help="job spec of one timestep, as JSON or @file.json (repeatable, in order)")
+    fg.add_argument("--store", action="append", required=True, metavar="DIR",
+                    help="that timestep's store entry (repeatable, same order)")
+    fg.add_argument("--frame", action="append", required=True, metavar="FRAME.exr",
+                    help="that timestep's rendered frame, EXR or PNG (repeatable, same order)")
+    fg.add_argument("--stats", default=None, metavar="FILE.json", help="the run's stats.json")
+    fg.add_argument("--settings", default="{}", metavar="JSON",
+                    help="the config's figure section as JSON")
+    fg.add_argument("--title", default=None)
+    fg.add_argument("--out", action="append", required=True, metavar="FIG.pdf",
+                    help="figure file .pdf, .svg or .png (repeatable)")
+    fg.set_defaults(func=_figure)
+
+    lg = sub.add_parser("legend", help="a scene's legends as one PNG (the legend rule)")
+    lg.add_argument("--spec", required=True, help="job spec as JSON (or @file.json)")
+    lg.add_argument("--store", required=True, metavar="DIR", help="the timestep's store entry")
+    lg.add_argument("--stats", default=None, metavar="FILE.json", help="the run's stats.json")
+    lg.add_argument("--width-px", type=int, default=None, help="image width (default 2 x frame width)")
+    lg.add_argument("--out", required=True, metavar="LEGEND.png")
+    lg.set_defaults(func=_legend)
 
     m = sub.add_parser("colormap", help="verify a colormap and draw its figure (the colormap rule)")
     m.add_argument("name")
@@ -166,6 +191,24 @@ def _figures(args) -> int:
         raise ValueError("--figure: give at least one tf:<field>=PATH or tf2d:<field>=PATH")
     transfer_figures(_spec(args.spec), args.store, figs, stats=args.stats,
                      gradient_json=_pairs(args.gradient_json, "--gradient-json"))
+    return 0
+
+
+def _figure(args) -> int:
+    import json
+    from ..workflow.figures import scene_figure
+    try:
+        settings = json.loads(args.settings)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--settings: not valid JSON ({exc})") from None
+    scene_figure([_spec(s) for s in args.spec], args.store, args.frame, args.out,
+                 settings=settings, stats=args.stats, title=args.title)
+    return 0
+
+
+def _legend(args) -> int:
+    from ..workflow.figures import legend_image
+    legend_image(_spec(args.spec), args.store, args.out, stats=args.stats, width_px=args.width_px)
     return 0
 
 

@@ -26,7 +26,8 @@ from .labels import field_label
 from .legend import LegendData, draw_legend, field_histogram, legend_data
 from .tf2d_plot import ValueGradient, value_gradient
 
-__all__ = ["Panel", "write_figure", "scene_panels", "shared_legends", "FORMATS", "MM"]
+__all__ = ["Panel", "write_figure", "scene_panels", "scene_legends", "write_legends",
+           "shared_legends", "FORMATS", "MM"]
 
 FORMATS = ("pdf", "svg", "png")
 #: Inches per millimetre.
@@ -221,7 +222,6 @@ def scene_panels(scene, items, *, annotations: Annotations | None = None, histog
         Default: ``annotations.world_unit``.
     """
     from ..io.images import composite
-    from ..render.transfer2d import scene_tf2d
 
     items = list(items)
     scenes = list(scene) if isinstance(scene, (list, tuple)) else [scene] * len(items)
@@ -234,25 +234,60 @@ def scene_panels(scene, items, *, annotations: Annotations | None = None, histog
         grid = ts.grid
         colour, alpha = composite(res.rgba, sc.image["background"])
         img = colour if alpha is None else np.concatenate([colour, alpha[..., None]], axis=2)
-        legends = []
-        tfs = sc.transfer_functions(grid)
-        t2 = scene_tf2d(sc, grid)
-        for name, tf in tfs.items():
-            entry = sc.transfer[name]
-            vol = ts[name]
-            lab = field_label(name, file_unit=vol.units, entry=entry)
-            two_d = t2.get(name)
-            if two_d:
-                legends.append(value_gradient(vol, two_d, lab, value_range=tf.range,
-                                              unit_length=wu or "world unit"))
-                continue
-            lg = legend_data(tf, lab, world_unit=wu, voxel=grid.min_spacing)
-            if histogram:
-                lg = lg.with_histogram(*field_histogram(tf, vol.data))
-            legends.append(lg)
+        legends = scene_legends(sc, ts, world_unit=wu, histogram=histogram)
         label = None
         if ann.label:
             label = frame_label(ann.label, run=ts.run, timestep=ts.timestep,
                                 time=getattr(ts, "time", None), scene=scene_name or sc.name)
         out.append(Panel(image=img, camera=res.camera, grid=grid, label=label, legends=legends))
     return out
+
+
+def scene_legends(scene, ts, *, world_unit: str | None = "cm", histogram: bool = True) -> list:
+    """One legend per transfer entry of ``scene`` at timestep ``ts``: a :class:`LegendData`
+    (over the field's histogram at ``ts`` when ``histogram``) or, for an entry with a 2-D
+    transfer function, a :class:`ValueGradient`."""
+    from ..render.transfer2d import scene_tf2d
+    grid = ts.grid
+    t2 = scene_tf2d(scene, grid)
+    out = []
+    for name, tf in scene.transfer_functions(grid).items():
+        vol = ts[name]
+        lab = field_label(name, file_unit=vol.units, entry=scene.transfer[name])
+        if t2.get(name):
+            out.append(value_gradient(vol, t2[name], lab, value_range=tf.range,
+                                      unit_length=world_unit or "world unit"))
+            continue
+        lg = legend_data(tf, lab, world_unit=world_unit, voxel=grid.min_spacing)
+        if histogram:
+            lg = lg.with_histogram(*field_histogram(tf, vol.data))
+        out.append(lg)
+    return out
+
+
+def write_legends(legends, path: str | os.PathLike, *, width_px: int = 512,
+                  background=(255, 255, 255)) -> Path:
+    """The legends stacked in one PNG ``width_px`` wide (to append below frames)."""
+    import matplotlib
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    from ..io._common import atomic_path
+    legends = list(legends)
+    if not legends:
+        raise ValueError(f"legend image {str(path)!r}: the scene has no transfer entries")
+    dpi = 100.0
+    w_in = max(2.0, width_px / dpi)
+    fs = float(np.clip(7.0 * w_in / 3.2, 6.0, 11.0))
+    heights = [(0.62 if isinstance(lg, ValueGradient) else 0.36) * w_in for lg in legends]
+    fig = Figure(figsize=(w_in, sum(heights)), dpi=dpi)
+    fig.patch.set_facecolor(tuple(c / 255 for c in background))
+    top = 1.0
+    for lg, h in zip(legends, heights):
+        f = h / sum(heights)
+        lax = fig.add_axes((0.2, top - f + 0.3 * f, 0.74, 0.62 * f))
+        _draw(lax, lg, fs)
+        top -= f
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi, facecolor=fig.get_facecolor())
+    return Path(path)

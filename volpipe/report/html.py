@@ -1,8 +1,9 @@
 """One self-contained HTML page per config: images relative to the page or embedded.
 
 The page has a fixed section order (ids in brackets, for links and tests): contents,
-per scene and run [``scene-<name>-<run>``] the thumbnails over timesteps, the animation and the
-contact sheet, the comparisons (volpipe | each VTK mapper side by side, the ΔE00
+per scene and run [``scene-<name>-<run>``] the composed figure (renders with labels and
+legends, with links to its PDF/SVG), the thumbnails over timesteps, the animation (its poster
+the first thumbnail) and the contact sheet, the comparisons (volpipe | each VTK mapper side by side, the ΔE00
 heatmaps, the metrics table), the transfer functions and colormaps; then the sweeps
 [``sweeps``, when given], the timings [``timings``] and provenance [``provenance``].
 No scripts, no external style sheets.
@@ -31,6 +32,7 @@ figure{margin:0;background:#fff;border:1px solid #ddd;padding:4px}
 figure img,figure video{display:block;max-width:100%}
 figcaption{font-size:12px;color:#555;text-align:center;padding-top:2px}
 .thumb img{width:140px}
+.wide img{width:100%;max-width:1100px}
 .side{display:grid;grid-template-columns:repeat(auto-fit,minmax(220px,1fr));gap:8px}
 .cmp img,figure video{width:100%;image-rendering:pixelated}
 table{border-collapse:collapse;margin:.5em 0;background:#fff}
@@ -72,11 +74,12 @@ class _Media:
         return (f'<figure{c}><img src="{self.src(path)}" alt="{_e(caption)}" loading="lazy">'
                 f"<figcaption>{_e(caption)}</figcaption></figure>")
 
-    def video(self, path: Path, caption: str) -> str:
+    def video(self, path: Path, caption: str, *, poster: Path | None = None) -> str:
         if path.suffix.lower() == ".gif":
             return self.img(path, caption)
         mime = "video/webm" if path.suffix.lower() == ".webm" else "video/mp4"
-        return (f'<figure><video controls loop muted preload="metadata">'
+        pa = f' poster="{self.src(poster)}"' if poster is not None else ""
+        return (f'<figure><video controls loop muted preload="metadata"{pa}>'
                 f'<source src="{self.src(path)}" type="{mime}"></video>'
                 f"<figcaption>{_e(caption)}</figcaption></figure>")
 
@@ -158,6 +161,13 @@ def render_html(manifest: dict, page: str | os.PathLike, *, provenance: dict,
         label = sc["name"] + (f" · {sc['run']}" if sc["run"] else "")
         sid = _scene_id(sc)
         parts.append(f'<section id="{sid}"><h2>{_e(label)}</h2>')
+        if sc.get("figure"):
+            links = " · ".join(f'<a href="{media.src(f)}" download>{_e(Path(f).suffix[1:].upper())}</a>'
+                               for f in sc.get("figure_files") or [])
+            parts.append("<h3>Figure</h3>" + media.img(
+                sc["figure"], "timesteps with their labels and legends (colour under the opacity "
+                "curve, over the data's histogram)", cls="wide")
+                + (f'<p class="note">for papers: {links}</p>' if links else ""))
         if sc["thumbnails"]:
             thumbs = "".join(media.img(t["image"], f"t = {t['timestep']}", cls="thumb")
                              for t in sc["thumbnails"])
@@ -165,7 +175,9 @@ def render_html(manifest: dict, page: str | os.PathLike, *, provenance: dict,
         if sc["animation"] or sc["contact_sheet"]:
             parts.append('<h3>Animation and contact sheet</h3><div class="side">')
             if sc["animation"]:
-                parts.append(media.video(sc["animation"], "animation"))
+                poster = sc.get("poster") or (sc["thumbnails"][0]["image"] if sc["thumbnails"]
+                                              else None)
+                parts.append(media.video(sc["animation"], "animation", poster=poster))
             if sc["contact_sheet"]:
                 parts.append(media.img(sc["contact_sheet"], "contact sheet"))
             parts.append("</div>")

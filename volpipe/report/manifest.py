@@ -16,7 +16,11 @@ Paths are relative to ``base`` (the manifest file's directory) or absolute. Shap
         run: str                                 # optional
         thumbnails: [{timestep: int, image: path}, ...]
         animation: path                          # optional, .mp4 / .webm / .gif
+        poster: path                             # optional, the video's poster frame
+                                                 #   (default: the first thumbnail)
         contact_sheet: path                      # optional
+        figure: path                             # optional, the composed figure (PNG/SVG)
+        figure_files: [path, ...]                # optional, the same as PDF/SVG (linked)
         transfer_functions: [{field: str, figure: path}, ...]
         colormaps: [{name: str, figure: path, verifier: {metric: value}}, ...]
         comparisons:
@@ -41,6 +45,7 @@ from typing import Any, Mapping
 __all__ = ["ManifestError", "load_manifest", "check_manifest", "read_manifest_data"]
 
 _VIDEO = (".mp4", ".webm", ".gif")
+_FIGURE = (".pdf", ".svg", ".png")
 _IMAGE = (".png", ".jpg", ".jpeg", ".svg", ".gif", ".webp")
 
 
@@ -203,7 +208,12 @@ def check_manifest(data: Any, *, base: str | os.PathLike = ".", source: str | No
             raise ManifestError(f"{w}: got {sc!r}, expected a mapping")
         s = {"name": _need(sc, "name", w, str), "run": _need(sc, "run", w, str, optional=True),
              "animation": _file(sc, "animation", w, base, _VIDEO, optional=True),
-             "contact_sheet": _file(sc, "contact_sheet", w, base, optional=True)}
+             "contact_sheet": _file(sc, "contact_sheet", w, base, optional=True),
+             "poster": _file(sc, "poster", w, base, optional=True),
+             "figure": _file(sc, "figure", w, base, optional=True)}
+        files = _need(sc, "figure_files", w, list, optional=True) or []
+        s["figure_files"] = [_file({"figure_files": f}, "figure_files", f"{w}", base, _FIGURE)
+                             for f in files]
         s["thumbnails"] = [
             {"timestep": _need(th, "timestep", wj, int), "image": _file(th, "image", wj, base)}
             for wj, th in _mappings(sc, "thumbnails", w, "{timestep, image}")]

@@ -449,6 +449,29 @@ def figure_paths(cfg: Mapping, sname: str, run: str) -> dict:
     return out
 
 
+def scene_figure_ids(cfg: Mapping, sname: str, run: str) -> list[int]:
+    """The timesteps a scene's composed figure shows ([] when figures are off)."""
+    fc = cfg.get("figure") or {}
+    if not fc.get("enabled", True):
+        return []
+    return _select(scene_ids(cfg, sname, run), fc.get("timesteps", {"count": 4}),
+                   where="figure.timesteps")
+
+
+def scene_figure_paths(cfg: Mapping, sname: str, run: str) -> list[str]:
+    """The composed figure's files, one per ``figure.formats`` ([] when figures are off)."""
+    fc = cfg.get("figure") or {}
+    if not fc.get("enabled", True):
+        return []
+    return [os.path.join(_scene_dir(cfg, sname, run), f"{sname}_{run}_figure.{f}")
+            for f in fc.get("formats", ["pdf", "png"])]
+
+
+def legend_path(cfg: Mapping, sname: str, run: str) -> str:
+    """The legend image animations and contact sheets append (``animate.legend``, ...)."""
+    return os.path.join(_scene_dir(cfg, sname, run), "figures", "legend.png")
+
+
 def colormap_names(cfg: Mapping) -> dict:
     """``{file-safe name: colormap name}`` of the colormaps the scenes' transfer entries use."""
     out = {}

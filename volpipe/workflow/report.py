@@ -55,8 +55,8 @@ def build_manifest(cfg: Mapping, *, base: str | os.PathLike, config_path: str | 
                    include_sweeps: bool | None = None) -> dict:
     """The report manifest of a validated config, paths relative to ``base``.
 
-    Per scene and run: the frames as thumbnails (first camera of an orbit), the MP4
-    (else GIF) animation, the contact sheet, the transfer-function figures, the
+    Per scene and run: the composed figure (PNG shown, PDF/SVG linked), the frames as
+    thumbnails (first camera of an orbit), the MP4 (else GIF) animation, the contact sheet, the transfer-function figures, the
     colormaps with their verifier numbers, and per compared timestep volpipe's frame
     beside each VTK mapper's render with the ΔE00 heatmap, the metrics JSON and both
     render times (volpipe's kernel time from the frame sidecar, VTK's median from the
@@ -82,6 +82,11 @@ def build_manifest(cfg: Mapping, *, base: str | os.PathLike, config_path: str | 
                     break
             if cfg["contact_sheet"]["enabled"]:
                 e["contact_sheet"] = rel(plan.sheet_path(cfg, s, r))
+            fig = plan.scene_figure_paths(cfg, s, r)
+            shown = [p for p in fig if p.endswith(".png")] or [p for p in fig if p.endswith(".svg")]
+            if shown:
+                e["figure"] = rel(shown[0])
+                e["figure_files"] = [rel(p) for p in fig if p != shown[0]]
             figs = plan.figure_paths(cfg, s, r)
             ft = plan.figure_timestep(cfg, s, r)
             e["transfer_functions"] = [

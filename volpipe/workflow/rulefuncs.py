@@ -12,7 +12,8 @@ from . import plan
 __all__ = ["synth_runs", "synth_fields", "convert_options", "render_inputs", "render_spec",
            "render_outputs", "render_extra", "labels", "products_meta", "stats_entries",
            "compare_spec", "compared_frame", "compare_background", "figure_inputs", "figure_spec",
-           "report_inputs", "all_targets", "gradient_outputs"]
+           "report_inputs", "all_targets", "gradient_outputs", "scene_figure_inputs",
+           "scene_figure_args", "legend_input", "legend_arg"]
 
 
 def synth_runs(cfg: Mapping) -> list[str]:
@@ -97,7 +98,7 @@ def labels(cfg: Mapping, section: str):
         if not fmt:
             return json.dumps(None)
         out = []
-        for p in input:
+        for p in (input.frames if "frames" in input.keys() else input):
             stem = os.path.basename(p).rsplit(".", 1)[0]
             tid, _, cam = stem.partition("_c")
             try:
@@ -172,6 +173,61 @@ def figure_inputs(cfg: Mapping, kind: str):
     return f
 
 
+def _figure_camera_frame(cfg: Mapping, s: str, r: str, t: int) -> str:
+    n = plan.scene_cameras(cfg, s)
+    return plan.frame_path(cfg, s, r, t, None if n is None else 0,
+                           "exr" if cfg["render"]["exr"] else "png")
+
+
+def scene_figure_inputs(cfg: Mapping):
+    """A scene's figure: its timesteps' frames (EXR when written, first camera of an
+    orbit), their store entries and, for 'global' ranges, the run's stats."""
+    def f(w):
+        ids = plan.scene_figure_ids(cfg, w.scene, w.run)
+        out = {"frames": [_figure_camera_frame(cfg, w.scene, w.run, t) for t in ids],
+               "stores": [plan.store_file(cfg, w.run, t, "timestep", "json") for t in ids]}
+        ranges = cfg["scenes"][w.scene].get("ranges", {})
+        if any(r["mode"] == "global" for r in ranges.values()):
+            out["stats"] = plan.stats_path(cfg, w.run)
+        return out
+    return f
+
+
+def scene_figure_args(cfg: Mapping):
+    """The ``volpipe workflow figure`` arguments of a scene and run (quoted for the shell)."""
+    import shlex
+
+    def f(w, input, output):
+        n = plan.scene_cameras(cfg, w.scene)
+        parts = []
+        for t, store, frame in zip(plan.scene_figure_ids(cfg, w.scene, w.run), input.stores,
+                                   input.frames):
+            spec = plan.job_spec(cfg, w.scene, w.run, t, None if n is None else 0)
+            parts += ["--spec", json.dumps(spec, sort_keys=True), "--store",
+                      os.path.dirname(store), "--frame", frame]
+        if "stats" in input.keys():
+            parts += ["--stats", input.stats]
+        parts += ["--settings", json.dumps(cfg.get("figure") or {}, sort_keys=True),
+                  "--title", f"{w.scene} · {w.run}"]
+        for o in output:
+            parts += ["--out", o]
+        return " ".join(shlex.quote(p) for p in parts)
+    return f
+
+
+def legend_input(cfg: Mapping, section: str):
+    """The legend image an animation / contact sheet appends ([] when ``<section>.legend``
+    is off)."""
+    def f(w):
+        return [plan.legend_path(cfg, w.scene, w.run)] if cfg[section].get("legend") else []
+    return f
+
+
+def legend_arg(w, input) -> str:
+    import shlex
+    return f"--legend {shlex.quote(input.legend[0])}" if input.legend else ""
+
+
 def report_inputs(cfg: Mapping) -> list[str]:
     """Everything the report page shows (so it is remade when any of it changes)."""
     out = []
@@ -185,6 +241,7 @@ def report_inputs(cfg: Mapping) -> list[str]:
             if cfg["contact_sheet"]["enabled"]:
                 out.append(plan.sheet_path(cfg, s, r))
             out += list(plan.figure_paths(cfg, s, r).values())
+            out += plan.scene_figure_paths(cfg, s, r)
     out += plan.compare_targets(cfg)
     for safe in plan.colormap_names(cfg):
         out += [plan.colormap_path(cfg, safe, "png"), plan.colormap_path(cfg, safe, "json")]
@@ -192,8 +249,11 @@ def report_inputs(cfg: Mapping) -> list[str]:
 
 
 def all_targets(cfg: Mapping) -> list[str]:
-    """The comparison and report targets of ``all`` (besides frames, animations, sheets)."""
+    """The comparison, figure and report targets of ``all`` (besides frames, animations,
+    sheets)."""
     out = plan.compare_targets(cfg)
+    out += [p for s in cfg["scenes"] for r in plan.scene_runs(cfg, s)
+            for p in plan.scene_figure_paths(cfg, s, r)]
     if (cfg.get("report") or {}).get("enabled", True):
         out.append(plan.report_path(cfg, "html"))
     return out
