@@ -249,3 +249,57 @@ def test_png_and_svg_figures_have_the_asked_size(tmp_path):
         write_figure(_panels(1), tmp_path / "fig.jpg")
     with pytest.raises(ValueError, match="width"):
         write_figure(_panels(1), tmp_path / "fig.pdf", width_mm=5)
+
+
+# ----------------------------------------------------------------------------- commands
+
+@pytest.fixture(scope="module")
+def contest_file(tmp_path_factory):
+    from volpipe.io.vti import write_vti
+    from volpipe.synth import generate
+    d = tmp_path_factory.mktemp("figcli") / "yA31"
+    paths = []
+    for tid in (16118, 44009):
+        ts = generate("yA31", tid, resolution=24, fields=["prs", "v02"])
+        paths.append(write_vti(ts, d / f"pv_insitu_24x24x24_{tid:05d}.vti"))
+    scene = d.parent / "scene.yaml"
+    scene.write_text(
+        "fields: [prs, v02]\nimage: {width: 48, height: 40}\nrender: {step: 1.0}\n"
+        "camera: {azimuth: 30, elevation: 20}\n"
+        "transfer:\n"
+        "  prs: {range: [3.4e4, 1.3e9], scale: log10, colormap: 'volpipe:pressure',\n"
+        "        opacity: [[1.0e5, 0.0], [1.3e9, 0.05]]}\n"
+        "  v02: {range: [0, 1], colormap: 'volpipe:water', label: ocean, unit: fraction,\n"
+        "        opacity: [[0.1, 0.0], [1.0, 0.05]]}\n")
+    return scene, paths
+
+
+def test_figure_command_writes_a_vector_pdf_with_names_units_and_labels(contest_file, tmp_path,
+                                                                       capsys):
+    from volpipe.cli import main
+    scene, paths = contest_file
+    out = tmp_path / "fig.pdf"
+    assert main(["figure", str(scene), *map(str, paths), "--out", str(out), "--width-mm", "120",
+                 "--box"]) == 0
+    text = _pdftotext(out)
+    for want in ("prs, pressure [µbar]", "v02, ocean [fraction]", "yA31 timestep 16118",
+                 "yA31 timestep 44009", "x: −23 … 23 km", "opacity per"):
+        assert want in text, want
+    assert text.count("prs, pressure [µbar]") == 1  # fixed ranges: one shared legend
+    assert main(["figure", str(scene), str(paths[0]), "--out", str(tmp_path / "f.gif")]) == 2
+    assert "expected a .pdf, .svg or .png" in capsys.readouterr().err
+
+
+def test_render_annotated_is_a_copy_and_the_plain_png_stays(contest_file, tmp_path):
+    from volpipe.cli import main
+    from volpipe.io.images import read_image
+    scene, paths = contest_file
+    plain, ann = tmp_path / "p.png", tmp_path / "a.png"
+    assert main(["render", str(scene), str(paths[0]), "--out", str(plain)]) == 0
+    bare = read_image(plain)[0]
+    assert main(["render", str(scene), str(paths[0]), "--out", str(plain),
+                 "--annotated", str(ann)]) == 0
+    a, p = read_image(ann)[0], read_image(plain)[0]
+    assert np.array_equal(p, bare)       # the plain render is unchanged by --annotated
+    diff = np.any(a != p, axis=2)
+    assert diff.any() and diff.mean() < 0.5   # label and scale bar, not a new image

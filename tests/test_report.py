@@ -209,3 +209,24 @@ def test_report_opens_in_headless_chromium(produced, tmp_path):
     pixels, _ = load_image(shot)
     assert pixels.shape[:2] == (1600, 1200)
     assert pixels[..., :3].std() > 0.05  # text and images, not a blank page
+
+
+def test_report_shows_the_composed_figure_and_gives_videos_a_poster(produced, tmp_path):
+    import copy
+    import re
+    out, manifest, _ = produced
+    m = copy.deepcopy(manifest)
+    sc = m["scenes"][0]
+    (out / "water" / "yA31" / "water_yA31_figure.pdf").write_bytes(b"%PDF-1.4\n")
+    sc["figure"] = "water/yA31/frames/sheet.png"
+    sc["figure_files"] = ["water/yA31/water_yA31_figure.pdf"]
+    page = write_report(m, out / "fig.html", base=out)
+    text = page.read_text(encoding="utf-8")
+    # the video's poster is the first thumbnail (a file next to the page)
+    poster = re.search(r'<video[^>]* poster="([^"]+)"', text).group(1)
+    assert poster == "water/yA31/frames/00000.png" and (out / poster).is_file()
+    assert "<h3>Figure</h3>" in text and 'href="water/yA31/water_yA31_figure.pdf"' in text
+    assert text.index("<h3>Figure</h3>") < text.index("<h3>Timesteps</h3>")
+    sc["figure_files"] = ["water/yA31/frames/metrics_gpu.json"]
+    with pytest.raises(ManifestError, match=r"figure_files.*expected one of \['.pdf'"):
+        write_report(m, out / "fig.html", base=out)

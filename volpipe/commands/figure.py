@@ -56,9 +56,14 @@ def figure_annotations(scene, *, label=None, scale_bar=None, box=None):
 def run(args) -> int:
     from ..io import read
     from ..render import render
-    from ..report.compose import scene_panels, write_figure
+    from pathlib import Path
+
+    from ..report.compose import FORMATS, scene_panels, write_figure
     from ..scene import Scene
     from .render import parse_overrides
+
+    if Path(args.out).suffix.lstrip(".").lower() not in FORMATS:  # before any rendering
+        raise ValueError(f"--out {args.out!r}: expected a .pdf, .svg or .png file")
 
     scene = Scene.from_yaml(args.scene)
     if args.overrides:
