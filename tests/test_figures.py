@@ -181,7 +181,7 @@ def test_annotated_copy_leaves_the_render_alone():
 def test_frame_label_adds_the_time_only_where_the_data_has_it():
     assert frame_label("{run}  timestep {timestep}", run="yA31", timestep=4566) == "yA31  timestep 4566"
     assert frame_label("{run}  timestep {timestep}", run="yA31", timestep=4566, time=12.5) \
-        == "yA31  timestep 4566  ·  t = 12.5"
+        == "yA31  timestep 4566  ·  t = 12.5 s"
     with pytest.raises(ValueError, match="annotations.label"):
         frame_label("{nope}", run="a", timestep=1)
 
@@ -303,3 +303,15 @@ def test_render_annotated_is_a_copy_and_the_plain_png_stays(contest_file, tmp_pa
     assert np.array_equal(p, bare)       # the plain render is unchanged by --annotated
     diff = np.any(a != p, axis=2)
     assert diff.any() and diff.mean() < 0.5   # label and scale bar, not a new image
+
+
+def test_synthetic_time_reaches_the_store_and_the_label(tmp_path):
+    from volpipe.io import read_store, write_store
+    from volpipe.synth import generate
+    ts = generate("yA31", 16118, resolution=8, fields=["v02"])
+    assert ts.time is not None and ts.time > 0
+    entry = write_store(ts, tmp_path / "e")
+    back = read_store(entry)
+    assert back.time == ts.time and back.select(["v02"]).time == ts.time
+    assert frame_label("{run}  timestep {timestep}", run=back.run, timestep=back.timestep,
+                       time=back.time).endswith(f"t = {ts.time:.4g} s")

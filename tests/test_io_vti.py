@@ -293,3 +293,22 @@ def test_rotated_grid_and_unsupported_compressor(tmp_path):
     path.write_bytes(good.replace(b"vtkZLibDataCompressor", b"vtkLZ4DataCompressor"))
     with pytest.raises(FormatError, match=r"a\.vti: compressor 'vtkLZ4DataCompressor' is not supported"):
         read_vti(path)
+
+
+def test_simulation_time_round_trips_as_vtk_field_data(tmp_path):
+    # ParaView's convention: a Float64 "TimeValue" array in <ImageData><FieldData>.
+    ts = make_timestep()
+    ts.time = 12.625
+    path = write_vti(ts, tmp_path / "t_00010.vti")
+    arr = vtk_read(path).GetFieldData().GetArray("TimeValue")
+    assert arr is not None and arr.GetValue(0) == 12.625
+    assert read_vti(path).time == 12.625
+    # a file VTK's writer made with field data, ascii: read back too
+    img = vtk_read(path)
+    w = vtk.vtkXMLImageDataWriter()
+    w.SetFileName(str(tmp_path / "vtk_00011.vti"))
+    w.SetInputData(img)
+    w.SetDataModeToAscii()
+    w.Write()
+    assert read_vti(tmp_path / "vtk_00011.vti").time == 12.625
+    assert read_vti(write_vti(make_timestep(), tmp_path / "n_00001.vti")).time is None

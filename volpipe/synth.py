@@ -857,7 +857,8 @@ def generate(run: str = "yA31", timestep_id: int = 0, *, resolution: int = 128, 
         for n in names:
             data[n][z0:z1] = block[n]
     vols = {n: Volume(data[n], grid, name=n, units=UNITS[n]) for n in names}
-    return Timestep(vols, timestep=tid, run=run, source=f"synthetic:{run}:seed={seed}")
+    return Timestep(vols, timestep=tid, run=run, source=f"synthetic:{run}:seed={seed}",
+                    time=_time(tid)[0])
 
 
 def write_run(out_dir: str | os.PathLike, *, run: str = "yA31", resolution: int = 128,

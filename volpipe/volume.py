@@ -223,10 +223,14 @@ class Timestep:
         The run name (e.g. ``"yA31"``).
     source : str, optional
         The file it was read from.
+    time : float, optional
+        The simulation time, where the data records one (a ``.vti`` file's ``TimeValue``
+        field data, the synthetic generator's seconds since id 0); shown on figure labels.
     """
 
     def __init__(self, fields: Mapping[str, Volume], *, timestep: int | None = None,
-                 run: str | None = None, source: str | None = None) -> None:
+                 run: str | None = None, source: str | None = None,
+                 time: float | None = None) -> None:
         if not fields:
             raise VolumeError(f"a timestep needs at least one field (source: {source})")
         vols = dict(fields)
@@ -241,6 +245,7 @@ class Timestep:
         self.timestep = timestep
         self.run = run
         self.source = source
+        self.time = None if time is None else float(time)
 
     def __getitem__(self, name: str) -> Volume:
         try:
@@ -266,7 +271,7 @@ class Timestep:
             raise KeyError(f"fields {missing} not in timestep (source: {self.source}); "
                            f"it has {sorted(self.fields)}")
         return Timestep({n: self.fields[n] for n in names}, timestep=self.timestep,
-                        run=self.run, source=self.source)
+                        run=self.run, source=self.source, time=self.time)
 
     def __repr__(self) -> str:
         return (f"Timestep(run={self.run!r}, timestep={self.timestep!r}, dims={self.grid.dims}, "

@@ -149,9 +149,12 @@ def write_store(timestep: Timestep, directory: str | os.PathLike, *, source: str
             np.save(fh, data, allow_pickle=False)
         _write_json(directory / f"{n}.json", side)
     all_fields = kept + names
-    _write_json(index, {"store_version": STORE_VERSION, "grid": grid.to_dict(),
-                        "run": timestep.run, "timestep": timestep.timestep,
-                        "fields": all_fields, "source": source})
+    entry = {"store_version": STORE_VERSION, "grid": grid.to_dict(),
+             "run": timestep.run, "timestep": timestep.timestep,
+             "fields": all_fields, "source": source}
+    if timestep.time is not None:
+        entry["time"] = timestep.time
+    _write_json(index, entry)
     return directory
 
 
@@ -218,7 +221,7 @@ def read_store(directory: str | os.PathLike, *, fields=None, mmap: bool = True) 
                                 int(side["finite"]), int(side["nan"]), int(side["inf"]))
         vols[n] = vol
     return Timestep(vols, timestep=meta.get("timestep"), run=meta.get("run"),
-                    source=meta.get("source") or str(directory))
+                    source=meta.get("source") or str(directory), time=meta.get("time"))
 
 
 def field_stats(directory: str | os.PathLike, field: str) -> dict:

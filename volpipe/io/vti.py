@@ -70,6 +70,7 @@ class VtiHeader:
     arrays: dict[str, VtiArray] = field(default_factory=dict)
     appended_encoding: str | None = None
     appended_start: int | None = None   # file byte offset of the first byte after "_"
+    time: float | None = None           # FieldData TimeValue (ascii), where the file has one
 
     @property
     def field_names(self) -> list[str]:
@@ -218,7 +219,21 @@ def scan_vti(path: str | os.PathLike) -> VtiHeader:
         enc = m.group(1).decode() if m else "raw"
         if enc not in ("raw", "base64"):
             raise FormatError(f"{path}: AppendedData encoding={enc!r}, expected raw or base64")
-    return VtiHeader(path, grid, bo, hdt, compressor, arrays, enc, appended_start)
+    return VtiHeader(path, grid, bo, hdt, compressor, arrays, enc, appended_start,
+                     _time_value(img))
+
+
+def _time_value(img) -> float | None:
+    """The simulation time of ``<ImageData><FieldData>``'s ``TimeValue`` (or ``TIME``)
+    array when stored as ascii (what ParaView writes for a time series); else None."""
+    fd = img.find("FieldData")
+    for da in (fd.findall("DataArray") if fd is not None else []):
+        if da.get("Name") in ("TimeValue", "TIME") and da.get("format", "ascii") == "ascii":
+            try:
+                return float((da.text or "").split()[0])
+            except (IndexError, ValueError):
+                return None
+    return None
 
 
 def _decompress(hdr: VtiHeader, block, name: str, size: int) -> bytes:
@@ -425,7 +440,7 @@ def read_vti(path: str | os.PathLike, *, fields=None,
             vols[name] = Volume(data, hdr.grid, name=name, units=CONTEST_UNITS.get(name, ""),
                                 source=str(hdr.path))
     return Timestep(vols, timestep=timestep_from_name(hdr.path), run=run_from_path(hdr.path),
-                    source=str(hdr.path))
+                    source=str(hdr.path), time=hdr.time)
 
 
 # ----------------------------------------------------------------------------- writing
@@ -484,8 +499,12 @@ def write_vti(timestep: Timestep, path: str | os.PathLike, *, compress: bool = T
              '<VTKFile type="ImageData" version="1.0" byte_order="LittleEndian" header_type="UInt64"'
              + (' compressor="vtkZLibDataCompressor"' if compress else "") + ">",
              f'  <ImageData WholeExtent="{ext}" Origin="{fmt[0]}" Spacing="{fmt[1]}" '
-             f'Direction="1 0 0 0 1 0 0 0 1">',
-             f'  <Piece Extent="{ext}">',
+             f'Direction="1 0 0 0 1 0 0 0 1">']
+    if timestep.time is not None:  # ParaView's time series convention
+        lines += ["  <FieldData>",
+                  f'    <DataArray type="Float64" Name="TimeValue" NumberOfTuples="1" '
+                  f'format="ascii">{float(timestep.time)!r}</DataArray>', "  </FieldData>"]
+    lines += [f'  <Piece Extent="{ext}">',
              f'    <PointData Scalars="{arrays[0][0]}">']
     blobs, offset = [], 0
     for name, arr in arrays:

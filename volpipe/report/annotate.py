@@ -77,7 +77,9 @@ class Annotations:
 def frame_label(fmt: str, *, run=None, timestep=None, time=None, scene: str = "",
                 key: str = "annotations.label") -> str:
     """Format a label; ``{time}`` is the simulation time (``""`` when unknown) and, with
-    the default label, `` · t = …`` is appended only where the data has a time."""
+    the default label, `` · t = … s`` is appended only where the data has a time (VTK's
+    ``TimeValue`` carries no unit; simulation codes such as xRAGE and volpipe's
+    generator write seconds)."""
     tt = "" if time is None else f"{float(time):.4g}"
     try:
         text = fmt.format(run=run or "", timestep="" if timestep is None else timestep,
@@ -86,7 +88,7 @@ def frame_label(fmt: str, *, run=None, timestep=None, time=None, scene: str = ""
         raise ValueError(f"{key}: {fmt!r} cannot be formatted ({exc!r}); use {{run}}, {{scene}}, "
                          "{timestep} and {time}") from None
     if fmt == DEFAULT_LABEL and time is not None:
-        text += f"  ·  t = {tt}"
+        text += f"  ·  t = {tt} s"
     return text.strip()
 
 

@@ -59,7 +59,7 @@ def crop(ts: Timestep, box: Sequence[float]) -> Timestep:
     grid = Grid(dims, origin, g.spacing)
     fields = {n: Volume(np.ascontiguousarray(v.data[sz, sy, sx]), grid, name=n, units=v.units,
                         source=v.source) for n, v in ts.fields.items()}
-    return Timestep(fields, timestep=ts.timestep, run=ts.run, source=ts.source)
+    return Timestep(fields, timestep=ts.timestep, run=ts.run, source=ts.source, time=ts.time)
 
 
 def _box_mean(data: np.ndarray, n: int) -> np.ndarray:
@@ -111,4 +111,4 @@ def downsample(ts: Timestep, factor: int, *, method: Literal["stride", "box"] = 
         arrays = {n: _box_mean(v.data, factor) for n, v in ts.fields.items()}
     fields = {n: Volume(a, grid, name=n, units=ts.fields[n].units, source=ts.fields[n].source)
               for n, a in arrays.items()}
-    return Timestep(fields, timestep=ts.timestep, run=ts.run, source=ts.source)
+    return Timestep(fields, timestep=ts.timestep, run=ts.run, source=ts.source, time=ts.time)

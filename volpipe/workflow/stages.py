@@ -80,7 +80,7 @@ def convert_timestep(src: str | os.PathLike, out_dir: str | os.PathLike, *, fiel
     steps.update()
     if run is not None or timestep is not None:
         ts = Timestep(ts.fields, timestep=timestep if timestep is not None else ts.timestep,
-                      run=run if run is not None else ts.run, source=ts.source)
+                      run=run if run is not None else ts.run, source=ts.source, time=ts.time)
     if crop:
         ts = crop_ts(ts, crop)
     if downsample > 1:
