@@ -276,9 +276,9 @@ def write_legends(legends, path: str | os.PathLike, *, width_px: int = 512,
     legends = list(legends)
     if not legends:
         raise ValueError(f"legend image {str(path)!r}: the scene has no transfer entries")
-    dpi = 100.0
-    w_in = max(2.0, width_px / dpi)
-    fs = float(np.clip(7.0 * w_in / 3.2, 6.0, 11.0))
+    # one layout (3.2 in wide, 7 pt text) at any pixel width: text scales with the image
+    w_in, fs = 3.2, 7.0
+    dpi = max(30.0, width_px / w_in)
     heights = [(0.62 if isinstance(lg, ValueGradient) else 0.36) * w_in for lg in legends]
     fig = Figure(figsize=(w_in, sum(heights)), dpi=dpi)
     fig.patch.set_facecolor(tuple(c / 255 for c in background))

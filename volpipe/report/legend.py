@@ -19,8 +19,8 @@ import numpy as np
 from ..render.transfer import TransferFunction
 from .labels import FieldLabel, length_text
 
-__all__ = ["LegendData", "legend_data", "legend_ticks", "draw_legend", "histogram_in_data_units",
-           "field_histogram", "opacity_axis_top"]
+__all__ = ["LegendData", "legend_data", "legend_ticks", "draw_legend", "field_histogram",
+           "opacity_axis_top"]
 
 #: Samples of the colour ramp and opacity curve.
 SAMPLES = 256
@@ -142,21 +142,6 @@ def legend_data(tf: TransferFunction, label: FieldLabel, *, world_unit: str | No
                       opacity_unit=tf.opacity_unit, opacity_label=f"opacity per\n{unit}")
 
 
-def histogram_in_data_units(counts, edges, binning: str):
-    """``(counts, edges)`` with edges in data units from a store histogram
-    (``binning`` ``"log10"``: edges are log10 of values)."""
-    c = np.asarray(counts, dtype=np.float64)
-    e = np.asarray(edges, dtype=np.float64)
-    if c.ndim != 1 or e.shape != (c.size + 1,):
-        raise ValueError(f"histogram: counts shape {c.shape} and edges shape {e.shape} do not "
-                         "fit (expected n and n + 1)")
-    if binning == "log10":
-        e = 10.0 ** e
-    elif binning != "linear":
-        raise ValueError(f"histogram binning: got {binning!r}, expected 'linear' or 'log10'")
-    return c, e
-
-
 def opacity_axis_top(opacity) -> float:
     """Top of a legend's opacity axis: the smallest of 1, 2, 2.5, 5 × 10^k at or above the
     curve's maximum (1 when it reaches 1; 1 for an all-zero curve)."""
@@ -190,8 +175,8 @@ def draw_legend(ax, data: LegendData, *, histogram=None, fontsize: float = 7.0,
     ax : matplotlib.axes.Axes
     data : LegendData
     histogram : (counts, edges), optional
-        Counts (n,) and edges (n + 1,) in data units (see :func:`histogram_in_data_units`),
-        drawn behind in grey on a log count axis (bins outside the range are left out).
+        Counts (n,) and edges (n + 1,) in data units (see :func:`field_histogram`; default
+        ``data.histogram``), drawn behind in grey on a log count axis (bins outside the range are left out).
     fontsize : float
         Points.
     show_opacity_axis : bool
