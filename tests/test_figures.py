@@ -315,3 +315,22 @@ def test_synthetic_time_reaches_the_store_and_the_label(tmp_path):
     assert back.time == ts.time and back.select(["v02"]).time == ts.time
     assert frame_label("{run}  timestep {timestep}", run=back.run, timestep=back.timestep,
                        time=back.time).endswith(f"t = {ts.time:.4g} s")
+
+
+def test_an_entry_coloured_by_another_field_gets_a_grey_opacity_and_a_colour_legend(tmp_path):
+    from volpipe import Timestep, Volume
+    from volpipe.report.compose import scene_legends, write_figure
+    g = Grid((6, 5, 4), (0, 0, 0), (1.0, 1.0, 1.0))
+    rng = np.random.default_rng(0)
+    ts = Timestep({"v03": Volume(rng.random(g.shape), g, name="v03"),
+                   "tev": Volume(rng.random(g.shape) * 0.7, g, name="tev", units="eV")})
+    scene = Scene.from_dict({"fields": ["v03", "tev"], "transfer": {"v03": {
+        "range": [0, 1], "opacity": [[0, 0], [1, 0.3]], "colormap": "volpipe:heat",
+        "color_field": "tev", "color_range": [0.02, 0.7]}}})
+    a, b = scene_legends(scene, ts, world_unit=None)
+    assert a.label.field == "v03" and np.allclose(a.colour, a.colour[0])  # grey: not v03's colour
+    assert b.label.text == "tev, temperature [eV]" and b.opacity is None
+    assert b.ticks[0] == 0.02 and b.ticks[-1] == 0.7
+    text = _pdftotext(write_figure([Panel(image=np.zeros((8, 8, 3)), legends=[a, b])],
+                                   tmp_path / "c.pdf"))
+    assert "tev, temperature [eV]" in text and "v03, asteroid [volume fraction]" in text

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..render.transfer import TransferFunction
 from .annotate import Annotations, draw_annotations, frame_label
 from .labels import field_label
 from .legend import LegendData, draw_legend, field_histogram, legend_data
@@ -246,7 +247,9 @@ def scene_panels(scene, items, *, annotations: Annotations | None = None, histog
 def scene_legends(scene, ts, *, world_unit: str | None = "cm", histogram: bool = True) -> list:
     """One legend per transfer entry of ``scene`` at timestep ``ts``: a :class:`LegendData`
     (over the field's histogram at ``ts`` when ``histogram``) or, for an entry with a 2-D
-    transfer function, a :class:`ValueGradient`."""
+    transfer function, a :class:`ValueGradient`. An entry coloured by another field
+    (``color_field`` / ``color_range``) gets a grey opacity legend and a colour-only legend
+    of that field's ramp."""
     from ..render.transfer2d import scene_tf2d
     grid = ts.grid
     t2 = scene_tf2d(scene, grid)
@@ -258,10 +261,20 @@ def scene_legends(scene, ts, *, world_unit: str | None = "cm", histogram: bool =
             out.append(value_gradient(vol, t2[name], lab, value_range=tf.range,
                                       unit_length=world_unit or "world unit"))
             continue
-        lg = legend_data(tf, lab, world_unit=world_unit, voxel=grid.min_spacing)
+        entry = scene.transfer[name]
+        other = entry.get("color_field") not in (None, name) or entry.get("color_range") is not None
+        lg = legend_data(tf, lab, world_unit=world_unit, voxel=grid.min_spacing, colour=not other)
         if histogram:
             lg = lg.with_histogram(*field_histogram(tf, vol.data))
         out.append(lg)
+        if other:  # the colour comes from another field (or range): its own ramp
+            cf = entry.get("color_field") or name
+            ctf = TransferFunction(range=tuple(entry.get("color_range") or entry["range"]),
+                                   scale=entry.get("color_scale") or entry.get("scale", "linear"),
+                                   colormap=entry.get("colormap"), color=entry.get("color"),
+                                   key=f"transfer.{name}.color_range")
+            clab = field_label(cf, file_unit=ts[cf].units, entry=scene.transfer.get(cf))
+            out.append(legend_data(ctf, clab, world_unit=world_unit, opacity=False))
     return out
 
 

@@ -40,8 +40,9 @@ class LegendData:
         Sample positions, data units, from ``lo`` to ``hi`` (log-spaced for log10).
     colour : ndarray (n, 3)
         sRGB-encoded colour in [0, 1] at ``values``.
-    opacity : ndarray (n,)
-        Opacity per opacity unit at ``values`` (:meth:`TransferFunction.opacity_of`).
+    opacity : ndarray (n,) or None
+        Opacity per opacity unit at ``values`` (:meth:`TransferFunction.opacity_of`); None
+        for a colour-only legend (the colour of an entry with ``color_field``).
     ticks : ndarray (k,)
         Tick positions, data units; the first and last are ``lo`` and ``hi``.
     tick_labels : list of str
@@ -75,7 +76,8 @@ class LegendData:
         """Whether two legends show the same thing (so a figure can share one)."""
         return (self.label == other.label and self.range == other.range
                 and self.scale == other.scale and self.opacity_unit == other.opacity_unit
-                and np.array_equal(self.opacity, other.opacity)
+                and (self.opacity is None) == (other.opacity is None)
+                and (self.opacity is None or np.array_equal(self.opacity, other.opacity))
                 and np.array_equal(self.colour, other.colour))
 
 
@@ -111,7 +113,8 @@ def legend_ticks(lo: float, hi: float, scale: str, *, n: int = 5) -> np.ndarray:
 
 
 def legend_data(tf: TransferFunction, label: FieldLabel, *, world_unit: str | None = "cm",
-                voxel: float | None = None, n: int = SAMPLES) -> LegendData:
+                voxel: float | None = None, n: int = SAMPLES, colour: bool = True,
+                opacity: bool = True) -> LegendData:
     """The numbers of a transfer function's legend.
 
     Parameters
@@ -125,21 +128,29 @@ def legend_data(tf: TransferFunction, label: FieldLabel, *, world_unit: str | No
         The smallest grid spacing; when the opacity unit equals it the axis says so.
     n : int
         Samples of the ramp and the curve.
+    colour : bool
+        False: a neutral grey instead of the colormap (the opacity legend of an entry whose
+        colour comes from another field, ``color_field``).
+    opacity : bool
+        False: a colour-only legend (that other field's ramp).
     """
     from ..colormaps import linear_to_srgb
     lo, hi = tf.range
     x = np.linspace(0.0, 1.0, n)
     values = tf.value_at(x)
     values[0], values[-1] = lo, hi  # exact ends (10 ** log10(v) may differ in the last bit)
-    colour = np.clip(linear_to_srgb(np.clip(tf.color_at(x), 0.0, 1.0)), 0.0, 1.0)
-    opacity = tf.opacity_of(values)
+    rgb = np.clip(linear_to_srgb(np.clip(tf.color_at(x), 0.0, 1.0)), 0.0, 1.0)
+    if not colour:
+        rgb = np.full_like(rgb, 0.62)
+    a = tf.opacity_of(values) if opacity else None
     ticks = legend_ticks(lo, hi, tf.scale)
     unit = length_text(tf.opacity_unit, world_unit)
     if voxel is not None and np.isclose(tf.opacity_unit, voxel, rtol=1e-9):
         unit += " (1 voxel)"
-    return LegendData(label=label, range=(lo, hi), scale=tf.scale, values=values, colour=colour,
-                      opacity=opacity, ticks=ticks, tick_labels=[_fmt(t) for t in ticks],
-                      opacity_unit=tf.opacity_unit, opacity_label=f"opacity per\n{unit}")
+    return LegendData(label=label, range=(lo, hi), scale=tf.scale, values=values, colour=rgb,
+                      opacity=a, ticks=ticks, tick_labels=[_fmt(t) for t in ticks],
+                      opacity_unit=tf.opacity_unit,
+                      opacity_label=f"opacity per\n{unit}" if opacity else "")
 
 
 def opacity_axis_top(opacity) -> float:
@@ -182,8 +193,6 @@ def draw_legend(ax, data: LegendData, *, histogram=None, fontsize: float = 7.0,
     show_opacity_axis : bool
         Label the y axis with the opacity unit (else only its ticks).
     """
-    from matplotlib.colors import ListedColormap
-
     lo, hi = data.range
     log = data.scale == "log10"
     histogram = data.histogram if histogram is None else histogram
@@ -192,6 +201,13 @@ def draw_legend(ax, data: LegendData, *, histogram=None, fontsize: float = 7.0,
     ax.set_xlim(lo, hi)
     # the opacity axis runs to a round number above the curve's maximum (opacities per
     # unit length are often a few percent), the full ramp sits in a strip below 0
+    if data.opacity is None:  # colour only: the ramp fills the axes
+        _ramp(ax, data, 0.0, 1.0)
+        ax.set_ylim(0.0, 1.0)
+        ax.set_yticks([])
+        _x_axis(ax, data, fontsize, log)
+        ax.set_ylabel("colour", fontsize=fontsize)
+        return
     top = opacity_axis_top(data.opacity)
     strip = 0.14 * top
     ax.set_ylim(-strip * 1.08, 1.04 * top)
@@ -214,27 +230,37 @@ def draw_legend(ax, data: LegendData, *, histogram=None, fontsize: float = 7.0,
             hax.set_xlim(lo, hi)
             for side in ("top", "right", "left"):
                 hax.spines[side].set_visible(False)
-    edges = np.concatenate([[lo], 0.5 * (data.values[1:] + data.values[:-1]), [hi]])
-    if log:
-        edges[1:-1] = np.sqrt(data.values[1:] * data.values[:-1])
-    cmap = ListedColormap(data.colour)
-    z = np.arange(len(data.values))[None, :]
-    ax.pcolormesh(edges, [-strip * 1.08, -0.04 * strip], z, cmap=cmap, shading="flat",
-                  vmin=0, vmax=len(data.values) - 1)
+    _ramp(ax, data, -strip * 1.08, -0.04 * strip)
     area = ax.fill_between(data.values, 0.0, data.opacity, facecolor="none", edgecolor="none")
-    mesh = ax.pcolormesh(edges, [0.0, top], z, cmap=cmap, shading="flat", vmin=0,
-                         vmax=len(data.values) - 1)
+    mesh = _ramp(ax, data, 0.0, top)
     mesh.set_clip_path(area.get_paths()[0], ax.transData)
     ax.plot(data.values, data.opacity, color="k", linewidth=1.0)
     ax.axhline(0.0, color="0.3", linewidth=0.4)
+    ax.set_yticks([0.0, 0.5 * top, top])
+    ax.set_yticklabels(["0", f"{0.5 * top:.3g}", f"{top:.3g}"], fontsize=fontsize)
+    _x_axis(ax, data, fontsize, log)
+    if show_opacity_axis:
+        ax.set_ylabel(data.opacity_label, fontsize=fontsize)
+
+
+def _ramp(ax, data: LegendData, y0: float, y1: float):
+    """The colour ramp as a vector mesh between heights y0 and y1 (cells centred on the
+    samples; geometric midpoints on a log axis)."""
+    from matplotlib.colors import ListedColormap
+    lo, hi = data.range
+    v = data.values
+    mids = np.sqrt(v[1:] * v[:-1]) if data.scale == "log10" else 0.5 * (v[1:] + v[:-1])
+    edges = np.concatenate([[lo], mids, [hi]])
+    z = np.arange(len(v))[None, :]
+    return ax.pcolormesh(edges, [y0, y1], z, cmap=ListedColormap(data.colour), shading="flat",
+                         vmin=0, vmax=len(v) - 1)
+
+
+def _x_axis(ax, data: LegendData, fontsize: float, log: bool) -> None:
     ax.set_xticks(data.ticks)
     ax.set_xticklabels(data.tick_labels, fontsize=fontsize)
     ax.minorticks_off()
-    ax.set_yticks([0.0, 0.5 * top, top])
-    ax.set_yticklabels(["0", f"{0.5 * top:.3g}", f"{top:.3g}"], fontsize=fontsize)
     ax.set_xlabel(data.label.text + ("  (log scale)" if log else ""), fontsize=fontsize + 0.5)
-    if show_opacity_axis:
-        ax.set_ylabel(data.opacity_label, fontsize=fontsize)
     for side in ("top", "right"):
         ax.spines[side].set_visible(False)
     ax.tick_params(length=2.5, width=0.6, pad=1.5)
