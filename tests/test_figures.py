@@ -334,3 +334,19 @@ def test_an_entry_coloured_by_another_field_gets_a_grey_opacity_and_a_colour_leg
     text = _pdftotext(write_figure([Panel(image=np.zeros((8, 8, 3)), legends=[a, b])],
                                    tmp_path / "c.pdf"))
     assert "tev, temperature [eV]" in text and "v03, asteroid [volume fraction]" in text
+
+
+def test_single_value_modes_show_the_first_entry_with_raw_alpha():
+    from volpipe import Timestep, Volume
+    from volpipe.report.compose import scene_legends
+    g = Grid((6, 5, 4), (0, 0, 0), (1.0, 1.0, 1.0))
+    ts = Timestep({n: Volume(np.random.default_rng(1).random(g.shape), g, name=n)
+                   for n in ("tev", "v02")})
+    d = {"fields": ["tev", "v02"], "transfer": {"tev": {"range": [0, 1]}, "v02": {"range": [0, 1]}}}
+    comp = scene_legends(Scene.from_dict(d), ts)
+    assert [lg.label.field for lg in comp] == ["tev", "v02"]
+    assert comp[0].opacity_label.startswith("opacity per")
+    mip = scene_legends(Scene.from_dict({**d, "render": {"mode": "mip"}}), ts)
+    assert len(mip) == 1 and mip[0].opacity_label == "alpha of the\nmaximum"
+    iso = scene_legends(Scene.from_dict({**d, "render": {"mode": "isosurface", "isovalue": 0.5}}), ts)
+    assert len(iso) == 1 and iso[0].opacity is None

@@ -249,12 +249,17 @@ def scene_legends(scene, ts, *, world_unit: str | None = "cm", histogram: bool =
     (over the field's histogram at ``ts`` when ``histogram``) or, for an entry with a 2-D
     transfer function, a :class:`ValueGradient`. An entry coloured by another field
     (``color_field`` / ``color_range``) gets a grey opacity legend and a colour-only legend
-    of that field's ramp."""
+    of that field's ramp. Modes other than composite show the first entry only (the one they
+    classify); an isosurface shows its colour ramp (alpha is 1)."""
     from ..render.transfer2d import scene_tf2d
     grid = ts.grid
     t2 = scene_tf2d(scene, grid)
+    mode = scene.render["mode"]
+    tfs = scene.transfer_functions(grid)
+    if mode != "composite":  # the other modes classify the first entry's field only
+        tfs = dict([next(iter(tfs.items()))])
     out = []
-    for name, tf in scene.transfer_functions(grid).items():
+    for name, tf in tfs.items():
         vol = ts[name]
         lab = field_label(name, file_unit=vol.units, entry=scene.transfer[name])
         if t2.get(name):
@@ -263,7 +268,8 @@ def scene_legends(scene, ts, *, world_unit: str | None = "cm", histogram: bool =
             continue
         entry = scene.transfer[name]
         other = entry.get("color_field") not in (None, name) or entry.get("color_range") is not None
-        lg = legend_data(tf, lab, world_unit=world_unit, voxel=grid.min_spacing, colour=not other)
+        lg = legend_data(tf, lab, world_unit=world_unit, voxel=grid.min_spacing, colour=not other,
+                         opacity=mode != "isosurface", mode=mode)
         if histogram:
             lg = lg.with_histogram(*field_histogram(tf, vol.data))
         out.append(lg)

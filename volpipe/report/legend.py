@@ -24,6 +24,10 @@ __all__ = ["LegendData", "legend_data", "legend_ticks", "draw_legend", "field_hi
 
 #: Samples of the colour ramp and opacity curve.
 SAMPLES = 256
+#: The opacity axis of render modes that take one value per ray, whose alpha is the raw
+#: opacity of that value (not per unit length).
+EXTREME_LABELS = {"mip": "alpha of the\nmaximum", "minip": "alpha of the\nminimum",
+                  "average": "alpha of the\nmean"}
 
 
 @dataclass(frozen=True)
@@ -96,7 +100,7 @@ def legend_ticks(lo: float, hi: float, scale: str, *, n: int = 5) -> np.ndarray:
     """Ticks of a legend axis, data units: ``lo``, round values inside, ``hi``.
 
     Linear: matplotlib's MaxNLocator steps (1, 2, 2.5, 5 × 10^k); log10: whole decades
-    (or 1-2-5 steps within one decade). Interior ticks closer than 8 % of the axis to
+    (or 1-2-5 steps within one decade). Interior ticks closer than 12 % of the axis to
     an end are dropped so labels do not collide.
     """
     from matplotlib.ticker import LogLocator, MaxNLocator
@@ -108,13 +112,13 @@ def legend_ticks(lo: float, hi: float, scale: str, *, n: int = 5) -> np.ndarray:
     else:
         inner = MaxNLocator(nbins=n, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi)
         span, pos = hi - lo, lambda v: v - lo
-    inner = np.asarray([v for v in inner if lo < v < hi and 0.08 < pos(v) / span < 0.92])
+    inner = np.asarray([v for v in inner if lo < v < hi and 0.12 < pos(v) / span < 0.88])
     return np.concatenate([[lo], inner, [hi]]).astype(np.float64)
 
 
 def legend_data(tf: TransferFunction, label: FieldLabel, *, world_unit: str | None = "cm",
                 voxel: float | None = None, n: int = SAMPLES, colour: bool = True,
-                opacity: bool = True) -> LegendData:
+                opacity: bool = True, mode: str = "composite") -> LegendData:
     """The numbers of a transfer function's legend.
 
     Parameters
@@ -133,6 +137,10 @@ def legend_data(tf: TransferFunction, label: FieldLabel, *, world_unit: str | No
         colour comes from another field, ``color_field``).
     opacity : bool
         False: a colour-only legend (that other field's ramp).
+    mode : str
+        The scene's ``render.mode``: opacity is per unit length only when compositing; MIP,
+        MinIP and average use the raw opacity of one value as alpha (docs/renderer.md), and
+        the axis says so.
     """
     from ..colormaps import linear_to_srgb
     lo, hi = tf.range
@@ -147,10 +155,11 @@ def legend_data(tf: TransferFunction, label: FieldLabel, *, world_unit: str | No
     unit = length_text(tf.opacity_unit, world_unit)
     if voxel is not None and np.isclose(tf.opacity_unit, voxel, rtol=1e-9):
         unit += " (1 voxel)"
+    ylabel = EXTREME_LABELS.get(mode, f"opacity per\n{unit}")
     return LegendData(label=label, range=(lo, hi), scale=tf.scale, values=values, colour=rgb,
                       opacity=a, ticks=ticks, tick_labels=[_fmt(t) for t in ticks],
                       opacity_unit=tf.opacity_unit,
-                      opacity_label=f"opacity per\n{unit}" if opacity else "")
+                      opacity_label=ylabel if opacity else "")
 
 
 def opacity_axis_top(opacity) -> float:
