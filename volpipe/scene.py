@@ -310,8 +310,8 @@ class Scene:
 
     @property
     def annotations(self) -> dict:
-        """The ``annotations`` section (empty when the scene has none: a bare render)."""
-        return self._d.get("annotations", {})
+        """The ``annotations`` section (all off by default: a bare render)."""
+        return self._d["annotations"]
 
     @property
     def strict(self) -> bool:

@@ -12,8 +12,8 @@ def register(subparsers) -> None:
                     "compose the renders in a row with the scene's legends (colour ramp under the "
                     "opacity curve, over the data's histogram; the value x |grad f| plot for 2-D "
                     "transfer functions) and their labels. PDF and SVG keep text and legends as "
-                    "vectors. Annotations: the scene's `annotations` section, else a run/timestep "
-                    "label and a scale bar; the flags below override either.")
+                    "vectors. Annotations: the scene's `annotations` when it turns any on, else a "
+                    "run/timestep label and a scale bar; the flags below override either.")
     p.add_argument("scene", metavar="SCENE.yaml", help="scene file (see docs/figures.md)")
     p.add_argument("inputs", metavar="INPUT", nargs="+", help="volume files or volume-store entries")
     p.add_argument("--out", required=True, metavar="FIG.pdf", help="figure file: .pdf, .svg or .png")
@@ -37,11 +37,14 @@ def register(subparsers) -> None:
 
 
 def figure_annotations(scene, *, label=None, scale_bar=None, box=None):
-    """The scene's annotations (or, when it has none, label and scale bar on), with the
+    """The scene's annotations (or, when it turns none on, label and scale bar), with the
     command's flags applied."""
+    from dataclasses import replace
+
     from ..report.annotate import DEFAULT_LABEL, Annotations
-    base = dict(scene.annotations) or {"label": True, "scale_bar": True}
-    ann = Annotations.from_config(base)
+    ann = Annotations.from_config(scene.annotations)
+    if not ann.any:
+        ann = replace(ann, label=DEFAULT_LABEL, scale_bar=True)
     kw = {}
     if label is not None:
         kw["label"] = (ann.label or DEFAULT_LABEL) if label else None
@@ -49,7 +52,6 @@ def figure_annotations(scene, *, label=None, scale_bar=None, box=None):
         kw["scale_bar"] = scale_bar
     if box is not None:
         kw["box"] = box
-    from dataclasses import replace
     return replace(ann, **kw)
 
 

@@ -18,8 +18,8 @@ def register(subparsers) -> None:
                    help="linear float32 EXR: premultiplied RGBA + depth channel Z")
     p.add_argument("--annotated", metavar="IMAGE.png", default=None,
                    help="also write a copy of the PNG with the scene's annotations (run/timestep "
-                        "label, scale bar, box outline; label and scale bar when the scene has no "
-                        "annotations section); --out stays the plain render")
+                        "label, scale bar, box outline; label and scale bar when the scene turns "
+                        "none on); --out stays the plain render")
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
                    help="override a scene key, value parsed as YAML (repeatable), "
                         "e.g. --set render.step=0.25 --set camera.azimuth=45")
