@@ -350,3 +350,19 @@ def test_single_value_modes_show_the_first_entry_with_raw_alpha():
     assert len(mip) == 1 and mip[0].opacity_label == "alpha of the\nmaximum"
     iso = scene_legends(Scene.from_dict({**d, "render": {"mode": "isosurface", "isovalue": 0.5}}), ts)
     assert len(iso) == 1 and iso[0].opacity is None
+
+
+def test_value_gradient_axis_is_per_km_for_contest_lengths():
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from volpipe.report.tf2d_plot import draw_value_gradient
+    fig = Figure()
+    ax = fig.add_subplot()
+    ge = np.linspace(0.0, 2.5e-5, 11)  # volume fraction per cm
+    draw_value_gradient(ax, np.ones((10, 10)), np.linspace(0, 1, 11), ge,
+                        label=field_label("v02"), unit_length="cm", colorbar=False)
+    FigureCanvasAgg(fig).draw()
+    ticks = {round(float(t.get_position()[1]) * 1e5, 9): t.get_text() for t in ax.get_yticklabels()}
+    assert ticks[1.0] == "1" and ticks[2.0] == "2"  # 1e-5 / cm = 1 / km
+    assert ax.get_ylabel() == "|∇v02| [volume fraction / km]"

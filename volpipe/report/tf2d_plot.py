@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .labels import FieldLabel
+from .labels import LENGTH_UNITS, FieldLabel
 
 __all__ = ["value_gradient_histogram", "ValueGradient", "value_gradient", "draw_value_gradient",
            "plot_value_gradient"]
@@ -159,7 +159,15 @@ def draw_value_gradient(ax, counts, value_edges, gradient_edges, *, tf2d=None,
     ax.set_ylim(extent[2], extent[3])
     label = label or FieldLabel("f", "", "")
     ax.set_xlabel(label.text, fontsize=fontsize)
-    ax.set_ylabel(f"|∇{label.field}| [{label.unit or 'value'} / {unit_length}]", fontsize=fontsize)
+    per = unit_length
+    if unit_length in LENGTH_UNITS and unit_length != "km":
+        # gradients per cm of 46 km wide data are ~1e-5: label them per km (ticks only;
+        # the widgets stay in the data's own units)
+        from matplotlib.ticker import FuncFormatter
+        f = LENGTH_UNITS["km"] / LENGTH_UNITS[unit_length]
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v * f:.3g}"))
+        per = "km"
+    ax.set_ylabel(f"|∇{label.field}| [{label.unit or 'value'} / {per}]", fontsize=fontsize)
     ax.tick_params(labelsize=fontsize)
     return im
 
