@@ -188,8 +188,11 @@ def test_report_page_references_only_existing_files(tiny):
                    "water/yA31/water_yA31_sheet.png", "water/yA31/compare/49978_gpu.png",
                    "water/yA31/compare/49978_fixed_point_de2000.png",
                    "pressure/yA31/figures/tf2d_prs.png", "water/yA31/figures/tf_v03.png",
-                   "colormaps/volpipe_pressure.png", "colormaps/volpipe_water.png"):
+                   "colormaps/volpipe_pressure.png", "colormaps/volpipe_water.png",
+                   "water/yA31/water_yA31_figure.png", "water/yA31/water_yA31_figure.pdf",
+                   "pressure/yA31/pressure_yA31_figure.png"):
         assert needed in refs, needed
+    assert re.search(r'<video[^>]* poster="water/yA31/frames/00000.png"', text)
     for sid in ('id="scene-water-yA31"', 'id="cmp-pressure-yA31-49978"', 'id="timings"',
                 'id="provenance"', "ΔE00 mean", "pyvista fixed_point", "config sha256",
                 "lightness_monotone"):
@@ -311,9 +314,10 @@ def test_editing_one_scene_rerenders_only_it(tiny):
     scene.write_text(yaml.safe_dump(d))
     _, out = snakemake(tiny, "--configfile", "configs/tiny.yaml", "-n")
     counts = job_counts(out)
-    # the scene's frames and products, its VTK comparison and figures, and the report page
+    # the scene's frames and products, its VTK comparison and figures (the composed one
+    # included), and the report page
     assert counts == {"render": 2, "animate": 2, "contact_sheet": 1, "reference": 2, "compare": 2,
-                      "tf_figure": 2, "report": 1, "all": 1}, out[-3000:]
+                      "tf_figure": 2, "scene_figure": 1, "report": 1, "all": 1}, out[-3000:]
     assert "reports/tiny/water/yA31/frames/00000.png" in out
     assert "output: reports/tiny/pressure" not in out
     before = {p: p.stat().st_mtime_ns for p in (_rep(tiny) / "pressure").rglob("*.png")}
@@ -422,3 +426,18 @@ def test_slurm_profile_plans_the_tiny_config(tmp_path):
     assert counts["gradients"] == 2  # prs is shaded: its gradient statistics per timestep
     m = re.findall(r"rule render(?:_orbit)?:.*?resources: ([^\n]+)", out, flags=re.S)
     assert m and all("mem_mb=" in r and "runtime=" in r for r in m)
+
+
+def test_composed_figures_name_fields_units_and_timesteps(tiny):
+    """The figure rule's PDF keeps the legends' field names and units and the frame labels as
+    text; water has keyframes (legends per timestep), pressure global ranges (one legend)."""
+    if shutil.which("pdftotext") is None:
+        pytest.skip("pdftotext missing (Debian package poppler-utils; .ci/run installs it)")
+    rep = _rep(tiny)
+    text = {s: subprocess.run(["pdftotext", str(rep / s / "yA31" / f"{s}_yA31_figure.pdf"), "-"],
+                              capture_output=True, text=True, check=True).stdout
+            for s in ("water", "pressure")}
+    assert "yA31 timestep 0" in text["water"] and "yA31 timestep 49978" in text["water"]
+    assert "v02, water [volume fraction]" in text["water"]
+    assert text["pressure"].count("prs, pressure [µbar]") == 1
+    assert "km" in text["pressure"] and "t = " in text["pressure"]  # scale bar, sim time
