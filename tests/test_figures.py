@@ -228,11 +228,16 @@ def test_pdf_figure_keeps_field_names_units_and_labels_as_text(tmp_path):
     assert w_pt == pytest.approx(180 / 25.4 * 72, abs=0.5)
 
 
-def test_figure_without_shared_legends_draws_one_per_panel(tmp_path):
-    panels = _panels(2, same=False)
+def test_legends_that_change_over_time_go_under_their_panel_the_others_are_shared(tmp_path):
+    from volpipe.report.compose import split_legends
+    panels = _panels(2, same=False)  # prs's range differs between the panels, v02's does not
     assert shared_legends(panels) is None
+    shared, own = split_legends(panels)
+    assert [lg.label.field for lg in shared] == ["v02"]
+    assert [[lg.label.field for lg in o] for o in own] == [["prs"], ["prs"]]
     text = _pdftotext(write_figure(panels, tmp_path / "fig.pdf"))
-    assert text.count("prs, pressure [µbar]") == 2
+    assert text.count("prs, pressure [µbar]") == 2 and text.count("v02, water") == 1
+    assert "2.6e9" in text  # the second panel's own range end
     # shared legends pool the histograms of the panels
     pooled = shared_legends(_panels(3))
     np.testing.assert_array_equal(pooled[1].histogram[0], 3 * _panels(1)[0].legends[1].histogram[0])

@@ -4,9 +4,10 @@
 grid, label and legends) in a row (or ``columns`` per row) at a physical width and
 DPI, with the annotations of :mod:`volpipe.report.annotate` drawn over each render
 and the legends of :mod:`volpipe.report.legend` (1-D) and
-:mod:`volpipe.report.tf2d_plot` (2-D) below. When every panel has the same legends —
-the same transfer functions, as with fixed or global range modes — they are drawn once
-for the row (their histograms pooled); otherwise each panel gets its own under it.
+:mod:`volpipe.report.tf2d_plot` (2-D) below. A legend that is the same in every panel —
+the same transfer function, as with fixed or global range modes — is drawn once for the
+figure (its histograms pooled); the others (a range or opacity that changes over time)
+under their own panel.
 PDF and SVG keep text, lines and legends as vectors (the renders are embedded images at
 their own resolution); PNG is rasterised at the DPI.
 
@@ -28,7 +29,7 @@ from .legend import LegendData, draw_legend, field_histogram, legend_data
 from .tf2d_plot import ValueGradient, value_gradient
 
 __all__ = ["Panel", "write_figure", "scene_panels", "scene_legends", "write_legends",
-           "shared_legends", "FORMATS", "MM"]
+           "split_legends", "shared_legends", "FORMATS", "MM"]
 
 FORMATS = ("pdf", "svg", "png")
 #: Inches per millimetre.
@@ -64,20 +65,31 @@ def _same(a, b) -> bool:
     return type(a) is type(b) and a.same_as(b)
 
 
-def shared_legends(panels) -> list | None:
-    """The one set of legends all panels share (1-D histograms summed), or None."""
+def split_legends(panels) -> tuple[list, list]:
+    """``(shared, own)``: the legends every panel has alike (1-D histograms summed over the
+    panels), and per panel the rest. Panels of one scene have their legends in the same
+    order; a legend is shared when it is the same in every panel (same transfer function:
+    fixed or global ranges, no keyframe on it)."""
     first = panels[0].legends
-    for p in panels[1:]:
-        if len(p.legends) != len(first) or not all(_same(a, b) for a, b in zip(first, p.legends)):
-            return None
-    out = []
+    if any(len(p.legends) != len(first) for p in panels):
+        return [], [list(p.legends) for p in panels]
+    same = [all(_same(lg, p.legends[k]) for p in panels) for k, lg in enumerate(first)]
+    shared = []
     for k, lg in enumerate(first):
+        if not same[k]:
+            continue
         if isinstance(lg, LegendData) and lg.histogram is not None \
                 and all(p.legends[k].histogram is not None for p in panels):
-            counts = sum(p.legends[k].histogram[0] for p in panels)
-            lg = lg.with_histogram(counts, lg.histogram[1])
-        out.append(lg)
-    return out
+            lg = lg.with_histogram(sum(p.legends[k].histogram[0] for p in panels),
+                                   lg.histogram[1])
+        shared.append(lg)
+    return shared, [[lg for k, lg in enumerate(p.legends) if not same[k]] for p in panels]
+
+
+def shared_legends(panels) -> list | None:
+    """The legends when all of them are shared (:func:`split_legends`), else None."""
+    shared, own = split_legends(panels)
+    return None if any(own) else shared
 
 
 def _legend_height_mm(lg) -> float:
@@ -127,15 +139,16 @@ def write_figure(panels, path: str | os.PathLike, *, annotations: Annotations | 
     n = len(panels)
     cols = n if not columns else max(1, min(int(columns), n))
     rows = math.ceil(n / cols)
-    shared = shared_legends(panels)
+    shared, own = split_legends(panels)
     margin, gap, title_h = 2.0, 1.5, (6.0 if title else 0.0)
     ptitle_h = 4.0 if any(p.title for p in panels) else 0.0
     pw = (width_mm - 2 * margin - (cols - 1) * gap) / cols
     heights = [pw * p.image.shape[0] / p.image.shape[1] for p in panels]
     row_h = [max(heights[r * cols:(r + 1) * cols]) + ptitle_h for r in range(rows)]
-    # legends: shared ones in rows of up to three below everything; else under each panel
-    own_h = 0.0 if shared is not None else max(
-        (sum(_legend_height_mm(lg) for lg in p.legends) for p in panels), default=0.0)
+    # legends: the shared ones in rows of up to three below everything, the others under
+    # their panel; text sized to the panel width so labels stay inside their column
+    own_h = max((sum(_legend_height_mm(lg) for lg in o) for o in own), default=0.0)
+    small = min(fontsize, max(4.0, pw / 7.0))
     per_row = min(3, len(shared)) if shared else 0
     shared_rows = [shared[i:i + per_row] for i in range(0, len(shared), per_row)] if shared else []
     shared_h = sum(max(_legend_height_mm(lg) for lg in r) for r in shared_rows)
@@ -167,14 +180,13 @@ def write_figure(panels, path: str | os.PathLike, *, annotations: Annotations | 
                 ax.set_title(p.title, fontsize=fontsize, pad=2)
             if ann.any:
                 draw_annotations(ax, ann, width=w_img, height=h_img, camera=p.camera,
-                                 grid=p.grid, label=p.label, fontsize=fontsize)
-            if shared is None:
-                ly = y + row_h[r]
-                for lg in p.legends:
-                    lh = _legend_height_mm(lg)
-                    lax = fig.add_axes(rect(x + lmar, ly + 1.5, pw - lmar - rmar, lh - bmar - 1.5))
-                    _draw(lax, lg, fontsize)
-                    ly += lh
+                                 grid=p.grid, label=p.label, fontsize=small)
+            ly = y + row_h[r]
+            for lg in own[k]:
+                lh = _legend_height_mm(lg)
+                lax = fig.add_axes(rect(x + lmar, ly + 1.5, pw - lmar - rmar, lh - bmar - 1.5))
+                _draw(lax, lg, small)
+                ly += lh
         y += row_h[r] + own_h + gap
     if shared_rows:
         for row in shared_rows:
