@@ -188,7 +188,8 @@ def draw_annotations(ax, ann: Annotations, *, width: int, height: int, camera: C
         The formatted label (:func:`frame_label`); drawn when ``ann.label`` is set.
     fontsize : float
         Points.
-    color : sRGB colour of lines and text (outlined in black).
+    color : sRGB colour of lines and text (text on a translucent dark box, the scale bar
+        outlined in black).
     """
     ax.set_xlim(0, width)
     ax.set_ylim(height, 0)
