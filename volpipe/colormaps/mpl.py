@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import importlib.abc
-import importlib.machinery
 import sys
 import warnings
 
@@ -81,6 +80,9 @@ class _Loader(importlib.abc.Loader):
     def __init__(self, inner) -> None:
         self.inner = inner
 
+    def __getattr__(self, name):  # resource readers, get_filename, ... : matplotlib's own
+        return getattr(self.inner, name)
+
     def create_module(self, spec):
         return self.inner.create_module(spec)
 
@@ -96,8 +98,14 @@ class _Finder(importlib.abc.MetaPathFinder):
         if fullname != "matplotlib":
             return None
         _uninstall_finder()
-        spec = importlib.machinery.PathFinder.find_spec(fullname, path)
-        if spec is None or spec.loader is None:
+        for finder in sys.meta_path:  # the finders after this one, editable installs included
+            find = getattr(finder, "find_spec", None)
+            spec = find(fullname, path, target) if find is not None else None
+            if spec is not None:
+                break
+        else:
+            return None
+        if spec.loader is None or not hasattr(spec.loader, "exec_module"):
             return spec
         spec.loader = _Loader(spec.loader)
         return spec
