@@ -352,6 +352,11 @@ class Scene:
         return self._d["shading"]
 
     @property
+    def annotations(self) -> dict:
+        """The ``annotations`` section (all off by default: a bare render)."""
+        return self._d["annotations"]
+
+    @property
     def strict(self) -> bool:
         """Non-finite voxels in a used field are an error (True) or empty (False)."""
         return bool(self._d.get("strict", False))

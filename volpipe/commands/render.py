@@ -22,6 +22,10 @@ def register(subparsers) -> None:
                    help="sRGB 8-bit PNG composited over the scene background")
     p.add_argument("--exr", metavar="IMAGE.exr", default=None,
                    help="linear float32 EXR: premultiplied RGBA + depth channel Z")
+    p.add_argument("--annotated", metavar="IMAGE.png", default=None,
+                   help="also write a copy of the PNG with the scene's annotations (run/timestep "
+                        "label, scale bar, box outline; label and scale bar when the scene turns "
+                        "none on); --out stays the plain render")
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
                    help="override a scene key, value parsed as YAML (repeatable), "
                         "e.g. --set render.step=0.25 --set camera.azimuth=45")
@@ -55,9 +59,10 @@ def run(args) -> int:
     from ..render.budget import check_budget, check_job_memory
     from ..render.slices import bbox_overlay
     from ..scene import Scene
-    if not args.out and not args.exr:
-        raise ValueError("give --out IMAGE.png and/or --exr IMAGE.exr")
-    for opt, name, suffix in (("--out", args.out, ".png"), ("--exr", args.exr, ".exr")):
+    if not args.out and not args.exr and not args.annotated:
+        raise ValueError("give --out IMAGE.png, --exr IMAGE.exr and/or --annotated IMAGE.png")
+    for opt, name, suffix in (("--out", args.out, ".png"), ("--exr", args.exr, ".exr"),
+                              ("--annotated", args.annotated, ".png")):
         if name and Path(name).suffix.lower() != suffix:
             raise ValueError(f"{opt} {name!r}: expected a file name ending in {suffix}")
     scene = Scene.from_yaml(args.scene)
@@ -66,18 +71,20 @@ def run(args) -> int:
     t0 = time.perf_counter()
     ts = read(args.input, fields=scene.fields)
     load_s = time.perf_counter() - t0
-    outputs = (["png"] if args.out else []) + (["exr"] if args.exr else [])
+    outputs = ((["png"] if args.out else []) + (["exr"] if args.exr else [])
+               + (["png"] if args.annotated else []))
     check_budget(scene, ts.grid)  # before any work: samples, then the whole job's memory
     check_job_memory(scene, ts.grid, outputs=outputs)
     res = render(scene, ts)
     meta = {"volpipe:scene": scene.source or "", "volpipe:input": str(args.input)}
-    side = sidecar_path(args.out, args.exr)
-    if str(side) in (args.out, args.exr):
+    side = sidecar_path(args.out or args.annotated, args.exr)
+    if str(side) in (args.out, args.exr, args.annotated):
         raise ValueError(f"--out/--exr {str(side)!r}: the JSON sidecar takes that name; expected "
                          "an image name (.png, .exr)")
-    finals = [p for p in (args.exr, args.out) if p] + [side]
+    finals = [p for p in (args.exr, args.out, args.annotated) if p] + [side]
     t0 = time.perf_counter()
-    # PNG, EXR and the sidecar appear together or not at all (the sidecar last).
+    # PNG, EXR, the annotated copy and the sidecar appear together or not at all (the
+    # sidecar last).
     with atomic_paths(*finals, keep_suffix=True) as tmps:
         paths = dict(zip(finals, tmps))
         if args.exr:
@@ -86,11 +93,25 @@ def run(args) -> int:
             overlay = (bbox_overlay(res.grid, res.camera, scene.image["bbox_color"])
                        if scene.image["bbox"] else None)
             write_png(res, paths[args.out], metadata=meta, overlay=overlay)
+        if args.annotated:
+            from ..report.annotate import annotate_image, frame_label
+            from .figure import figure_annotations
+            ann = figure_annotations(scene)
+            label = (frame_label(ann.label, run=ts.run, timestep=ts.timestep,
+                                 time=getattr(ts, "time", None), scene=scene.name)
+                     if ann.label else None)
+
+            def annotated(px):
+                if scene.image["bbox"]:
+                    px = bbox_overlay(res.grid, res.camera, scene.image["bbox_color"])(px)
+                return annotate_image(px, ann, camera=res.camera, grid=res.grid, label=label)
+            write_png(res, paths[args.annotated], metadata=meta, overlay=annotated)
         write_s = time.perf_counter() - t0
         st = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
               for k, v in res.stats.items() if isinstance(v, (int, float, str, type(None)))}
         record = {"volpipe": __version__, "scene": scene.source, "scene_hash": scene.hash(),
                   "input": str(args.input), "png": args.out, "exr": args.exr,
+                  "annotated": args.annotated,
                   "image_metadata": dict(res.metadata, **meta),
                   "timings": {"load_s": load_s, "write_s": write_s,
                               "render_s": res.stats["render_s"],
