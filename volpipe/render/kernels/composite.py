@@ -77,7 +77,7 @@ def over_mix(T, A, cr, cg, cb, alpha, sig, sr, sg, sb):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def skip_empty(cells, vol, k, u, L, j, step, gex, gey, gez, gdx, gdy, gdz):
+def skip_empty(empty, block, vol, k, u, L, j, step, gex, gey, gez, gdx, gdy, gdz):
     """Empty-space skipping at sample k (``volpipe.render.macrocells``).
 
     A sample in a cell whose value range is transparent in every channel jumps a whole
@@ -92,12 +92,11 @@ def skip_empty(cells, vol, k, u, L, j, step, gex, gey, gez, gdx, gdy, gdz):
     gx = gex + u * gdx
     gy = gey + u * gdy
     gz = gez + u * gdz
-    empty = cells.empty
     ncz, ncy, ncx = empty.shape[0], empty.shape[1], empty.shape[2]
-    cx, cy, cz = cell_of(gx, gy, gz, cells.block, ncx, ncy, ncz)
+    cx, cy, cz = cell_of(gx, gy, gz, block, ncx, ncy, ncz)
     run = empty[cz, cy, cx]
     rad = (run if run > 0 else -run) - 1
-    dist = cube_exit_t(gx, gy, gz, gdx, gdy, gdz, cx, cy, cz, rad, cells.block,
+    dist = cube_exit_t(gx, gy, gz, gdx, gdy, gdz, cx, cy, cz, rad, block,
                        ncx, ncy, ncz, vol.nx, vol.ny, vol.nz)
     if run <= 0:
         return k, u, u + dist, 0

@@ -36,8 +36,16 @@ def _march_overload(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, d
             return march_mix.ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz,
                                  t0, t1, h, out, vals)
         return impl
-    mod = {CompositeOne: march_composite, CompositeOneShaded: march_composite,
-           Extreme: march_extreme, Average: march_average, Isosurface: march_iso}.get(cls)
+    if cls is CompositeOne or cls is CompositeOneShaded:
+        fn1 = march_composite.ray
+
+        def impl(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out,
+                 vals):
+            return fn1(kind, vol, chans.lut[0], chans.norm[0, 0], chans.norm[0, 1],
+                       chans.log[0, 0] != 0, cells.empty, cells.block, rayin, extra.shade, ox, oy,
+                       oz, dx, dy, dz, t0, t1, h, out)
+        return impl
+    mod = {Extreme: march_extreme, Average: march_average, Isosurface: march_iso}.get(cls)
     if mod is None:
         return None
     fn = mod.ray

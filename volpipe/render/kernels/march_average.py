@@ -13,7 +13,7 @@ from .march_extreme import project
 from .sampling import FASTMATH, sample
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
     """March one ray; writes (r, g, b, a, depth, 0) into ``out``; returns samples taken.
     The sums are float64 in both precisions (see :mod:`.composite`)."""

@@ -115,20 +115,23 @@ def _run_overload(kind, *args):
     return lambda kind, *args: _run_plain(*args)
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def ray(kind, vol, lut, lo, inv, uselog, empty, block, rayin, shade, ox, oy, oz, dx, dy, dz, t0,
+        t1, h, out):
     """March one ray over its chord [t0, t1]; writes (r, g, b, a, depth, skipped) into
-    ``out`` (working precision); returns samples taken."""
+    ``out`` (working precision); returns samples taken.
+
+    Takes the one channel's LUT row (``ChannelsIn.lut[0]``) and coordinate (``lo``,
+    ``inv``, ``uselog``), the macrocells' ``empty`` grid and ``block``, not the whole
+    inputs: each array passed costs two reference-count calls per ray (the driver
+    unpacks them, :func:`volpipe.render.kernels.driver.march`).
+    """
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step
-    lut = chans.lut[0]
-    lo = chans.norm[0, 0]
-    inv = chans.norm[0, 1]
-    uselog = chans.log[0, 0] != 0
     wdx = ft(dx, step)
     wdy = ft(dy, step)
     wdz = ft(dz, step)
-    skipping = cells.empty.size > 1
+    skipping = empty.size > 1
     recheck = -ft(np.inf, step)
     T = 1.0
     A = 0.0
@@ -142,14 +145,14 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     u = step - step
     while u < L:
         if skipping and u >= recheck:
-            k, u, recheck, sk = skip_empty(cells, vol, k, u, L, j, step, gex, gey, gez,
+            k, u, recheck, sk = skip_empty(empty, block, vol, k, u, L, j, step, gex, gey, gez,
                                            gdx, gdy, gdz)
             if sk > 0:
                 nskip += sk
                 continue  # look the landing sample's cell up too
         lim = recheck if skipping and recheck < L else L
         k, u, T, A, cr, cg, cb, depth_u, ns, done = _run(
-            kind, vol, lut, lo, inv, uselog, rayin.nearest, extra.shade, wdx, wdy, wdz,
+            kind, vol, lut, lo, inv, uselog, rayin.nearest, shade, wdx, wdy, wdz,
             gex, gey, gez, gdx, gdy, gdz, L, j, step, rayin.et, k, u, lim, T, A, cr, cg, cb,
             depth_u)
         nsamp += ns

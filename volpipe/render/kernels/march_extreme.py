@@ -78,7 +78,7 @@ def _seed_range(cells, gex, gey, gez, gdx, gdy, gdz, L, j, step):
     return (lo if lo > 0 else 0), kc + half
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
     """March one ray over its chord [t0, t1]; writes (r, g, b, a, depth, skipped) into
     ``out``; returns samples taken."""

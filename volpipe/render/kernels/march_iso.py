@@ -16,7 +16,7 @@ from .sampling import FASTMATH, ft, sample
 ISO_BISECTIONS = 40
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
     """March one ray; writes (r, g, b, a, depth, 0) into ``out``; returns samples taken."""
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)

@@ -154,7 +154,7 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     u = step - step
     while u < L:
         if skipping and u >= recheck:
-            k, u, recheck, sk = skip_empty(cells, vol, k, u, L, j, step, gex, gey, gez,
+            k, u, recheck, sk = skip_empty(cells.empty, cells.block, vol, k, u, L, j, step, gex, gey, gez,
                                            gdx, gdy, gdz)
             if sk > 0:
                 nskip += sk
