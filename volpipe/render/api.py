@@ -71,7 +71,7 @@ class RenderResult:
 
 @dataclass
 class Prepared:
-    """Kernel inputs for one scene and grid (see ``kernels.driver.render_image``)."""
+    """Kernel inputs for one scene and grid (see ``kernels.driver.render_bands``)."""
 
     kind: tuple
     view: KI.ViewIn

@@ -25,9 +25,26 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from ..macrocells import cell_of, cube_exit_t, steps_to_skip
+from .classify import L_ASTEP, L_SIGMA, lerp
 from .sampling import FASTMATH, ft
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def ray_frame(vol, ray, ox, oy, oz, dx, dy, dz, t0, t1, h):
+    """Per-ray set-up in float64, returned in the working precision: the grid index of
+    the chord's entry point, the ray direction in index units per world length, the
+    chord length L and the jitter offset j = 1 - h (see the module docstring)."""
+    step = ray.step
+    gex = ft((ox + t0 * dx - vol.box_lo[0]) * vol.inv_sp[0], step)
+    gey = ft((oy + t0 * dy - vol.box_lo[1]) * vol.inv_sp[1], step)
+    gez = ft((oz + t0 * dz - vol.box_lo[2]) * vol.inv_sp[2], step)
+    gdx = ft(dx * vol.inv_sp[0], step)
+    gdy = ft(dy * vol.inv_sp[1], step)
+    gdz = ft(dz * vol.inv_sp[2], step)
+    return gex, gey, gez, gdx, gdy, gdz, ft(t1 - t0, step), ft(1.0 - h, step)
 
 
 @njit(cache=True, inline="always")
@@ -115,3 +132,75 @@ def partial_alpha(sigma, seg):
     """Opacity ``1 - exp(-sigma · seg)`` of a segment of length ``seg`` (first jittered
     or last partial one), in the working precision of ``sigma``."""
     return -math.expm1(-sigma * seg)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def step_alpha(lut, li, lf, k, j, u, u_next, L, step):
+    """Opacity of sample k's segment from one LUT row: the baked ``alpha_step`` for a full
+    step, ``1 - exp(-sigma · length)`` for the first (jittered) and last (partial) ones."""
+    if (k > 0 or j == ft(1.0, step)) and u_next < L:
+        return lerp(lut, li, lf, L_ASTEP)
+    return partial_alpha(lerp(lut, li, lf, L_SIGMA), min(u_next, L) - u)
+
+
+def run_segment(kind, payload, *args):  # pragma: no cover - resolved by the overload
+    raise NotImplementedError
+
+
+@overload(run_segment)
+def _run_segment_overload(kind, payload, *args):
+    """The kind's tight sample loop (from one macrocell look-up to the next)."""
+    from . import march_composite, march_mix
+    from .inputs import CompositeMix, CompositeOne, CompositeOneShaded
+    cls = getattr(kind, "instance_class", None)
+    fn = {CompositeOne: march_composite.run_plain, CompositeOneShaded: march_composite.run_shaded,
+          CompositeMix: march_mix.run_mix}.get(cls)
+    if fn is None:
+        return None
+    return lambda kind, payload, *args: fn(payload, *args)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def composite_ray(kind, vol, payload, empty, block, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
+    """March one ray of a composite kind over its chord [t0, t1]: empty-space skipping
+    between runs of the kind's sample loop (``payload``: what that loop reads besides the
+    volume); writes (r, g, b, a, depth, skipped) into ``out``; returns samples taken.
+
+    It takes only the arrays it reads: each array passed costs two reference-count calls
+    per ray."""
+    gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
+    step = rayin.step
+    skipping = empty.size > 1
+    recheck = -ft(np.inf, step)
+    T = 1.0
+    A = 0.0
+    cr = 0.0
+    cg = 0.0
+    cb = 0.0
+    depth_u = -ft(1.0, step)
+    nsamp = 0
+    nskip = 0
+    k = 0
+    u = step - step
+    while u < L:
+        if skipping and u >= recheck:
+            k, u, recheck, sk = skip_empty(empty, block, vol, k, u, L, j, step, gex, gey, gez,
+                                           gdx, gdy, gdz)
+            if sk > 0:
+                nskip += sk
+                continue  # look the landing sample's cell up too
+        lim = recheck if skipping and recheck < L else L
+        k, u, T, A, cr, cg, cb, depth_u, ns, done = run_segment(
+            kind, payload, vol, rayin.nearest, ft(dx, step), ft(dy, step), ft(dz, step),
+            gex, gey, gez, gdx, gdy, gdz, L, j, step, rayin.et, k, u, lim, T, A, cr, cg, cb,
+            depth_u)
+        nsamp += ns
+        if done:
+            break
+    out[0] = cr
+    out[1] = cg
+    out[2] = cb
+    out[3] = A
+    out[4] = t0 + depth_u if depth_u >= 0 else np.inf
+    out[5] = nskip
+    return nsamp

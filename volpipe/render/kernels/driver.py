@@ -13,7 +13,9 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
-from . import march_average, march_composite, march_extreme, march_iso, march_mix
+from ..shading import MODEL_NONE, P_MODEL
+from . import march_average, march_extreme, march_iso
+from .composite import composite_ray
 from .inputs import (Average, CellsIn, ChannelsIn, CompositeMix, CompositeOne, CompositeOneShaded,
                      Extreme, ExtraIn, Isosurface, MarchVolume, RayIn)
 from .sampling import FASTMATH, borrow, chord, ft, jitter_u
@@ -33,17 +35,19 @@ def _march_overload(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, d
     if cls is CompositeMix:
         def impl(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out,
                  vals):
-            return march_mix.ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz,
-                                 t0, t1, h, out, vals)
+            return composite_ray(kind, vol, (chans, extra, extra.shade[P_MODEL] != MODEL_NONE,
+                                             vals), cells.empty, cells.block, rayin, ox, oy, oz,
+                                 dx, dy, dz, t0, t1, h, out)
         return impl
     if cls is CompositeOne or cls is CompositeOneShaded:
-        fn1 = march_composite.ray
-
+        # only the arrays the one-field loop reads: each array passed costs two
+        # reference-count calls per ray
         def impl(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out,
                  vals):
-            return fn1(kind, vol, chans.lut[0], chans.norm[0, 0], chans.norm[0, 1],
-                       chans.log[0, 0] != 0, cells.empty, cells.block, rayin, extra.shade, ox, oy,
-                       oz, dx, dy, dz, t0, t1, h, out)
+            return composite_ray(kind, vol, (chans.lut[0], chans.norm[0, 0], chans.norm[0, 1],
+                                             chans.log[0, 0] != 0, extra.shade),
+                                 cells.empty, cells.block, rayin, ox, oy, oz, dx, dy, dz, t0, t1,
+                                 h, out)
         return impl
     mod = {Extreme: march_extreme, Average: march_average, Isosurface: march_iso}.get(cls)
     if mod is None:

@@ -6,7 +6,7 @@ The floating type of every ``float`` field and array marked "working" is the ren
 precision (float32 or float64); the volume data is always float32.
 
 The *kind* tuples pick the ray march: each is its own Numba type, so the driver
-(:func:`volpipe.render.kernels.driver.render_image`) is compiled once per kind that a
+(:func:`volpipe.render.kernels.driver.render_bands`) is compiled once per kind that a
 scene uses, and only that march is compiled into it.
 """
 from __future__ import annotations

@@ -7,8 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .composite import u_at
-from .march_composite import ray_frame
+from .composite import ray_frame, u_at
 from .march_extreme import project
 from .sampling import FASTMATH, sample
 

@@ -16,8 +16,7 @@ from numba import njit
 
 from ..macrocells import cell_of, cube_exit_t, steps_to_skip
 from .classify import L_A, L_B, L_G, L_R, lut_at, lut_pos, range_color
-from .composite import last_k, overlap, u_at
-from .march_composite import ray_frame
+from .composite import ray_frame, last_k, overlap, u_at
 from .sampling import FASTMATH, ft, sample
 
 

@@ -9,8 +9,7 @@ from numba import njit
 
 from ..shading import P_MODEL, MODEL_NONE, lighting_terms
 from .classify import L_B, L_G, L_R, lut_at, lut_pos, range_color
-from .composite import u_at
-from .march_composite import ray_frame
+from .composite import ray_frame, u_at
 from .sampling import FASTMATH, ft, sample
 
 ISO_BISECTIONS = 40

@@ -1,4 +1,6 @@
-"""Composite march, the general case: K channels mixed per sample as separate media.
+"""Composite march, the general case: K channels mixed per sample as separate media
+(the ray's loop is :func:`.composite.composite_ray`, the payload
+``(ChannelsIn, ExtraIn, shaded, vals)``).
 
 Per sample, one stencil interpolates every component of the voxel (fields and
 gradients, :func:`.sampling.sample_all`). Each channel maps its value to its LUT
@@ -17,12 +19,11 @@ import math
 import numpy as np
 from numba import njit
 
-from ..shading import P_MODEL, MODEL_NONE, lighting_terms
+from ..shading import lighting_terms
 from ..transfer import SIGMA_MAX
 from ..transfer2d import tf2d_eval_rows
 from .classify import L_ASTEP, L_B, L_G, L_R, L_SIGMA, lerp, lut_index, lut_pos, range_color
-from .composite import over_mix, partial_alpha, skip_empty, u_at
-from .march_composite import ray_frame
+from .composite import over_mix, partial_alpha, u_at
 from .sampling import FASTMATH, ft, sample_all
 
 
@@ -105,10 +106,12 @@ def _classify_mix(chans, extra, shaded, vals, full, step, dx, dy, dz):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _run(vol, chans, extra, shaded, vals, nearest, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
-         dx, dy, dz, k, u, lim, T, A, cr, cg, cb, depth_u):
+def run_mix(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
+            k, u, lim, T, A, cr, cg, cb, depth_u):
     """Samples k, k+1, … at u, … until u >= lim (at least one) or early termination;
-    returns k, u, T, A, cr, cg, cb, depth_u, samples taken, terminated."""
+    returns k, u, T, A, cr, cg, cb, depth_u, samples taken, terminated. ``payload`` is
+    ``(ChannelsIn, ExtraIn, shaded, vals)``, ``vals`` a scratch of ``vol.nc`` components."""
+    chans, extra, shaded, vals = payload
     one = ft(1.0, step)
     ns = 0
     while True:
@@ -128,49 +131,3 @@ def _run(vol, chans, extra, shaded, vals, nearest, gex, gey, gez, gdx, gdy, gdz,
         u = u_next
         if not u < lim:
             return k, u, T, A, cr, cg, cb, depth_u, ns, False
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out, vals):
-    """March one ray over its chord [t0, t1]; writes (r, g, b, a, depth, skipped) into
-    ``out``; returns samples taken. ``vals``: scratch of ``vol.nc`` components.
-
-    Not inlined into the tile loop (as the lighter marches are): its per-sample work
-    dwarfs a call's reference counts, and inlining it costs minutes of compilation."""
-    gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
-    step = rayin.step
-    shaded = extra.shade[P_MODEL] != MODEL_NONE
-    skipping = cells.empty.size > 1
-    recheck = -ft(np.inf, step)
-    T = 1.0
-    A = 0.0
-    cr = 0.0
-    cg = 0.0
-    cb = 0.0
-    depth_u = -ft(1.0, step)
-    nsamp = 0
-    nskip = 0
-    k = 0
-    u = step - step
-    while u < L:
-        if skipping and u >= recheck:
-            k, u, recheck, sk = skip_empty(cells.empty, cells.block, vol, k, u, L, j, step, gex, gey, gez,
-                                           gdx, gdy, gdz)
-            if sk > 0:
-                nskip += sk
-                continue
-        lim = recheck if skipping and recheck < L else L
-        k, u, T, A, cr, cg, cb, depth_u, ns, done = _run(
-            vol, chans, extra, shaded, vals, rayin.nearest, gex, gey, gez, gdx, gdy, gdz, L, j,
-            step, rayin.et, ft(dx, step), ft(dy, step), ft(dz, step), k, u, lim, T, A, cr, cg,
-            cb, depth_u)
-        nsamp += ns
-        if done:
-            break
-    out[0] = cr
-    out[1] = cg
-    out[2] = cb
-    out[3] = A
-    out[4] = t0 + depth_u if depth_u >= 0 else np.inf
-    out[5] = nskip
-    return nsamp
