@@ -136,3 +136,37 @@ def test_below_and_above_range_colours_of_a_colour_map(mode, precision):
     assert np.abs(rgb[1] - srgb_to_linear(np.array([0.0, 1.0, 0.0]))).max() < 1e-5
     assert np.abs(rgb[3] - 1.0).max() < 1e-5
     assert rgb[2, 0] > 0.01 and rgb[2, 2] > 0.01 and rgb[2, 1] > 0.99
+
+
+@pytest.mark.parametrize("background", [[0.1, 0.2, 0.3], [0.1, 0.2, 0.3, 0.4]])
+@pytest.mark.parametrize("case", ["one_jitter_ss", "mixed"])
+def test_banded_render_to_files_equals_the_whole_render(case, background, ts, tmp_path):
+    """volpipe.render.tiled streams bands of rows into the PNG and EXR: their pixels equal
+    the whole render's written with write_png / write_exr, bit for bit."""
+    from volpipe.io.images import read_image, write_exr, write_png
+    from volpipe.render.tiled import render_to_files
+    s = _scene(case, "float32").with_overrides({"image.background": background})
+    full = volpipe.render(s, ts)
+    write_png(full, tmp_path / "full.png")
+    write_exr(full, tmp_path / "full.exr")
+    st = render_to_files(s, ts, png=tmp_path / "band.png", exr=tmp_path / "band.exr", band_rows=7)
+    assert st["bands"] == -(-full.rgba.shape[0] // 7) and st["samples"] == full.stats["samples"]
+    for name in ("png", "exr"):
+        a, _ = read_image(tmp_path / f"full.{name}")
+        b, _ = read_image(tmp_path / f"band.{name}")
+        assert a.shape == b.shape and np.array_equal(a, b, equal_nan=True), name
+
+
+def test_banded_render_bounds_the_image_buffers_by_the_band(ts, monkeypatch):
+    """The memory check counts one band's buffers: an image whose whole buffers exceed the
+    available memory renders in bands that fit."""
+    from volpipe.render import api
+    from volpipe.render.tiled import render_to_files
+    s = _scene("one", "float64").with_overrides({"image.width": 64, "image.height": 640})
+    monkeypatch.setattr(api, "available_memory", lambda: 64 * 640 * 5 * 8 // 4)
+    with pytest.raises(ValueError, match="image.width/image.height: 64x640"):
+        volpipe.render(s, ts)
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        st = render_to_files(s, ts, png=f"{d}/x.png", band_rows=32)
+    assert st["bands"] == 20

@@ -44,6 +44,37 @@ def parse_overrides(items) -> dict:
     return out
 
 
+#: Images larger than this render in bands of rows straight into the files
+#: (``volpipe.render.tiled``): memory bounded by the band, the same pixels.
+BANDED_ABOVE_PIXELS = 4096 * 4096
+
+
+def _run_banded(args, scene, ts, load_s: float, t_start: float) -> int:
+    """``volpipe render`` of a large image: bands of rows streamed into the outputs."""
+    from .. import __version__
+    from ..io._common import atomic_paths
+    from ..render.tiled import render_to_files
+    side = sidecar_path(args.out, args.exr)
+    finals = [p for p in (args.exr, args.out) if p] + [side]
+    meta = {"volpipe:scene": scene.source or "", "volpipe:input": str(args.input)}
+    t0 = time.perf_counter()
+    with atomic_paths(*finals, keep_suffix=True) as tmps:
+        paths = dict(zip(finals, tmps))
+        st = render_to_files(scene, ts, png=paths.get(args.out) if args.out else None,
+                             exr=paths.get(args.exr) if args.exr else None, metadata=meta)
+        record = {"volpipe": __version__, "scene": scene.source, "scene_hash": scene.hash(),
+                  "input": str(args.input), "png": args.out, "exr": args.exr,
+                  "timings": {"load_s": load_s, "render_and_write_s": time.perf_counter() - t0,
+                              "render_s": st["render_s"], "compile_s": st["compile_s"]},
+                  "stats": st}
+        paths[side].write_text(json.dumps(record, indent=1, default=str) + "\n")
+    if args.timings:
+        print(f"load {load_s:.3f} s  compile/cache {st['compile_s']:.3f} s  "
+              f"render {st['render_s']:.3f} s in {st['bands']} bands of {st['band_rows']} rows  "
+              f"total {time.perf_counter() - t_start:.3f} s", file=sys.stderr)
+    return 0
+
+
 def sidecar_path(out: str | None, exr: str | None) -> Path:
     """The JSON sidecar of a render's outputs: beside the PNG (else the EXR), suffix .json."""
     return Path(out or exr).with_suffix(".json")
@@ -74,6 +105,10 @@ def run(args) -> int:
     outputs = ((["png"] if args.out else []) + (["exr"] if args.exr else [])
                + (["png"] if args.annotated else []))
     check_budget(scene, ts.grid)  # before any work: samples, then the whole job's memory
+    img = scene.image
+    if (not args.annotated and not img["bbox"]
+            and int(img["width"]) * int(img["height"]) > BANDED_ABOVE_PIXELS):
+        return _run_banded(args, scene, ts, load_s, t_start)
     check_job_memory(scene, ts.grid, outputs=outputs)
     res = render(scene, ts)
     meta = {"volpipe:scene": scene.source or "", "volpipe:input": str(args.input)}

@@ -30,7 +30,8 @@ import numpy as np
 
 from volpipe.colormaps._srgb import linear_to_srgb
 
-__all__ = ["write_png", "write_exr", "read_image", "to_srgb8", "composite", "split_background",
+__all__ = ["write_png", "write_exr", "read_image", "to_srgb8", "png_pixels", "image_stream",
+           "composite", "split_background",
            "ImageError"]
 
 
@@ -147,14 +148,19 @@ def _oiio_name(path: Path):
     yield name
 
 
-def _write(path, pixels, channels, fmt: str, metadata: dict, *, extra=None) -> Path:
-    """Write ``pixels`` (H, W, C), then ``extra`` (H, W) as one more channel, in strips."""
+@contextlib.contextmanager
+def image_stream(path, width: int, height: int, channels, fmt: str, metadata: dict):
+    """Open an image file for writing in strips of rows; yields ``put(y0, y1, pixels)``
+    (pixels (y1 - y0, width, C) of dtype uint8, uint16 or float32 by ``fmt``).
+
+    The file is written to a temporary name and renamed when whole; metadata whose name
+    holds a timing is left out and EXR files get no ``DateTime`` (reproducible bytes).
+    """
     import OpenImageIO as oiio
 
     from ._common import atomic_path
     path = Path(path)
-    h, w, c = pixels.shape
-    spec = oiio.ImageSpec(w, h, c + (extra is not None), fmt)
+    spec = oiio.ImageSpec(int(width), int(height), len(channels), fmt)
     spec.channelnames = tuple(channels)
     if "A" in channels and fmt != "float":
         # straight alpha as given: OIIO would otherwise un-premultiply it on writing a PNG
@@ -164,26 +170,54 @@ def _write(path, pixels, channels, fmt: str, metadata: dict, *, extra=None) -> P
             spec.attribute(_utf8(k), _utf8(v))
     if path.suffix.lower() == ".exr":
         spec.attribute("DateTime", "")  # an empty DateTime: OpenEXR writes none
-    dtype = {"uint8": np.uint8, "uint16": np.uint16}.get(fmt, np.float32)
     with atomic_path(path, keep_suffix=True) as tmp, _oiio_name(tmp) as name:
         out = oiio.ImageOutput.create(name)
-        ok = out is not None and out.open(name, spec)
-        try:
-            for y0, y1 in (_strips(h, w) if ok else ()):
-                part = np.asarray(pixels[y0:y1], dtype=dtype)
-                if extra is not None:
-                    part = np.concatenate([part, np.asarray(extra[y0:y1], dtype=dtype)[..., None]],
-                                          axis=2)
-                if not out.write_scanlines(y0, y1, 0, np.ascontiguousarray(part)):
-                    ok = False
-                    break
-        finally:
-            if out is not None:
-                ok = out.close() and ok
-        if not ok:
+        if out is None or not out.open(name, spec):
             err = (out.geterror() if out is not None else "") or oiio.geterror()
             raise ImageError(f"cannot write image {str(path)!r}: {err}")
-    return path
+        failed = []
+
+        def put(y0, y1, pixels):
+            if not failed and not out.write_scanlines(int(y0), int(y1), 0,
+                                                      np.ascontiguousarray(pixels)):
+                failed.append(out.geterror() or oiio.geterror())
+        try:
+            yield put
+        finally:
+            if not out.close() and not failed:
+                failed.append(out.geterror() or oiio.geterror())
+        if failed:
+            raise ImageError(f"cannot write image {str(path)!r}: {failed[0]}")
+
+
+def _write(path, pixels, channels, fmt: str, metadata: dict, *, extra=None) -> Path:
+    """Write ``pixels`` (H, W, C), then ``extra`` (H, W) as one more channel, in strips."""
+    h, w, _ = pixels.shape
+    dtype = {"uint8": np.uint8, "uint16": np.uint16}.get(fmt, np.float32)
+    with image_stream(path, w, h, tuple(channels), fmt, metadata) as put:
+        for y0, y1 in _strips(h, w):
+            part = np.asarray(pixels[y0:y1], dtype=dtype)
+            if extra is not None:
+                part = np.concatenate([part, np.asarray(extra[y0:y1], dtype=dtype)[..., None]],
+                                      axis=2)
+            put(y0, y1, part)
+    return Path(path)
+
+
+def png_pixels(rgba: np.ndarray, background) -> tuple[np.ndarray, tuple, str]:
+    """The PNG pixels of linear premultiplied RGBA over ``background``: (uint8 RGB, ("R",
+    "G", "B"), "uint8") for an opaque background, (uint16 straight-alpha RGBA, ("R", "G",
+    "B", "A"), "uint16") for a background with alpha < 1; computed in strips."""
+    _, a_bg = split_background(background)
+    if a_bg >= 1.0:
+        return to_srgb8(rgba, background), ("R", "G", "B"), "uint8"
+    h, w = rgba.shape[:2]
+    out = np.empty((h, w, 4), dtype=np.uint16)
+    for y0, y1 in _strips(h, w):
+        colour, alpha = composite(rgba[y0:y1], background)
+        out[y0:y1] = _quantise(np.concatenate([colour, alpha[..., None]], axis=2), 65535,
+                               np.uint16)
+    return out, ("R", "G", "B", "A"), "uint16"
 
 
 def write_png(result, path, *, background=None, metadata=None, overlay=None) -> Path:
@@ -208,24 +242,16 @@ def write_png(result, path, *, background=None, metadata=None, overlay=None) -> 
         scene = getattr(result, "scene", None)
         background = scene.image["background"] if scene is not None else (0.0, 0.0, 0.0)
     meta.update(metadata or {})
-    _, a_bg = split_background(background)
-    h, w = rgba.shape[:2]
-    if a_bg >= 1.0:
-        px = to_srgb8(rgba, background)
-        return _write(path, overlay(px) if overlay is not None else px, ("R", "G", "B"),
-                      "uint8", meta)
-    out = np.empty((h, w, 4), dtype=np.uint16)  # 16-bit straight alpha, in strips
-    for y0, y1 in _strips(h, w):
-        colour, alpha = composite(rgba[y0:y1], background)
-        out[y0:y1] = _quantise(np.concatenate([colour, alpha[..., None]], axis=2), 65535,
-                               np.uint16)
-    if overlay is not None:  # drawn pixels become opaque, in the overlay's 8-bit colour
+    out, chans, fmt = png_pixels(rgba, background)
+    if overlay is not None and fmt == "uint8":
+        out = overlay(out)
+    elif overlay is not None:  # drawn pixels become opaque, in the overlay's 8-bit colour
         px = to_srgb8(rgba, tuple(background)[:3])
         drawn = overlay(px)
         hit = np.any(drawn != px, axis=2)
         out[hit, :3] = drawn[hit].astype(np.uint16) * 257
         out[hit, 3] = 65535
-    return _write(path, out, ("R", "G", "B", "A"), "uint16", meta)
+    return _write(path, out, chans, fmt, meta)
 
 
 def write_exr(result, path, *, metadata=None) -> Path:

@@ -204,9 +204,10 @@ def thicken(timestep: Timestep) -> Timestep:
 
 
 def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
-            gradients=None) -> Prepared:
+            gradients=None, buffer_rows: int | None = None) -> Prepared:
     """Validate ``scene`` against ``timestep`` and build the kernel inputs
-    (``gradients``: see :func:`render`)."""
+    (``gradients``: see :func:`render`; ``buffer_rows``: the image buffers hold that many
+    rows at a time, as in ``volpipe.render.tiled``, for the memory check)."""
     if not isinstance(scene, Scene):
         raise TypeError(f"render: scene must be a volpipe.Scene, got {type(scene).__name__}")
     if not isinstance(timestep, Timestep):
@@ -228,7 +229,8 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     gnames = gradient_fields(scene, tfs, shading.enabled, t2)
     from .budget import check_budget
     check_budget(scene, grid)  # samples bound against render.max_samples, before any work
-    check_memory(scene, grid, dtype, len(gnames), n_fields=len(used))  # before any allocation
+    check_memory(scene, grid, dtype, len(gnames), n_fields=len(used),
+                 rows=buffer_rows)  # before any allocation
     step = r["step"] * grid.min_spacing
     lut, ch_norm, ch_log, ch_diffnorm = channel_luts(scene, tfs, step)
     crange, crgb = range_colors(scene, tfs)
@@ -330,20 +332,24 @@ def _fmt_bytes(n: float) -> str:
     return f"{n / 2**30:.2f} GiB ({int(n)} bytes)"
 
 
-def check_memory(scene: Scene, grid: Grid, dtype, n_gradients: int, *, n_fields: int = 1) -> int:
+def check_memory(scene: Scene, grid: Grid, dtype, n_gradients: int, *, n_fields: int = 1,
+                 rows: int | None = None) -> int:
     """Estimate the bytes a render allocates (image RGBA + depth in the working precision,
     float32 gradient volumes, the interleaved float32 copy of the fields and gradient
     components when there is more than one component) and raise a clear
     ``ValueError`` *before* allocating when they exceed :func:`available_memory`.
-    Returns the estimate in bytes."""
+    ``rows``: the image is rendered that many rows at a time. Returns the estimate in
+    bytes."""
     from .budget import estimate_job_memory
     img = scene.image
     w, h = int(img["width"]), int(img["height"])
     parts = estimate_job_memory(scene, grid, outputs=(), n_fields=n_fields,
                                 n_gradients=n_gradients)
     image_b, grad_b, fields_b = parts["render"], parts["gradients"], parts["fields"]
+    if rows is not None:  # rendered band by band: the buffers of one band
+        image_b = image_b * min(int(rows), h) // max(1, h)
     comps = n_fields + 3 * n_gradients
-    need = parts["total"]
+    need = image_b + grad_b + fields_b
     avail = available_memory()
     if need > avail:
         where = f"{scene.source}: " if scene.source else ""
