@@ -63,6 +63,15 @@ def lerp(row, i, f, col):
 
 
 @njit(cache=True, inline="always")
+def lerp3(lut, c, i, f, col):
+    """:func:`lerp` of channel c of a 3-D LUT (K, n, columns), without a per-sample view."""
+    cu = np.uint64(c)
+    iu = np.uint64(i)
+    a = lut[cu, iu, col]
+    return a + f * (lut[cu, iu + np.uint64(1), col] - a)
+
+
+@njit(cache=True, inline="always")
 def lut_at(row, p, col, ref):
     """Column ``col`` of LUT ``row`` at float64 position p >= 0."""
     i, f = lut_index(p, row.shape[0], ref)
@@ -89,15 +98,17 @@ def range_side(v, lo, inv, uselog, n):
 
 
 @njit(cache=True, inline="always")
-def range_color(chans, c, v, r, g, b):
+def range_color(crange, crgb, norm, log, n, c, v, r, g, b):
     """Channel c's colour (r, g, b) replaced by its below/above-range colour where the
-    colour value v lies outside the colour range and the entry has one."""
-    fl = chans.crange[c]
+    colour value v lies outside the colour range and the entry has one (``ChannelsIn``'s
+    ``crange``, ``crgb``, ``norm``, ``log``; ``n`` LUT entries). Takes the arrays, not the
+    inputs tuple: a tuple of arrays passed in the sample loop costs a reference count per
+    array per sample."""
+    fl = crange[c]
     if fl == 0:
         return r, g, b
-    side = range_side(v, chans.norm[c, 2], chans.norm[c, 3], chans.log[c, 1] != 0,
-                      chans.lut.shape[1])
+    side = range_side(v, norm[c, 2], norm[c, 3], log[c, 1] != 0, n)
     if (side < 0 and (fl & 1) != 0) or (side > 0 and (fl & 2) != 0):
         e = 0 if side < 0 else 1
-        return chans.crgb[c, e, 0], chans.crgb[c, e, 1], chans.crgb[c, e, 2]
+        return crgb[c, e, 0], crgb[c, e, 1], crgb[c, e, 2]
     return r, g, b

@@ -174,7 +174,8 @@ def project(chans, rayin, best, depth, out):
     if pc < 0:
         pc = 0.0
     a = lut_at(lut, p, L_A, step)
-    r, g, b = range_color(chans, 0, best, lut_at(lut, pc, L_R, step), lut_at(lut, pc, L_G, step),
+    r, g, b = range_color(chans.crange, chans.crgb, chans.norm, chans.log, n, 0, best,
+                          lut_at(lut, pc, L_R, step), lut_at(lut, pc, L_G, step),
                           lut_at(lut, pc, L_B, step))
     out[0] = a * r
     out[1] = a * g

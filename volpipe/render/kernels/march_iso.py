@@ -64,7 +64,8 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     pc = lut_pos(iso, chans.norm[0, 2], chans.norm[0, 3], chans.log[0, 1] != 0, n)
     if pc < 0:
         pc = 0.0
-    qr, qg, qb = range_color(chans, 0, iso, lut_at(lut, pc, L_R, step),
+    qr, qg, qb = range_color(chans.crange, chans.crgb, chans.norm, chans.log, n, 0, iso,
+                             lut_at(lut, pc, L_R, step),
                              lut_at(lut, pc, L_G, step), lut_at(lut, pc, L_B, step))
     p = lut_pos(iso, chans.norm[0, 0], chans.norm[0, 1], chans.log[0, 0] != 0, n)
     if p < 0:

@@ -22,87 +22,9 @@ from numba import njit
 from ..shading import lighting_terms
 from ..transfer import SIGMA_MAX
 from ..transfer2d import tf2d_eval_rows
-from .classify import L_ASTEP, L_B, L_G, L_R, L_SIGMA, lerp, lut_index, lut_pos, range_color
+from .classify import L_ASTEP, L_B, L_G, L_R, L_SIGMA, lerp3, lut_index, lut_pos, range_color
 from .composite import over_mix, partial_alpha, u_at
 from .sampling import FASTMATH, ft, sample_all
-
-
-@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def _classify_mix(chans, extra, shaded, vals, full, step, dx, dy, dz):
-    """The mix of every channel at one sample (components in ``vals``): returns the
-    extinction ``sig``, the full-step opacity ``astep`` and the extinction-weighted
-    colour sums, all in the working precision."""
-    zero = step - step
-    one = ft(1.0, step)
-    sig = zero
-    astep = zero
-    sr = zero
-    sg = zero
-    sb = zero
-    lut = chans.lut
-    n = lut.shape[1]
-    for c in range(chans.comp.shape[0]):
-        v = vals[chans.comp[c]]
-        p = lut_pos(v, chans.norm[c, 0], chans.norm[c, 1], chans.log[c, 0] != 0, n)
-        if p < 0:
-            continue  # a non-finite sample is empty
-        lspan0 = extra.lspan[c, 0]
-        lspan1 = extra.lspan[c, 1]
-        tspan0 = extra.tspan[c, 0]
-        tspan1 = extra.tspan[c, 1]
-        has2d = lspan1 > lspan0 or tspan1 > tspan0
-        row = lut[c]
-        li, lf = lut_index(p, n, step)
-        sc = lerp(row, li, lf, L_SIGMA)
-        if not sc > 0:
-            if not has2d:
-                continue
-            sc = zero
-        elif full:
-            astep += (one - astep) * lerp(row, li, lf, L_ASTEP)
-        if chans.ccomp[c] != chans.comp[c] or chans.diffnorm[c] != 0:
-            pc = lut_pos(vals[chans.ccomp[c]], chans.norm[c, 2], chans.norm[c, 3],
-                         chans.log[c, 1] != 0, n)
-            li, lf = lut_index(pc if pc >= 0 else 0.0, n, step)
-        qr, qg, qb = range_color(chans, c, vals[chans.ccomp[c]], lerp(row, li, lf, L_R),
-                                 lerp(row, li, lf, L_G), lerp(row, li, lf, L_B))
-        gi = chans.gcomp[c]
-        gxv = zero
-        gyv = zero
-        gzv = zero
-        if gi >= 0:  # the entry's gradient rides in three components (world units)
-            gxv = vals[gi]
-            gyv = vals[gi + 1]
-            gzv = vals[gi + 2]
-        if has2d:
-            gm = math.sqrt(np.float64(gxv) ** 2 + np.float64(gyv) ** 2 + np.float64(gzv) ** 2)
-            r2, g2, b2, a2 = tf2d_eval_rows(extra.levoy, lspan0, lspan1, extra.tris, tspan0,
-                                            tspan1, v, gm)
-            if a2 > 0:
-                s2 = SIGMA_MAX
-                if a2 < 1:
-                    s2 = min(-math.log1p(-a2) * chans.wu[c, 1], SIGMA_MAX)
-                s2 = ft(chans.wu[c, 0] * s2, step)
-                if s2 > 0:
-                    inv = one / (sc + s2)
-                    qr = (sc * qr + s2 * ft(r2, step)) * inv
-                    qg = (sc * qg + s2 * ft(g2, step)) * inv
-                    qb = (sc * qb + s2 * ft(b2, step)) * inv
-                    sc += s2
-                    if full:
-                        astep += (one - astep) * partial_alpha(s2, step)
-            if not sc > 0:
-                continue
-        if shaded:
-            m, sp = lighting_terms(extra.shade, gxv, gyv, gzv, dx, dy, dz)
-            qr = qr * m + sp
-            qg = qg * m + sp
-            qb = qb * m + sp
-        sig += sc
-        sr += sc * qr
-        sg += sc * qg
-        sb += sc * qb
-    return sig, astep, sr, sg, sb
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -112,14 +34,88 @@ def run_mix(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, 
     returns k, u, T, A, cr, cg, cb, depth_u, samples taken, terminated. ``payload`` is
     ``(ChannelsIn, ExtraIn, shaded, vals)``, ``vals`` a scratch of ``vol.nc`` components."""
     chans, extra, shaded, vals = payload
+    comp, ccomp, gcomp, norm, log = chans.comp, chans.ccomp, chans.gcomp, chans.norm, chans.log
+    diffnorm, lut, wu = chans.diffnorm, chans.lut, chans.wu
+    crange, crgb = chans.crange, chans.crgb
+    shade, levoy, lspan, tris, tspan = (extra.shade, extra.levoy, extra.lspan, extra.tris,
+                                        extra.tspan)
     one = ft(1.0, step)
+    zero = step - step
+    n = lut.shape[1]
     ns = 0
     while True:
         u_next = u_at(k + 1, j, step)
         ns += 1
         sample_all(vol, gex + u * gdx, gey + u * gdy, gez + u * gdz, nearest, vals)
         full = (k > 0 or j == one) and u_next < L
-        sig, astep, sr, sg, sb = _classify_mix(chans, extra, shaded, vals, full, step, dx, dy, dz)
+        # classification of every channel, written out here rather than called: an inlined
+        # function taking the arrays would count a reference per array per sample
+        sig = zero
+        astep = zero
+        sr = zero
+        sg = zero
+        sb = zero
+        for c in range(comp.shape[0]):
+            v = vals[comp[c]]
+            p = lut_pos(v, norm[c, 0], norm[c, 1], log[c, 0] != 0, n)
+            if p < 0:
+                continue  # a non-finite sample is empty
+            lspan0 = lspan[c, 0]
+            lspan1 = lspan[c, 1]
+            tspan0 = tspan[c, 0]
+            tspan1 = tspan[c, 1]
+            has2d = lspan1 > lspan0 or tspan1 > tspan0
+            li, lf = lut_index(p, n, step)
+            sc = lerp3(lut, c, li, lf, L_SIGMA)
+            if not sc > 0:
+                if not has2d:
+                    continue
+                sc = zero
+            elif full:
+                astep += (one - astep) * lerp3(lut, c, li, lf, L_ASTEP)
+            if ccomp[c] != comp[c] or diffnorm[c] != 0:
+                pc = lut_pos(vals[ccomp[c]], norm[c, 2], norm[c, 3], log[c, 1] != 0, n)
+                li, lf = lut_index(pc if pc >= 0 else 0.0, n, step)
+            qr, qg, qb = range_color(crange, crgb, norm, log, n, c, vals[ccomp[c]],
+                                     lerp3(lut, c, li, lf, L_R), lerp3(lut, c, li, lf, L_G),
+                                     lerp3(lut, c, li, lf, L_B))
+            gi = gcomp[c]
+            gxv = zero
+            gyv = zero
+            gzv = zero
+            if gi >= 0:  # the entry's gradient rides in three components (world units)
+                gxv = vals[gi]
+                gyv = vals[gi + 1]
+                gzv = vals[gi + 2]
+            if has2d:
+                gm = math.sqrt(np.float64(gxv) ** 2 + np.float64(gyv) ** 2
+                           + np.float64(gzv) ** 2)
+                r2, g2, b2, a2 = tf2d_eval_rows(levoy, lspan0, lspan1, tris, tspan0, tspan1, v,
+                                            gm)
+                if a2 > 0:
+                    s2 = SIGMA_MAX
+                    if a2 < 1:
+                        s2 = min(-math.log1p(-a2) * wu[c, 1], SIGMA_MAX)
+                    s2 = ft(wu[c, 0] * s2, step)
+                    if s2 > 0:
+                        inv = one / (sc + s2)
+                        qr = (sc * qr + s2 * ft(r2, step)) * inv
+                        qg = (sc * qg + s2 * ft(g2, step)) * inv
+                        qb = (sc * qb + s2 * ft(b2, step)) * inv
+                        sc += s2
+                        if full:
+                            astep += (one - astep) * partial_alpha(s2, step)
+                if not sc > 0:
+                    continue
+            if shaded:
+                m, sp = lighting_terms(shade, gxv, gyv, gzv, dx, dy, dz)
+                qr = qr * m + sp
+                qg = qg * m + sp
+                qb = qb * m + sp
+            sig += sc
+            sr += sc * qr
+            sg += sc * qg
+            sb += sc * qb
         if sig > 0:
             alpha = astep if full else partial_alpha(sig, min(u_next, L) - u)
             T, A, cr, cg, cb = over_mix(T, A, cr, cg, cb, alpha, sig, sr, sg, sb)
