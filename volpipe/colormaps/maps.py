@@ -1,5 +1,7 @@
 """volpipe's own colormaps: a few CAM16-UCS control points each, designed by
-:func:`volpipe.colormaps.designer.design` on first use (and cached).
+:func:`volpipe.colormaps.designer.design` into the tables shipped in
+``volpipe/data/colormaps`` (``volpipe colormap design --write`` after editing a map here;
+see :mod:`volpipe.colormaps.tables`).
 
 Control points are (J', C, h°): CAM16-UCS lightness (0–100), chroma about the neutral axis
 and hue angle (see :mod:`volpipe.colormaps.spaces`). For the sequential maps the points sit

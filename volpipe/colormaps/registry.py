@@ -15,10 +15,11 @@ import warnings
 import numpy as np
 
 from ._srgb import linear_to_srgb, srgb_to_linear
+from .tables import SAMPLES, load_table
 
 PREFIX = "volpipe:"
 #: Entries a volpipe map is designed at; other sizes interpolate this table.
-DESIGN_SAMPLES = 256
+DESIGN_SAMPLES = SAMPLES
 
 
 def _volpipe_specs() -> dict:
@@ -87,13 +88,9 @@ def _unknown(name: str) -> ValueError:
 
 @functools.lru_cache(maxsize=None)
 def _volpipe_design(key: str) -> np.ndarray:
-    """The designed sRGB-encoded table of one volpipe map (DESIGN_SAMPLES × 3), cached."""
-    from .designer import design
-    spec = _volpipe_specs()[key]
-    result = design(spec.points, n=DESIGN_SAMPLES, **spec.design_kwargs)
-    srgb = result.srgb.copy()
-    srgb.setflags(write=False)
-    return srgb
+    """The sRGB-encoded table of one volpipe map (DESIGN_SAMPLES × 3), read-only, cached:
+    the shipped table (volpipe/data/colormaps, see :mod:`volpipe.colormaps.tables`)."""
+    return load_table(key, _volpipe_specs()[key])
 
 
 def _resample(srgb: np.ndarray, n: int) -> np.ndarray:

@@ -7,6 +7,7 @@ Examples::
     volpipe colormap verify volpipe:heat --plot heat.png --json
     volpipe colormap design --point 20,19,262 --point 96,7,210 -o blues.npy
     volpipe colormap design --config mymap.yaml -o mymap.csv
+    volpipe colormap design --write            # refresh volpipe's shipped map tables
     volpipe colormap export volpipe:water --format paraview -o water.json
 
 ``verify`` exits 0 when the map passes, 1 when it fails a check, 2 on bad input.
@@ -54,7 +55,12 @@ def register(subparsers) -> None:
 
     d = sub.add_parser("design", help="design a colormap from control points",
                        description="Design a colormap from control points (CLI or a YAML file "
-                                   f"with keys {', '.join(sorted(_DESIGN_KEYS))}).")
+                                   f"with keys {', '.join(sorted(_DESIGN_KEYS))}); or, with "
+                                   "--write, design volpipe's own maps into the tables the "
+                                   "package ships (volpipe/data/colormaps/<map>.csv).")
+    d.add_argument("--write", nargs="*", metavar="MAP", default=None,
+                   help="design volpipe's maps (all, or the MAPs named) from "
+                        "volpipe/colormaps/maps.py and write their shipped tables")
     d.add_argument("--point", action="append", metavar="J,C,h|#rrggbb",
                    help="a control point: lightness,chroma,hue-degrees or an sRGB hex colour "
                         "(repeat, in order)")
@@ -67,7 +73,7 @@ def register(subparsers) -> None:
     d.add_argument("--n", type=int, help="entries (default 256)")
     d.add_argument("--verify", dest="kind", choices=("sequential", "diverging", "isoluminant"),
                    help="also verify the result as this kind and print the summary")
-    d.add_argument("-o", "--output", required=True, metavar="OUT.npy|OUT.json|OUT.csv",
+    d.add_argument("-o", "--output", metavar="OUT.npy|OUT.json|OUT.csv",
                    help=".npy: (n, 3) linear RGB; .json: linear and sRGB tables with the design; "
                         ".csv: x, linear and sRGB columns")
     d.set_defaults(func=_design)
@@ -169,8 +175,24 @@ def _load_config(path: str) -> dict:
     return out
 
 
+def _write_tables(args) -> int:
+    from ..colormaps.tables import TABLE_DIR, write_tables
+    if args.point or args.config or args.output:
+        raise UserError("colormap design --write: designs volpipe's own maps; give no --point, "
+                        "--config or -o with it")
+    names = [n.removeprefix("volpipe:") for n in args.write]
+    for path in write_tables(names or None):
+        print(f"wrote {path}")
+    print(f"tables in {TABLE_DIR}")
+    return 0
+
+
 def _design(args) -> int:
     from ..colormaps import design, verify
+    if args.write is not None:
+        return _write_tables(args)
+    if not args.output:
+        raise UserError("colormap design: give -o OUT.npy|OUT.json|OUT.csv (or --write)")
     cfg = _load_config(args.config) if args.config else {}
     if args.point:
         cfg["points"] = [_parse_point(t, "--point") for t in args.point]
