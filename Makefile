@@ -14,7 +14,10 @@ $(STAMP): pyproject.toml
 	$(VENV)/bin/python -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
+# Installs, then compiles the renderer's standard modes into the Numba cache
+# (volpipe warmup; minutes once, then every render loads them in well under a second).
 setup: $(STAMP)
+	$(VENV)/bin/python -m volpipe.cli warmup --jobs 2
 
 run: $(STAMP)
 	bash scripts/run.sh

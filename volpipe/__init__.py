@@ -1,7 +1,8 @@
 """volpipe: a scientific volume-rendering pipeline.
 
 The public API is re-exported here lazily so that ``import volpipe`` stays cheap
-(numba and VTK load only when a renderer or reference is used).
+(NumPy loads with the first data type used, numba and VTK only when a renderer or
+reference is used; ``volpipe --help`` imports none of them).
 """
 from __future__ import annotations
 
@@ -9,15 +10,15 @@ import importlib
 
 __version__ = "0.1.0"
 
-from .volume import FieldStats, Grid, Timestep, Volume, VolumeError  # noqa: E402
-
 _LAZY = {
+    **{name: ("volpipe.volume", name) for name in ("FieldStats", "Grid", "Timestep", "Volume",
+                                                    "VolumeError")},
     "read": ("volpipe.io", "read"),
     "Scene": ("volpipe.scene", "Scene"),
     "render": ("volpipe.render", "render"),
 }
 
-__all__ = ["__version__", "Grid", "FieldStats", "Volume", "Timestep", "VolumeError", *_LAZY]
+__all__ = ["__version__", *_LAZY]
 
 
 def __getattr__(name: str):

@@ -3,12 +3,13 @@
 Each subcommand lives in its own module under :mod:`volpipe.commands` and
 exposes ``register(subparsers)``, which adds its parser and sets ``func`` (a
 callable taking the parsed ``argparse.Namespace`` and returning an exit code).
+Only the module of the command being run is imported; the others appear in
+``volpipe --help`` from the table :data:`volpipe.commands.COMMANDS`.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
-import pkgutil
 import sys
 
 from . import __version__
@@ -18,21 +19,25 @@ class UserError(Exception):
     """An error in the user's input: printed as one line, exit status 2."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser; with ``argv``, only the command it names gets its full parser (and its
+    module imported), the others are listed by name and help. Without, all are built."""
+    from .commands import COMMANDS
     parser = argparse.ArgumentParser(prog="volpipe", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"volpipe {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    from . import commands
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
-        if info.name.startswith("_"):
-            continue
-        module = importlib.import_module(f"{commands.__name__}.{info.name}")
-        module.register(sub)
+    chosen = None if argv is None else next((a for a in argv if not a.startswith("-")), "")
+    for name, (module, help_) in sorted(COMMANDS.items()):
+        if chosen is None or name == chosen:
+            importlib.import_module(f"volpipe.commands.{module}").register(sub)
+        else:
+            sub.add_parser(name, help=help_)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
