@@ -307,6 +307,13 @@ def test_fields_and_resources(tmp_path):
     cfg["scenes"]["w"]["set"] = {"image.width": 4096, "image.height": 4096}
     assert plan.mem_mb_render(cfg, "w", "yA31") - small == pytest.approx(
         4 * 6 * (4096 * 4096 - 512 * 512) / 2 ** 20, abs=2)
+    # gradients: 57 B per stored point (8³ after downsampling) plus 200 MB, at least the minimum
+    assert plan.mem_mb_gradients(cfg, "yA31") == math.ceil((57 * 8 ** 3 + 200e6) / 2 ** 20)
+    cfg["runs"]["yA31"]["synth"]["resolution"] = 300
+    cfg["convert"]["downsample"] = 1
+    cfg["resources"]["mem_factor"] = 2.0
+    # above the 2.24 GB peak RSS measured for one 300³ field (docs/workflow.md, contest scale)
+    assert plan.mem_mb_gradients(cfg, "yA31") > 2242
 
 
 # ----------------------------------------------------------------------------- compare planning

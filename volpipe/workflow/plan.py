@@ -33,7 +33,7 @@ __all__ = ["TIMESTEP_FMT", "stable_hash", "run_ids", "input_path", "input_files"
            "fields_for_run", "store_variant", "store_dir", "store_file", "stats_path",
            "scene_base", "scene_runs", "scene_ids", "scene_cameras", "scene_fields",
            "job_spec", "frame_path", "frame_paths", "sheet_path", "animation_path",
-           "stats_percentiles", "grid_points", "mem_mb_convert", "mem_mb_render",
+           "stats_percentiles", "grid_points", "mem_mb_convert", "mem_mb_gradients", "mem_mb_render",
            "synth_ids", "gradient_fields", "gradient_fields_for_run", "gradient_stats_path",
            "compare_settings", "compare_ids", "compare_camera", "compare_path", "compare_targets",
            "figure_timestep", "transfer_fields", "figure_paths", "colormap_names", "colormap_path",
@@ -335,6 +335,15 @@ def mem_mb_convert(cfg: Mapping, run: str) -> int:
     stored, raw = grid_points(cfg, run)
     nf = max(1, len(fields_for_run(cfg, run)))
     return _mem(cfg, 4.0 * nf * (raw + stored) + 200e6)
+
+
+def mem_mb_gradients(cfg: Mapping, run: str) -> int:
+    """Memory of a gradients job (one field): the field (float32), its gradient (3 × float32),
+    and the float64 magnitude, value and masked copies the statistics and the 2-D histogram
+    use (5 × 8 B) plus the finite mask: 57 B per stored point. (Measured at 300³: 2.24 GB
+    peak RSS; this estimate before ``mem_factor``: 1.54 GB.)"""
+    stored, _ = grid_points(cfg, run)
+    return _mem(cfg, 57.0 * stored + 200e6)
 
 
 def mem_mb_render(cfg: Mapping, sname: str, run: str) -> int:

@@ -80,7 +80,7 @@ rule gradients:
     log:
         f"{LOGS}/gradients/{{run}}_{{tid}}_{{field}}.log",
     resources:
-        mem_mb=lambda w: plan.mem_mb_convert(CFG, w.run),
+        mem_mb=lambda w: plan.mem_mb_gradients(CFG, w.run),
     shell:
         "python -m volpipe.cli workflow gradients --store {params.entry} --field {wildcards.field} "
         "--bins {params.bins} {params.cache} --out {output.json:q} > {log} 2>&1"
