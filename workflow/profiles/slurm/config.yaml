@@ -35,3 +35,8 @@ set-resources:
     mem_mb: 4000
   contact_sheet:
     mem_mb: 4000
+# Opt-in batching (docs/workflow.md, "One job per scene, measured against batching"): submit
+# K render jobs per sbatch job, so one submission and one Snakemake start serve K frames.
+# A group asks Slurm for the sum of its members' CPUs and memory: keep K x cpus_per_task
+# (4 above) within the CPUs of one node. Add to the snakemake command line, e.g. for K = 3:
+#   --groups render=frames render_orbit=frames --group-components frames=3
