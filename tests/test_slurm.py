@@ -78,6 +78,7 @@ def runs(slurm, tmp_path_factory):
     log = _snakemake(cluster, "--profile", ROOT / "workflow/profiles/slurm",
                      "--slurm-status-command", "squeue",
                      "--slurm-init-seconds-before-status-checks", "2", "--jobs", "8",
+                     "--slurm-keep-successful-logs",
                      env=slurm["env"])
     return local, cluster, log
 
