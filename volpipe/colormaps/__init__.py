@@ -14,15 +14,35 @@ Heavy modules (colour-science, VTK, scipy) load only when a function needs them.
 """
 from __future__ import annotations
 
-from ._srgb import linear_to_srgb, srgb_to_linear
-from .designer import Design, design, gamut_map, max_chroma
-from .export import (ctf_nodes, register_matplotlib, to_csv, to_paraview_json, to_vtk_ctf, to_vtk_json,
-                     transfer_preset)
-from .maps import MAPS, MapSpec
-from .presets import Preset, PresetError, find_preset, read_presets
-from .registry import PREFIX, names
-from .sources import lut, lut_srgb
-from .verifier import KINDS, THRESHOLDS, Report, verify
+import importlib
+
+# Loaded on first use (PEP 562): ``import volpipe`` imports ``volpipe.colormaps.mpl`` to
+# register the maps with matplotlib, and that must not load NumPy or the designer.
+_LAZY = {
+    "linear_to_srgb": "._srgb", "srgb_to_linear": "._srgb",
+    "Design": ".designer", "design": ".designer", "gamut_map": ".designer",
+    "max_chroma": ".designer",
+    "ctf_nodes": ".export", "register_matplotlib": ".export", "to_csv": ".export",
+    "to_paraview_json": ".export", "to_vtk_ctf": ".export", "to_vtk_json": ".export",
+    "transfer_preset": ".export",
+    "MAPS": ".maps", "MapSpec": ".maps",
+    "Preset": ".presets", "PresetError": ".presets", "find_preset": ".presets",
+    "read_presets": ".presets",
+    "PREFIX": ".registry", "names": ".registry",
+    "lut": ".sources", "lut_srgb": ".sources",
+    "KINDS": ".verifier", "THRESHOLDS": ".verifier", "Report": ".verifier", "verify": ".verifier",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = ["lut", "lut_srgb", "names", "linear_to_srgb", "srgb_to_linear", "PREFIX",
            "design", "Design", "gamut_map", "max_chroma", "verify", "Report", "KINDS",
