@@ -24,7 +24,7 @@ from ..transfer import SIGMA_MAX
 from ..transfer2d import tf2d_eval_rows
 from .classify import L_ASTEP, L_B, L_G, L_R, L_SIGMA, lerp3, lut_index, lut_pos, range_color
 from .composite import over_mix, partial_alpha, u_at
-from .sampling import FASTMATH, ft, sample_all
+from .sampling import FASTMATH, ft, nearest_offset, stencil, trilerp
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -39,6 +39,10 @@ def run_mix(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, 
     crange, crgb = chans.crange, chans.crgb
     shade, levoy, lspan, tris, tspan = (extra.shade, extra.levoy, extra.lspan, extra.tris,
                                         extra.tspan)
+    data = vol.data
+    nc = vol.nc
+    sy = vol.nx * nc
+    sz = vol.nx * vol.ny * nc
     one = ft(1.0, step)
     zero = step - step
     n = lut.shape[1]
@@ -46,7 +50,19 @@ def run_mix(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, 
     while True:
         u_next = u_at(k + 1, j, step)
         ns += 1
-        sample_all(vol, gex + u * gdx, gey + u * gdy, gez + u * gdz, nearest, vals)
+        # every component from one stencil (sampling.sample_all, written out: an inlined
+        # function with a loop, taking arrays, counts their references at every sample)
+        gx = gex + u * gdx
+        gy = gey + u * gdy
+        gz = gez + u * gdz
+        if nearest:
+            o = nearest_offset(vol, gx, gy, gz)
+            for c in range(nc):
+                vals[c] = data[np.uint64(o + c)]
+        else:
+            b, fx, fy, fz = stencil(vol, gx, gy, gz)
+            for c in range(nc):
+                vals[c] = trilerp(data, b + c, nc, sy, sz, fx, fy, fz)
         full = (k > 0 or j == one) and u_next < L
         # classification of every channel, written out here rather than called: an inlined
         # function taking the arrays would count a reference per array per sample
@@ -76,9 +92,12 @@ def run_mix(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, 
             if ccomp[c] != comp[c] or diffnorm[c] != 0:
                 pc = lut_pos(vals[ccomp[c]], norm[c, 2], norm[c, 3], log[c, 1] != 0, n)
                 li, lf = lut_index(pc if pc >= 0 else 0.0, n, step)
-            qr, qg, qb = range_color(crange, crgb, norm, log, n, c, vals[ccomp[c]],
-                                     lerp3(lut, c, li, lf, L_R), lerp3(lut, c, li, lf, L_G),
-                                     lerp3(lut, c, li, lf, L_B))
+            qr = lerp3(lut, c, li, lf, L_R)
+            qg = lerp3(lut, c, li, lf, L_G)
+            qb = lerp3(lut, c, li, lf, L_B)
+            if crange[c] != 0:  # tested here: an inlined call taking arrays costs references
+                qr, qg, qb = range_color(crange, crgb, norm, log, n, c, vals[ccomp[c]], qr, qg,
+                                         qb)
             gi = gcomp[c]
             gxv = zero
             gyv = zero
