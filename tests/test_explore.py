@@ -8,6 +8,7 @@ import urllib.request
 
 import numpy as np
 import pytest
+from explore_http import get as _get, post as _post
 
 from volpipe.explore.data import DataDir, ExploreError, histogram_1d, histogram_2d
 from volpipe.explore.state import capabilities, scene_to_state, state_to_scene
@@ -289,27 +290,6 @@ def server(datadir):
     ex = Explorer(datadir)
     with ExplorerServer(ex) as srv:
         yield srv, ex
-
-
-def _get(srv, path):
-    try:
-        req = urllib.request.Request(srv.url + path.lstrip("/"),
-                                     headers={"Authorization": f"token {srv.token}"})
-        with urllib.request.urlopen(req, timeout=60) as r:
-            return r.status, json.loads(r.read())
-    except urllib.error.HTTPError as e:
-        return e.code, json.loads(e.read())
-
-
-def _post(srv, path, body):
-    req = urllib.request.Request(srv.url + path.lstrip("/"), data=json.dumps(body).encode(),
-                                 headers={"Content-Type": "application/json",
-                                          "Authorization": f"token {srv.token}"})
-    try:
-        with urllib.request.urlopen(req, timeout=60) as r:
-            return r.status, json.loads(r.read())
-    except urllib.error.HTTPError as e:
-        return e.code, json.loads(e.read())
 
 
 def test_api_info_histogram_and_errors(server):

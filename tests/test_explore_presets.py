@@ -3,11 +3,10 @@ directory, and a loaded scene's preset files inlined into the state (same colour
 from __future__ import annotations
 
 import json
-import urllib.error
-import urllib.request
 
 import numpy as np
 import pytest
+from explore_http import post as _post
 
 from volpipe.explore.state import scene_to_state, state_to_scene
 from volpipe.render.transfer import TransferFunction
@@ -45,16 +44,6 @@ def server(datadir):
     ex = Explorer(datadir)
     with ExplorerServer(ex) as srv:
         yield srv, ex
-
-
-def _post(srv, path, body):
-    req = urllib.request.Request(srv.url + path.lstrip("/"), data=json.dumps(body).encode(),
-                                 headers={"Content-Type": "application/json"})
-    try:
-        with urllib.request.urlopen(req, timeout=60) as r:
-            return r.status, json.loads(r.read())
-    except urllib.error.HTTPError as e:
-        return e.code, json.loads(e.read())
 
 
 def _state(layer):

@@ -105,13 +105,14 @@ def test_job_memory_counts_encoding_and_names_the_image_keys():
 
 
 def test_huge_image_under_a_memory_limit_is_refused_before_rendering(tmp_path):
-    """The issue's case, one size up: under ``ulimit -v`` 3.5 GB a 16384² PNG + EXR job is
-    refused at once, with no traceback and nothing written."""
+    """The issue's case, one size up: under ``ulimit -v`` 3.5 GB a 16384² PNG + EXR job that
+    must hold the whole image (``image.bbox`` draws over it, so it cannot render in bands:
+    ``volpipe.render.tiled``) is refused at once, with no traceback and nothing written."""
     write(Timestep({"v": Volume(np.zeros(GRID.shape, np.float32), GRID, name="v")}),
           tmp_path / "v.vti")
     scene = tmp_path / "s.yaml"
     scene.write_text("fields: [v]\ntransfer: {v: {range: [0, 1]}}\n"
-                     "image: {width: 16384, height: 16384}\nrender: {step: 4}\n")
+                     "image: {width: 16384, height: 16384, bbox: true}\nrender: {step: 4}\n")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     cmd = (f"ulimit -v 3500000; exec {sys.executable} -m volpipe.cli render {scene} "
            f"{tmp_path / 'v.vti'} --out {tmp_path / 'o.png'} --exr {tmp_path / 'o.exr'}")

@@ -16,6 +16,7 @@ COMMANDS = {
     "converge": ("converge", "converged reference render (float64, step <= 1/16 voxel, "
                              "supersampled)"),
     "convert": ("convert", "convert a timestep file into a volume store entry"),
+    "figure": ("figure", "compose renders, legends and labels into a PDF/SVG/PNG figure"),
     "explore": ("explore", "interactive explorer in the browser (transfer functions, trackball, "
                            "save scene)"),
     "info": ("info", "describe a volume file or store entry (grid, fields, ranges, histograms)"),

@@ -11,6 +11,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from ._numba_cache import install as _install_cache
+
+_install_cache()  # cached kernels keyed by all renderer sources (see _numba_cache)
+
 
 @njit(cache=True, inline="always")
 def _diff(a, b, h):

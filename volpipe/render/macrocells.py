@@ -40,6 +40,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from ._numba_cache import install as _install_cache
+
+_install_cache()  # cached kernels keyed by all renderer sources (see _numba_cache)
+
 __all__ = ["n_cells", "build_minmax", "build_gradient_max", "range_max_table", "range_max",
            "lut_empty", "tf2d_box_empty", "FieldCells", "empty_cells", "cell_of", "cell_exit_t",
            "steps_to_skip", "cube_exit_t", "cell_runs", "dilate_max", "SKIP_MARGIN", "VALUE_SLACK", "INDEX_SLACK", "SCALE_LINEAR", "SCALE_LOG10"]

@@ -42,6 +42,10 @@ import math
 import numpy as np
 from numba import njit
 
+from ._numba_cache import install as _install_cache
+
+_install_cache()  # cached kernels keyed by all renderer sources (see _numba_cache)
+
 __all__ = ["ACC_SIZE", "optical_depth", "alpha_to_depth", "mix_reset", "mix_add",
            "mix_result", "combine_two", "mix_extinction"]
 

@@ -39,6 +39,10 @@ from typing import Literal, Mapping
 import numpy as np
 from numba import njit
 
+from ._numba_cache import install as _install_cache
+
+_install_cache()  # cached kernels keyed by all renderer sources (see _numba_cache)
+
 from .kernels.sampling import ft
 
 __all__ = ["Shading", "MODELS", "lighting_terms", "shade_straight", "shade_premultiplied",

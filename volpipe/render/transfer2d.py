@@ -46,6 +46,10 @@ from typing import Mapping, Sequence
 import numpy as np
 from numba import njit
 
+from ._numba_cache import install as _install_cache
+
+_install_cache()  # cached kernels keyed by all renderer sources (see _numba_cache)
+
 __all__ = ["LevoySurface", "Triangle", "TransferFunction2D", "levoy_opacity",
            "triangle_opacity", "tf2d_eval", "bake_lut", "pack", "scene_tf2d", "lut_lookup", "evaluate", "lut_error",
            "LEVOY_COLS", "TRIANGLE_COLS"]

@@ -12,3 +12,6 @@
 Everything here is prepared and validated by :mod:`volpipe.render.api`; nothing here
 raises for user input.
 """
+from .._numba_cache import install as _install_cache
+
+_install_cache()  # before any kernel is decorated: cached kernels keyed by all renderer sources

@@ -116,7 +116,7 @@ def skip_empty(empty, block, vol, k, u, L, j, step, gex, gey, gez, gdx, gdy, gdz
     dist = cube_exit_t(gx, gy, gz, gdx, gdy, gdz, cx, cy, cz, rad, block,
                        ncx, ncy, ncz, vol.nx, vol.ny, vol.nz)
     if run <= 0:
-        return k, u, u + dist, 0
+        return k, u, u + ft(dist, step), 0
     kn = k + steps_to_skip(dist, step)
     un = u_at(kn, j, step)
     if not un < L:  # land on the last sample instead (it is always evaluated)
@@ -124,7 +124,7 @@ def skip_empty(empty, block, vol, k, u, L, j, step, gex, gey, gez, gdx, gdy, gdz
         un = u_at(kn, j, step)
     if kn > k:
         return kn, un, un, kn - k
-    return k, u, u + dist, 0
+    return k, u, u + ft(dist, step), 0
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
@@ -180,7 +180,7 @@ def composite_ray(kind, vol, payload, empty, block, rayin, ox, oy, oz, dx, dy, d
     depth_u = -ft(1.0, step)
     nsamp = 0
     nskip = 0
-    k = 0
+    k = np.int64(0)  # not a literal 0: the sample loop is compiled for one signature
     u = step - step
     while u < L:
         if skipping and u >= recheck:

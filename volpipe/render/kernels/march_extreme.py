@@ -105,15 +105,19 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
             if lim > L:
                 lim = L
             if u < L:
-                kk, u, best, best_u, ns = _run(vol, c, nearest, is_max, finite, False, gex, gey,
-                                               gez, gdx, gdy, gdz, j, step, seed_lo, u, lim, -1,
-                                               best, best_u)
+                # the seed's samples go through the march's own loop with the same argument
+                # types (no literal False or -1: a second specialisation of the loop may
+                # round a sample differently under fast-math contraction)
+                no_tie = seed_lo < 0
+                kk, u, best, best_u, ns = _run(vol, c, nearest, is_max, finite, no_tie, gex, gey,
+                                               gez, gdx, gdy, gdz, j, step, seed_lo, u, lim,
+                                               seed_lo - seed_lo - 1, best, best_u)
                 nsamp += ns
                 seed_hi = kk - 1
             else:
                 seed_lo, seed_hi = -1, -2
     recheck = -inf
-    k = 0
+    k = np.int64(0)  # not a literal 0: the march's loop is compiled for one signature
     u = step - step
     while u < L:
         if skipping and u >= recheck:
@@ -133,7 +137,7 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
             dist = cube_exit_t(gx, gy, gz, gdx, gdy, gdz, cx, cy, cz, rad, cells.block,
                                ncx, ncy, ncz, vol.nx, vol.ny, vol.nz)
             if not skip:
-                recheck = u + dist
+                recheck = u + ft(dist, step)  # working precision: one specialisation of _run
             else:
                 kn = k + steps_to_skip(dist, step)
                 un = u_at(kn, j, step)
