@@ -61,7 +61,9 @@ def n_cells(n: int, block: int) -> int:
 
 # --------------------------------------------------------------------------- building
 
-@njit(cache=True, parallel=True)
+# The macrocell kernels run on one thread: a 300³ field's min/max takes tens of ms, while
+# loading a cached parallel kernel costs each process ~1 s (the threading layer).
+@njit(cache=True, nogil=True)
 def _minmax_kernel(f, block, mn, mx):
     nz, ny, nx = f.shape
     ncz, ncy, ncx = mn.shape
@@ -89,7 +91,7 @@ def _minmax_kernel(f, block, mn, mx):
                 mx[cz, cy, cx] = hi
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def _gmax_kernel(g, block, mx):
     _, nz, ny, nx = g.shape
     ncz, ncy, ncx = mx.shape
@@ -267,7 +269,7 @@ def tf2d_box_empty(levoy, tris, vmin, vmax, gmax):
     return True
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def _classify_field(mn, mx, gmx, table, lo, hi, scale, has1d, levoy, tris, empty):
     ncz, ncy, ncx = mn.shape
     for cz in prange(ncz):
