@@ -1,7 +1,7 @@
 """Numerical extremes of the ray caster (issue 8): every test asserts finite output within
 bounds and, where one exists, the closed-form value.
 
-Truth used throughout (DESIGN.md): a constant field with opacity ``a`` per ``unit``
+Truth used throughout (docs/architecture.md): a constant field with opacity ``a`` per ``unit``
 crossed over a chord of length ``L`` has opacity ``1 − (1 − a)^(L / unit)`` whatever the
 step, and premultiplied colour ``c · alpha``. Chords are computed here independently
 (float64 slab test); rays are placed exactly on grid points, faces, edges and corners by

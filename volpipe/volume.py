@@ -1,7 +1,7 @@
 """The data model: a regular grid, a scalar field on it (:class:`Volume`) and a
 set of fields of one simulation output step (:class:`Timestep`).
 
-Conventions (see DESIGN.md): arrays are indexed ``[z, y, x]`` with x fastest;
+Conventions (see docs/architecture.md): arrays are indexed ``[z, y, x]`` with x fastest;
 ``dims``, ``origin`` and ``spacing`` are given in ``(x, y, z)`` order in world
 units. Non-finite values are counted and reported, never silently used.
 """

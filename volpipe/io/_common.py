@@ -23,7 +23,7 @@ class FormatError(ValueError):
     what was found and what was expected)."""
 
 
-# Units of the SciVis 2018 contest arrays (DESIGN.md); fields not listed get "".
+# Units of the SciVis 2018 contest arrays (docs/formats.md); fields not listed get "".
 CONTEST_UNITS = {
     "rho": "g/cm^3", "prs": "ubar", "tev": "eV", "xdt": "cm/s", "ydt": "cm/s",
     "zdt": "cm/s", "snd": "cm/s", "grd": "", "mat": "", "v02": "", "v03": "",

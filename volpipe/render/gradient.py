@@ -6,7 +6,7 @@ one-sided (first order) at the borders: the same numbers as
 kernel in one pass. An axis with a single point has a zero derivative.
 
 Component order is the world vector order **(x, y, z)**, like positions, spacing
-and ray directions (DESIGN.md), not the array axis order: ``g[0]`` is
+and ray directions (docs/architecture.md), not the array axis order: ``g[0]`` is
 ∂f/∂x (along array axis 2), ``g[2]`` is ∂f/∂z (along array axis 0).
 
 Memory: a (3, nz, ny, nx) float32 gradient is three times the field — 324 MB for

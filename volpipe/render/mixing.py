@@ -12,7 +12,7 @@ linear colour ``c_i``, opacity ``α_i`` over the step ``Δs`` and weight ``w_i �
 ``Δs`` cancels: with optical depths ``τ_i = σ_i Δs = −ln(1 − α_i)`` the rule is
 ``τ = Σ w_i τ_i``, ``c = Σ w_i τ_i c_i / τ``, ``α = 1 − exp(−τ)``; so the kernels work
 on optical depths of the step and never divide by Δs. With per-unit opacities
-``a_i`` (DESIGN.md), ``τ_i = −(Δs/unit_i)·ln(1 − a_i)`` (:func:`optical_depth`), which
+``a_i`` (docs/architecture.md), ``τ_i = −(Δs/unit_i)·ln(1 − a_i)`` (:func:`optical_depth`), which
 equals ``−ln(1 − α_i)`` for the corrected ``α_i = 1 − (1 − a_i)^(Δs/unit_i)``.
 
 A weight scales a field's density: ``w = 2`` turns its step opacity into

@@ -5,7 +5,7 @@ field (and the field's 1-D transfer function) combine as separate media
 (:mod:`volpipe.render.mixing`): ``a = 1 − Π(1 − a_n)`` — Levoy's rule for several
 isovalues — and the colour is the extinction-weighted mean
 ``Σ τ_n c_n / Σ τ_n`` with ``τ_n = −ln(1 − a_n)``. Opacities are per opacity unit
-length (DESIGN.md); the renderer applies the step correction afterwards.
+length (docs/architecture.md); the renderer applies the step correction afterwards.
 
 **Levoy isovalue contour** (Levoy 1988, "Display of surfaces from volume data",
 eq. 3) with surface value ``f_v``, thickness ``r`` (world length) and opacity ``α_v``::
@@ -352,7 +352,7 @@ class TransferFunction2D:
         """Parse the ``levoy`` and ``triangles`` keys of a field's transfer entry.
 
         ``levoy: [{value, radius, opacity, color}]`` — ``radius`` in voxels of the
-        smallest spacing (``voxel`` world units; DESIGN.md's unit for lengths in
+        smallest spacing (``voxel`` world units; docs/architecture.md's unit for lengths in
         configs), ``opacity`` default 1.
         ``triangles: [{value, width, gradient, opacity, color, gradient_range, falloff}]``.
         A missing or null ``color`` is ``default_color(value)`` (the renderer passes
