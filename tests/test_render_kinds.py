@@ -170,3 +170,22 @@ def test_banded_render_bounds_the_image_buffers_by_the_band(ts, monkeypatch):
     with tempfile.TemporaryDirectory() as d:
         st = render_to_files(s, ts, png=f"{d}/x.png", band_rows=32)
     assert st["bands"] == 20
+
+
+def test_a_cancelled_render_stops_between_bands_and_an_uncancelled_one_is_the_same(ts):
+    """``render(cancel=...)`` checks between bands of rows: true stops it with
+    RenderCancelled after the bands already rendered; false gives the same image."""
+    from volpipe.render import api
+    s = _scene("mixed", "float32").with_overrides({"image.height": 3 * api.CANCEL_BAND_ROWS + 5})
+    full = volpipe.render(s, ts)
+    same = volpipe.render(s, ts, cancel=lambda: False)
+    assert np.array_equal(full.rgba, same.rgba) and np.array_equal(full.depth, same.depth)
+    assert same.stats["samples"] == full.stats["samples"]
+    calls = []
+
+    def cancel():
+        calls.append(1)
+        return len(calls) > 2  # let two bands render, then cancel
+    with pytest.raises(api.RenderCancelled):
+        volpipe.render(s, ts, cancel=cancel)
+    assert len(calls) == 3

@@ -6,7 +6,8 @@ size adapts so that a preview takes about :data:`PREVIEW_TARGET_S`. When the
 pointer stops the browser sends ``interactive: false`` and the frame is refined
 progressively: a half-resolution pass (when the full image is large), then the
 full-quality render of exactly the scene *Save scene* writes. A newer request
-cancels the remaining passes between passes, so the UI never waits on a stale
+cancels the remaining passes, and the pass in progress between bands of rows
+(``render(cancel=...)``), so the UI never waits on a stale
 frame. The Numba kernels release the GIL, so the event loop keeps serving.
 
 Frames go out as a JSON ``frame`` message (stage, sizes, render time,
@@ -124,6 +125,7 @@ class FrameWorker:
 
     def _serve(self, req: dict) -> None:
         from ..render import render
+        from ..render.api import RenderCancelled
         state = req.get("state")
         if not isinstance(state, dict):
             raise ExploreError("request: no state")
@@ -145,8 +147,12 @@ class FrameWorker:
             if self._newer():
                 return
             t0 = time.perf_counter()
-            with KERNEL_LOCK:  # one parallel kernel at a time (see data.KERNEL_LOCK)
-                res = render(sc, ts)
+            try:
+                with KERNEL_LOCK:  # one parallel kernel at a time (see data.KERNEL_LOCK)
+                    # a newer request cancels this render between bands of rows
+                    res = render(sc, ts, cancel=self._newer)
+            except RenderCancelled:
+                return
             png = encode_png(res)
             rs = res.stats["render_s"]
             if stage == "preview" and rs > 0:

@@ -26,7 +26,7 @@ from .kernels import inputs as KI
 from .kernels.classify import L_ASTEP, L_SIGMA, LUT_COLUMNS
 from .kernels.driver import render_bands
 
-__all__ = ["render", "RenderResult", "prepare", "channel_luts"]
+__all__ = ["render", "RenderResult", "RenderCancelled", "prepare", "channel_luts"]
 
 _WARM: set = set()  # kernel signatures already compiled/loaded in this process
 
@@ -605,8 +605,36 @@ def run_kernel(prep: Prepared, *, window=None) -> tuple[np.ndarray, np.ndarray, 
     return rgba, depth, int(samples.sum()), int(skipped.sum()), render_s, compile_s
 
 
+class RenderCancelled(Exception):
+    """Raised by :func:`render` when its ``cancel`` callable returned true between bands."""
+
+
+#: Rows per band when a render can be cancelled (a check between bands).
+CANCEL_BAND_ROWS = 32
+
+
+def _run_cancellable(prep: Prepared, cancel, window=None):
+    """:func:`run_kernel` band by band of rows, calling ``cancel()`` before each band
+    (windows are bit-identical to the whole render, so the image is the same)."""
+    r0, c0, h, w = _check_window(window, prep.width, prep.height)
+    rgba = np.zeros((h, w, 4), dtype=prep.dtype)
+    depth = np.zeros((h, w), dtype=prep.dtype)
+    samples = skipped = 0
+    render_s = compile_s = 0.0
+    for b0 in range(0, h, CANCEL_BAND_ROWS):
+        if cancel():
+            raise RenderCancelled("render cancelled")
+        bh = min(CANCEL_BAND_ROWS, h - b0)
+        part, dpart, ns, nk, rs, cs = run_kernel(prep, window=(r0 + b0, c0, bh, w))
+        rgba[b0:b0 + bh] = part
+        depth[b0:b0 + bh] = dpart
+        samples, skipped = samples + ns, skipped + nk
+        render_s, compile_s = render_s + rs, compile_s + cs
+    return rgba, depth, samples, skipped, render_s, compile_s
+
+
 def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
-           gradients=None, window=None) -> RenderResult:
+           gradients=None, window=None, cancel=None) -> RenderResult:
     """Render one timestep with a scene.
 
     Parameters
@@ -624,6 +652,10 @@ def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
         Render only this rectangle of the ``image.width`` × ``image.height`` image
         (pixels identical to the whole render's: jitter and rays follow the full
         image); ``rgba`` and ``depth`` then have the window's shape.
+    cancel : callable () -> bool, optional
+        Checked before each band of :data:`CANCEL_BAND_ROWS` rows; when it returns true
+        the render stops with :class:`RenderCancelled` (the explorer drops a render a
+        newer request supersedes). The image is the same as without it.
 
     Returns
     -------
@@ -632,7 +664,10 @@ def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
         the working precision; ``stats``.
     """
     prep = prepare(scene, timestep, camera=camera, gradients=gradients)
-    rgba, depth, samples, skipped, render_s, compile_s = run_kernel(prep, window=window)
+    if cancel is None:
+        rgba, depth, samples, skipped, render_s, compile_s = run_kernel(prep, window=window)
+    else:
+        rgba, depth, samples, skipped, render_s, compile_s = _run_cancellable(prep, cancel, window)
     ss = scene.image["supersample"]
     rays = rgba.shape[0] * rgba.shape[1] * ss * ss
     stats = {"samples": samples, "rays": rays, "render_s": render_s, "compile_s": compile_s,
