@@ -83,12 +83,14 @@ def _volpipe_summary(first, last, walls, kernels) -> dict:
     kernel_ms = _median_ms(kernels)
     samples = st.get("samples")
     skipped = st.get("samples_skipped", 0) or 0
+    closed = st.get("samples_closed_form", 0) or 0
     per_s = (lambda n: None if n is None or kernel_ms <= 0 else n / (kernel_ms / 1e3))
     return {"ms": ms, "kernel_ms": kernel_ms, "times_ms": [w * 1e3 for w in walls],
             "kernel_times_ms": [k * 1e3 for k in kernels],
-            "samples": samples, "skipped": skipped,
+            "samples": samples, "skipped": skipped, "closed_form": closed,
             "samples_per_s": per_s(samples),
-            "effective_samples_per_s": per_s(None if samples is None else samples + skipped),
+            "effective_samples_per_s": per_s(None if samples is None
+                                             else samples + skipped + closed),
             "first_ms": first[1] * 1e3, "compile_s": first[0].stats.get("compile_s")}
 
 
@@ -183,7 +185,7 @@ def _m(x, scale=1e6, fmt="{:.1f} M") -> str:
 def markdown(rows, mappers, explorer=None) -> str:
     """The rows as one Markdown table, with its notes."""
     cols = ["scene", "volume, image", "volpipe ms", "kernel ms", "samples taken", "skipped",
-            "samples/s"]
+            "closed form", "samples/s"]
     for m in mappers:
         cols += [f"{m} ms", f"volpipe / {m}", f"{m} / volpipe", f"mean abs Δ ({m})"]
     cols += ["goal", "met"]
@@ -192,7 +194,7 @@ def markdown(rows, mappers, explorer=None) -> str:
         vp = r["volpipe"]
         cells = [r["scene"], f"{r['size']}³, {r['image']}²", f"{vp['ms']:.0f}",
                  f"{vp['kernel_ms']:.0f}", _m(vp["samples"]), _m(vp["skipped"]),
-                 _m(vp["samples_per_s"], fmt="{:.0f} M")]
+                 _m(vp.get("closed_form")), _m(vp["samples_per_s"], fmt="{:.0f} M")]
         for m in mappers:
             v = r.get(m)
             if v is None:
@@ -207,6 +209,7 @@ def markdown(rows, mappers, explorer=None) -> str:
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     lines.append("volpipe ms: median wall time of `render()`; kernel ms: its `stats['render_s']`; "
+                 "closed form: samples of uniform cells added as a geometric series, not sampled; "
                  "samples/s: taken / kernel time. " + MULTI_NOTE)
     if explorer is not None:
         lines.append("")
@@ -232,7 +235,8 @@ def _row_line(row, mappers) -> str:
     vp = row["volpipe"]
     line = (f"{row['size']}^3 {row['image']}^2 {row['scene']:9s} volpipe {vp['ms']:8.1f} ms "
             f"(kernel {vp['kernel_ms']:.1f}, {_m(vp['samples_per_s'], fmt='{:.1f} M')} samples/s, "
-            f"{_m(vp['samples'])} taken, {_m(vp['skipped'])} skipped)")
+            f"{_m(vp['samples'])} taken, {_m(vp['skipped'])} skipped, "
+            f"{_m(vp.get('closed_form'))} closed form)")
     for m in mappers:
         r = row.get(m)
         if r is None:

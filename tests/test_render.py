@@ -299,7 +299,9 @@ def test_early_termination_and_empty():
               render={"early_termination": 0.9, "precision": "float64", "step": 0.1})
     full = volpipe.render(s.with_overrides({"render.early_termination": 1.0}), ts)
     et = volpipe.render(s, ts)
-    assert et.stats["samples"] < 0.2 * full.stats["samples"]
+    def steps(r):  # samples taken or added in closed form (the constant field's cells)
+        return r.stats["samples"] + r.stats["samples_closed_form"]
+    assert steps(et) < 0.2 * steps(full)
     stop = full.rgba[..., 3] >= 0.9
     assert stop.sum() > 50
     a = et.rgba[..., 3]
@@ -346,8 +348,9 @@ def test_empty_space_skipping_does_not_change_the_image(jitter):
     on = volpipe.render(s, ts)
     off = volpipe.render(s.with_overrides({"render.empty_space_skipping": False}), ts)
     assert on.stats["samples_skipped"] > 0.3 * off.stats["samples"]
-    assert on.stats["samples"] + on.stats["samples_skipped"] >= off.stats["samples"]
-    assert off.stats["samples_skipped"] == 0
+    assert (on.stats["samples"] + on.stats["samples_skipped"] + on.stats["samples_closed_form"]
+            >= off.stats["samples"])
+    assert off.stats["samples_skipped"] == 0 and off.stats["samples_closed_form"] == 0
     assert np.abs(on.rgba - off.rgba).max() <= 1e-6
     assert np.array_equal(np.isfinite(on.depth), np.isfinite(off.depth))
 

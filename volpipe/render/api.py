@@ -14,6 +14,7 @@ import threading
 import time
 import weakref
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numba import get_num_threads
@@ -48,9 +49,11 @@ class RenderResult:
         time), ``compile_s`` (kernel compile or cache load in this process, 0
         when already warm), ``samples_per_s``, ``step_world``, ``mode``,
         ``precision``, ``width``, ``height``, ``supersample``, ``samples_skipped``
-        (samples empty-space skipping did not take), ``effective_samples_per_s``
-        ((taken + skipped) / render_s), ``empty_cells`` (fraction of macrocells
-        skipped), ``skip_build_s`` (min/max grid and classification time),
+        (samples empty-space skipping did not take), ``samples_closed_form``
+        (samples of uniform cells added in closed form, not sampled),
+        ``effective_samples_per_s`` ((taken + skipped + closed form) / render_s),
+        ``empty_cells`` (fraction of macrocells skipped), ``uniform_cells`` (fraction
+        of macrocells visible with every component constant), ``skip_build_s`` (min/max grid and classification time),
         ``shading`` (model), ``gradient_fields`` (fields whose gradient was
         needed), ``gradient_s`` (gradient computation, 0 when cached),
         ``nonfinite`` ({field: count of NaN/Inf voxels} of the fields used; such
@@ -92,6 +95,7 @@ class Prepared:
     gradient_fields: list = field(default_factory=list)
     gradient_s: float = 0.0
     nonfinite: dict = field(default_factory=dict)
+    uniform_fraction: float = 0.0
 
 
 def _view(cam: Camera, width: int, height: int, ss: int) -> KI.ViewIn:
@@ -259,18 +263,20 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
                    r["interpolation"] == "nearest", dtype(iso))
     extra = KI.ExtraIn(shading.to_array().astype(dtype), levoy, lspan, tris, tspan)
     t = time.perf_counter()
-    empty, block = _empty_cells(scene, timestep, tfs, lut, t2, grads, gnames)
+    empty, block = _empty_cells(scene, timestep, tfs, lut, t2, grads, gnames, vox)
     cellval, vblock = _extreme_cells(scene, timestep, next(iter(tfs)))
     if cellval.size > 1:
         block = vblock
     skip_build_s = time.perf_counter() - t
     skip_fraction = float((empty > 0).mean()) if empty.size > 1 else 0.0
+    from .macrocells import UNIFORM_BASE
+    uniform_fraction = float((empty <= UNIFORM_BASE).mean()) if empty.size > 1 else 0.0
     cells = KI.CellsIn(empty, cellval, int(block))
     kind = _kind(scene, tfs, shading.enabled, t2, comp, gcomp, ch_diffnorm | crange)
     view = _view(cam, img["width"], img["height"], img["supersample"])
     return Prepared(kind, view, vol, chans, cells, ray, extra, int(img["width"]),
                     int(img["height"]), dtype, cam, grid, tfs, skip_build_s, skip_fraction,
-                    shading.model, gnames, gradient_s, nonfinite)
+                    shading.model, gnames, gradient_s, nonfinite, uniform_fraction)
 
 
 def gradient_fields(scene: Scene, tfs: dict, shaded: bool, t2: dict) -> list[str]:
@@ -450,9 +456,10 @@ def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
 
 
 def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t2: dict,
-                 grads: np.ndarray, gnames: list):
+                 grads: np.ndarray, gnames: list, vox: np.ndarray):
     """int32 (ncz, ncy, ncx) ``volpipe.render.macrocells.cell_runs`` of the macrocells transparent
-    in every channel (> 0 where empty); (1, 1, 1) zeros if off."""
+    in every channel (> 0 where empty) and of the visible ones whose components ``vox``
+    (nz, ny, nx, nc) are all constant (``<= UNIFORM_BASE``); (1, 1, 1) zeros if off."""
     r = scene.render
     off = np.zeros((1, 1, 1), dtype=np.int32)
     if r["mode"] != "composite" or not r["empty_space_skipping"]:
@@ -475,7 +482,32 @@ def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t
     empty = empty_cells(cells)
     if empty.size <= 1:
         return off, 1
-    return cell_runs(empty), block
+    return cell_runs(empty, _uniform_radius(vox, block)), block
+
+
+_UNIFORM_CACHE: dict = {}  # (id(array), shape, block) -> (weakref, radius grid)
+
+
+def _uniform_radius(vox: np.ndarray, block: int) -> np.ndarray:
+    """``volpipe.render.macrocells.uniform_radius`` of ``vox`` (nz, ny, nx, nc): a property of
+    the data alone (cells with the same constants are alike to every transfer function), so
+    it is built once per interleaved array and cached like the min/max grids."""
+    from .macrocells import build_uniform, uniform_radius
+    root = vox
+    while isinstance(root.base, np.ndarray):
+        root = root.base
+    key = (id(root), vox.shape, block)
+    hit = _UNIFORM_CACHE.get(key)
+    if hit is not None and hit[0]() is root:
+        return hit[1]
+    rad = uniform_radius(vox, build_uniform(vox, block=block), block=block)
+    if len(_UNIFORM_CACHE) > 8:
+        _UNIFORM_CACHE.clear()
+    try:
+        _UNIFORM_CACHE[key] = (weakref.ref(root), rad)
+    except TypeError:  # pragma: no cover - arrays support weak references
+        pass
+    return rad
 
 
 def channel_luts(scene: Scene, tfs: dict, step: float):
@@ -574,10 +606,21 @@ def _run_threads(n: int, fn) -> None:
         raise errors[0]
 
 
-def run_kernel(prep: Prepared, *, window=None) -> tuple[np.ndarray, np.ndarray, int, int, float, float]:
+class KernelRun(NamedTuple):
+    """What :func:`run_kernel` returns."""
+
+    rgba: np.ndarray  # working float (h, w, 4), linear premultiplied
+    depth: np.ndarray  # working float (h, w)
+    samples: int  # trilinear (or nearest) samples taken
+    skipped: int  # samples jumped over in empty space
+    closed_form: int  # samples of uniform cells composited in closed form
+    render_s: float
+    compile_s: float
+
+
+def run_kernel(prep: Prepared, *, window=None) -> KernelRun:
     """Run the kernel over the image, or over ``window`` = (row0, col0, height, width)
-    of it (the same pixels, bit for bit, as those of the whole image); returns rgba,
-    depth, samples, skipped, render_s, compile_s."""
+    of it (the same pixels, bit for bit, as those of the whole image)."""
     ft = prep.dtype
     r0, c0, h, w = _check_window(window, prep.width, prep.height)
     view = prep.view._replace(row0=r0, col0=c0)
@@ -588,21 +631,20 @@ def run_kernel(prep: Prepared, *, window=None) -> tuple[np.ndarray, np.ndarray, 
         # Compile (or load from the on-disk cache) on a 1x1 window so the timing of the
         # real render below is the ray casting alone.
         t = time.perf_counter()
-        render_bands(*args, np.zeros((1, 1, 4), ft), np.zeros((1, 1), ft), np.zeros(1, np.int64),
-                     np.zeros(1, np.int64), 0, 1)
+        render_bands(*args, np.zeros((1, 1, 4), ft), np.zeros((1, 1), ft),
+                     np.zeros((1, 3), np.int64), 0, 1)
         compile_s = time.perf_counter() - t
         _WARM.add(sig)
     rgba = np.zeros((h, w, 4), dtype=ft)
     depth = np.zeros((h, w), dtype=ft)
     nthreads = max(1, get_num_threads())
     nb = 4 * nthreads  # interleaved bands of tiles (the parallel grain)
-    samples = np.zeros(nb, dtype=np.int64)
-    skipped = np.zeros(nb, dtype=np.int64)
+    counts = np.zeros((nb, 3), dtype=np.int64)
     t = time.perf_counter()
-    _run_threads(nthreads, lambda i: render_bands(*args, rgba, depth, samples, skipped, i,
-                                                  nthreads))
+    _run_threads(nthreads, lambda i: render_bands(*args, rgba, depth, counts, i, nthreads))
     render_s = time.perf_counter() - t
-    return rgba, depth, int(samples.sum()), int(skipped.sum()), render_s, compile_s
+    ns, nk, nu = (int(x) for x in counts.sum(axis=0))
+    return KernelRun(rgba, depth, ns, nk, nu, render_s, compile_s)
 
 
 class RenderCancelled(Exception):
@@ -619,18 +661,19 @@ def _run_cancellable(prep: Prepared, cancel, window=None):
     r0, c0, h, w = _check_window(window, prep.width, prep.height)
     rgba = np.zeros((h, w, 4), dtype=prep.dtype)
     depth = np.zeros((h, w), dtype=prep.dtype)
-    samples = skipped = 0
+    counts = np.zeros(3, dtype=np.int64)
     render_s = compile_s = 0.0
     for b0 in range(0, h, CANCEL_BAND_ROWS):
         if cancel():
             raise RenderCancelled("render cancelled")
         bh = min(CANCEL_BAND_ROWS, h - b0)
-        part, dpart, ns, nk, rs, cs = run_kernel(prep, window=(r0 + b0, c0, bh, w))
-        rgba[b0:b0 + bh] = part
-        depth[b0:b0 + bh] = dpart
-        samples, skipped = samples + ns, skipped + nk
-        render_s, compile_s = render_s + rs, compile_s + cs
-    return rgba, depth, samples, skipped, render_s, compile_s
+        run = run_kernel(prep, window=(r0 + b0, c0, bh, w))
+        rgba[b0:b0 + bh] = run.rgba
+        depth[b0:b0 + bh] = run.depth
+        counts += (run.samples, run.skipped, run.closed_form)
+        render_s, compile_s = render_s + run.render_s, compile_s + run.compile_s
+    return KernelRun(rgba, depth, int(counts[0]), int(counts[1]), int(counts[2]), render_s,
+                     compile_s)
 
 
 def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
@@ -664,10 +707,10 @@ def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
         the working precision; ``stats``.
     """
     prep = prepare(scene, timestep, camera=camera, gradients=gradients)
-    if cancel is None:
-        rgba, depth, samples, skipped, render_s, compile_s = run_kernel(prep, window=window)
-    else:
-        rgba, depth, samples, skipped, render_s, compile_s = _run_cancellable(prep, cancel, window)
+    run = (run_kernel(prep, window=window) if cancel is None
+           else _run_cancellable(prep, cancel, window))
+    rgba, depth, samples, skipped = run.rgba, run.depth, run.samples, run.skipped
+    render_s, compile_s = run.render_s, run.compile_s
     ss = scene.image["supersample"]
     rays = rgba.shape[0] * rgba.shape[1] * ss * ss
     stats = {"samples": samples, "rays": rays, "render_s": render_s, "compile_s": compile_s,
@@ -675,7 +718,9 @@ def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
              "step_world": float(prep.ray.step), "mode": scene.render["mode"],
              "precision": scene.render["precision"], "width": prep.width, "height": prep.height,
              "supersample": ss, "samples_skipped": skipped,
-             "effective_samples_per_s": (samples + skipped) / render_s if render_s > 0 else float("nan"),
+             "samples_closed_form": run.closed_form, "uniform_cells": prep.uniform_fraction,
+             "effective_samples_per_s": ((samples + skipped + run.closed_form) / render_s
+                                         if render_s > 0 else float("nan")),
              "empty_cells": prep.empty_fraction, "skip_build_s": prep.skip_build_s,
              "shading": prep.shading, "gradient_fields": list(prep.gradient_fields),
              "gradient_s": prep.gradient_s, "nonfinite": dict(prep.nonfinite),

@@ -46,12 +46,16 @@ _install_cache()  # cached kernels keyed by all renderer sources (see _numba_cac
 
 __all__ = ["n_cells", "build_minmax", "build_gradient_max", "range_max_table", "range_max",
            "lut_empty", "tf2d_box_empty", "FieldCells", "empty_cells", "cell_of", "cell_exit_t",
-           "steps_to_skip", "cube_exit_t", "cell_runs", "dilate_max", "SKIP_MARGIN", "VALUE_SLACK", "INDEX_SLACK", "SCALE_LINEAR", "SCALE_LOG10"]
+           "steps_to_skip", "cube_exit_t", "cell_runs", "build_uniform", "uniform_radius", "UNIFORM_BASE", "dilate_max", "SKIP_MARGIN", "VALUE_SLACK", "INDEX_SLACK", "SCALE_LINEAR", "SCALE_LOG10"]
 
 SKIP_MARGIN = 1e-3  # index units kept between a skipped sample and the cell's exit plane
 VALUE_SLACK = 1e-5  # relative widening of a cell's value / |grad| range before the emptiness test
 INDEX_SLACK = 1e-3  # LUT entries added on each side of the mapped range
 SCALE_LINEAR, SCALE_LOG10 = 0, 1
+# cell_runs codes at or below UNIFORM_BASE: a visible cell in which every component is
+# constant, heading a cube of such cells with the same constants (radius UNIFORM_BASE - code - 1)
+UNIFORM_BASE = -(1 << 24)
+UNIFORM_CAP = 4  # largest radius of a uniform cube: the build's work is O(cells · (2 cap + 1)³)
 
 
 def n_cells(n: int, block: int) -> int:
@@ -89,6 +93,132 @@ def _minmax_kernel(f, block, mn, mx):
                     hi = math.inf
                 mn[cz, cy, cx] = lo
                 mx[cz, cy, cx] = hi
+
+
+@njit(cache=True, nogil=True)
+def _uniform_kernel(vox, block, out):
+    nz, ny, nx, nc = vox.shape
+    ncz, ncy, ncx = out.shape
+    for cz in range(ncz):
+        for cy in range(ncy):
+            for cx in range(ncx):
+                z0, y0, x0 = cz * block, cy * block, cx * block
+                same = True
+                for k in range(z0, min(z0 + block, nz - 1) + 1):
+                    for j in range(y0, min(y0 + block, ny - 1) + 1):
+                        for i in range(x0, min(x0 + block, nx - 1) + 1):
+                            for c in range(nc):
+                                # != is true for NaN: a cell holding one is never uniform
+                                if vox[k, j, i, c] != vox[z0, y0, x0, c]:
+                                    same = False
+                                    break
+                            if not same:
+                                break
+                        if not same:
+                            break
+                    if not same:
+                        break
+                out[cz, cy, cx] = same
+
+
+def build_uniform(vox, *, block: int = 8) -> np.ndarray:
+    """Cells in which every component of every point is the same (bit for bit).
+
+    Inside such a cell every trilinear or nearest sample of every component (fields,
+    gradients) equals that constant up to the interpolation's rounding, so its samples
+    all classify, shade and composite alike: the composite marches take one and add
+    the cell's other full steps in closed form (``volpipe.render.kernels.composite``).
+
+    Parameters
+    ----------
+    vox : float array (nz, ny, nx, nc)
+        The interleaved voxel components the kernel samples.
+    block : int
+        Voxels per cell edge.
+
+    Returns
+    -------
+    bool array (ncz, ncy, ncx)
+    """
+    block = _check_block(block)
+    v = np.asarray(vox)
+    if v.ndim != 4 or min(v.shape[:3]) < 2:
+        raise ValueError(f"build_uniform: expected an array (nz, ny, nx, nc) with at least 2 "
+                         f"points per axis, got shape {v.shape}")
+    out = np.empty(tuple(n_cells(n, block) for n in v.shape[:3]), dtype=np.bool_)
+    _uniform_kernel(v, block, out)
+    return out
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _same_cells(cval, a0, a1, a2, b0, b1, b2):
+    """Cells a and b (cz, cy, cx) have the same constants ``cval`` (both uniform)."""
+    for c in range(cval.shape[3]):
+        if cval[a0, a1, a2, c] != cval[b0, b1, b2, c]:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _uniform_radius_kernel(cval, uniform, cap, out):
+    ncz, ncy, ncx = uniform.shape
+    for cz in range(ncz):
+        for cy in range(ncy):
+            for cx in range(ncx):
+                if not uniform[cz, cy, cx]:
+                    out[cz, cy, cx] = 0
+                    continue
+                r = 1  # grow while the shell at Chebyshev radius r is uniform and the same
+                while r <= cap:
+                    ok = True
+                    for z in range(max(cz - r, 0), min(cz + r, ncz - 1) + 1):
+                        for y in range(max(cy - r, 0), min(cy + r, ncy - 1) + 1):
+                            for x in range(max(cx - r, 0), min(cx + r, ncx - 1) + 1):
+                                if max(abs(z - cz), abs(y - cy), abs(x - cx)) != r:
+                                    continue
+                                if not uniform[z, y, x] or not _same_cells(
+                                        cval, z, y, x, cz, cy, cx):
+                                    ok = False
+                                    break
+                            if not ok:
+                                break
+                        if not ok:
+                            break
+                    if not ok:
+                        break
+                    r += 1
+                out[cz, cy, cx] = r  # cells within radius r - 1 share the constants
+
+
+def uniform_radius(vox, uniform, *, block: int = 8, cap: int = UNIFORM_CAP) -> np.ndarray:
+    """Chebyshev run lengths of uniform cells with the same constants.
+
+    Parameters
+    ----------
+    vox : float array (nz, ny, nx, nc)
+        The interleaved voxel components.
+    uniform : bool array (ncz, ncy, ncx)
+        :func:`build_uniform` of ``vox``.
+    block : int
+    cap : int
+        Largest radius grown (the work is O(cells · cap³) at worst).
+
+    Returns
+    -------
+    int32 array (ncz, ncy, ncx): ``r >= 1`` where uniform: every cell within Chebyshev
+    radius ``r - 1`` (in the grid) is uniform with the same constants; 0 elsewhere.
+    """
+    block = _check_block(block)
+    u = np.ascontiguousarray(uniform, dtype=np.bool_)
+    # each cell's constants: the values at its first point (compact, for the compares)
+    cval = np.ascontiguousarray(np.asarray(vox)[::block, ::block, ::block][:u.shape[0], :u.shape[1],
+                                                                          :u.shape[2]])
+    if cval.shape[:3] != u.shape:
+        raise ValueError(f"uniform_radius: uniform grid shape {u.shape} does not match the "
+                         f"cells {cval.shape[:3]} of vox with block {block}")
+    out = np.zeros(u.shape, dtype=np.int32)
+    _uniform_radius_kernel(cval, u, int(cap), out)
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -478,20 +608,24 @@ def dilate_max(cellval, *, levels: int = 4) -> np.ndarray:
     return out
 
 
-def cell_runs(empty) -> np.ndarray:
+def cell_runs(empty, uniform=None) -> np.ndarray:
     """Signed Chebyshev run lengths of an emptiness grid, for skipping whole cubes.
 
     ``runs[c] = r >= 1`` for an empty cell: every cell within Chebyshev radius
     ``r - 1`` of ``c`` (in the grid) is empty, so a ray may jump to the exit of that
-    cube (:func:`cube_exit_t`); ``runs[c] = -r <= -1`` for a visible cell: every cell
-    within radius ``r - 1`` is visible, so the ray needs no look-up before leaving
-    that cube. ``r`` is the chessboard distance to the nearest cell of the other
-    kind (cells outside the grid count as neither), capped at the grid's largest
-    dimension.
+    cube (:func:`cube_exit_t`); ``runs[c] = -r`` (``-2^24 < -r <= -1``) for a visible
+    cell: every cell within radius ``r - 1`` is visible and not uniform, so the ray
+    needs no look-up before leaving that cube; ``runs[c] = UNIFORM_BASE - r`` for a
+    visible cell of ``uniform`` (:func:`uniform_radius`: its radius-``(r - 1)`` cube holds
+    the same constants), whose samples the ray composites in closed form. ``r`` is the
+    chessboard distance to the nearest cell of another kind (cells outside the grid
+    count as none), capped at the grid's largest dimension.
 
     Parameters
     ----------
     empty : bool array (ncz, ncy, ncx)
+    uniform : int array (ncz, ncy, ncx), optional
+        :func:`uniform_radius` (> 0 where uniform); ignored where ``empty``.
 
     Returns
     -------
@@ -501,10 +635,14 @@ def cell_runs(empty) -> np.ndarray:
     e = np.asarray(empty, dtype=bool)
     if e.ndim != 3:
         raise ValueError(f"cell_runs: expected a 3-D emptiness grid, got shape {e.shape}")
+    ur = np.zeros(e.shape, dtype=np.int32) if uniform is None else np.asarray(uniform)
+    if ur.shape != e.shape:
+        raise ValueError(f"cell_runs: uniform grid shape {ur.shape}, expected {e.shape}")
+    u = (ur > 0) & ~e
     cap = max(e.shape)
     out = np.empty(e.shape, dtype=np.int32)
-    for kind, sign in ((True, 1), (False, -1)):
-        sel = e == kind
+    out[u] = UNIFORM_BASE - ur[u]
+    for sel, sign in ((e, 1), (~e & ~u, -1)):
         if not sel.any():
             continue
         if sel.all():

@@ -71,16 +71,15 @@ def render_to_files(scene: Scene, timestep: Timestep, *, png=None, exr=None, ban
             "volpipe:timestep": str(timestep.timestep), "volpipe:source": str(timestep.source)}
     meta.update(metadata or {})
     background = img["background"]
-    total = {"samples": 0, "skipped": 0, "render_s": 0.0, "compile_s": 0.0}
+    total = {"samples": 0, "skipped": 0, "closed_form": 0, "render_s": 0.0, "compile_s": 0.0}
     t_all = time.perf_counter()
     with _streams(png, exr, w, h, background, meta, image_stream, png_pixels) as (put_png, put_exr):
         for r0 in range(0, h, rows):
             bh = min(rows, h - r0)
-            rgba, depth, ns, nk, rs, cs = run_kernel(prep, window=(r0, 0, bh, w))
-            total["samples"] += ns
-            total["skipped"] += nk
-            total["render_s"] += rs
-            total["compile_s"] += cs
+            run = run_kernel(prep, window=(r0, 0, bh, w))
+            rgba, depth = run.rgba, run.depth
+            for key in ("samples", "skipped", "closed_form", "render_s", "compile_s"):
+                total[key] += getattr(run, key)
             if put_png is not None:
                 put_png(r0, r0 + bh, png_pixels(rgba, background)[0])
             if put_exr is not None:
@@ -88,6 +87,7 @@ def render_to_files(scene: Scene, timestep: Timestep, *, png=None, exr=None, ban
                                                      depth.astype(np.float32)[..., None]], axis=2))
     ss = int(img["supersample"])
     return {"samples": total["samples"], "samples_skipped": total["skipped"],
+            "samples_closed_form": total["closed_form"],
             "render_s": total["render_s"], "compile_s": total["compile_s"],
             "rays": w * h * ss * ss, "width": w, "height": h, "supersample": ss,
             "bands": -(-h // rows), "band_rows": rows, "wall_s": time.perf_counter() - t_all,

@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
-from ..macrocells import cell_of, cube_exit_t, steps_to_skip
+from ..macrocells import UNIFORM_BASE, cell_of, cube_exit_t, steps_to_skip
 from .classify import L_ASTEP, L_SIGMA, lerp
 from .sampling import FASTMATH, ft
 
@@ -100,11 +100,15 @@ def skip_empty(empty, block, vol, k, u, L, j, step, gex, gey, gez, gdx, gdy, gdz
     A sample in a cell whose value range is transparent in every channel jumps a whole
     number of steps to the first sample not guaranteed inside the cube of empty cells
     around it (``cell_runs``), never past the last sample. In a visible cell, the next
-    look-up waits until the ray may have left the cube of visible cells.
+    look-up waits until the ray may have left the cube of visible cells. In a cube of
+    uniform cells (``<= UNIFORM_BASE``: every component constant, the same in the whole
+    cube) the samples ``k … k'-1`` guaranteed inside it are the same sample: the caller
+    takes the first and adds the others in closed form (:func:`uniform_tail`).
 
-    Returns ``(k', u', recheck, skipped)``: the next sample to take (k' > k after a
-    jump, whose cell must be looked up too: ``recheck = u'``), or k itself with the
-    parameter of the next look-up.
+    Returns ``(k', u', recheck, skipped, uniform)``: after a jump, the next sample to
+    take (k' > k, whose cell must be looked up too: ``recheck = u'``) and the number
+    skipped; in a uniform cell, k' > k + 1 and ``uniform`` true; otherwise k itself with
+    the parameter of the next look-up.
     """
     gx = gex + u * gdx
     gy = gey + u * gdy
@@ -112,19 +116,78 @@ def skip_empty(empty, block, vol, k, u, L, j, step, gex, gey, gez, gdx, gdy, gdz
     ncz, ncy, ncx = empty.shape[0], empty.shape[1], empty.shape[2]
     cx, cy, cz = cell_of(gx, gy, gz, block, ncx, ncy, ncz)
     run = empty[cz, cy, cx]
-    rad = (run if run > 0 else -run) - 1
+    uniform = run <= UNIFORM_BASE
+    if uniform:
+        rad = UNIFORM_BASE - run - 1
+    else:
+        rad = (run if run > 0 else -run) - 1
     dist = cube_exit_t(gx, gy, gz, gdx, gdy, gdz, cx, cy, cz, rad, block,
                        ncx, ncy, ncz, vol.nx, vol.ny, vol.nz)
-    if run <= 0:
-        return k, u, u + ft(dist, step), 0
+    if (run < 0 and not uniform) or (uniform and not dist > step):
+        return k, u, u + ft(dist, step), 0, False
     kn = k + steps_to_skip(dist, step)
     un = u_at(kn, j, step)
     if not un < L:  # land on the last sample instead (it is always evaluated)
         kn = last_k(k, L, j, step)
         un = u_at(kn, j, step)
+    if uniform:
+        if kn > k + 1:
+            return kn, un, un, 0, True
+        return k, u, un, 0, False
     if kn > k:
-        return kn, un, un, kn - k
-    return k, u, u + ft(dist, step), 0
+        return kn, un, un, kn - k, False
+    return k, u, u + ft(dist, step), 0, False
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _first_reaching(A, T, level, lq):
+    """Smallest i >= 1 with ``A + T (1 - q^i) >= level`` (``lq = ln q < 0``), or a huge
+    number when the run can never reach it."""
+    rest = 1.0 - (level - A) / T  # q^i <= rest
+    if not rest > 0.0:
+        return 1 << 62
+    x = math.log(rest) / lq
+    if not x < 1e18:
+        return 1 << 62
+    i = int(math.ceil(x))
+    return i if i >= 1 else 1
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def uniform_tail(T0, A0, c0r, c0g, c0b, T, A, cr, cg, cb, m, et):
+    """Samples 2 … m+1 of a run of identical full-step samples in closed form.
+
+    ``(T0, A0, c0)`` are the accumulators before the run's first sample and ``(T, A,
+    c)`` after it; each further sample multiplies ``T`` by the same ``q = T / T0`` and
+    adds the same straight colour ``(c - c0) / (A - A0)`` weighted by its ``T α``, so
+    after i more: ``T q^i``, ``A + T (1 - q^i)``, ``c + colour · T (1 - q^i)`` (the
+    sums of :func:`over1` / :func:`over_mix`, which keep ``A + T`` constant). Stops
+    after the sample that reaches ``et``. Returns T, A, cr, cg, cb, the number i of
+    further samples composited and the index (1-based, 0: none) of the one that
+    first reached A >= 1/2.
+    """
+    dA = A - A0
+    if not dA > 0.0 or not T > 0.0:
+        return T, A, cr, cg, cb, m, 0  # the run composites to nothing more
+    a = dA / T0
+    if not a < 1.0:
+        return 0.0, A + T, cr, cg, cb, m, 0
+    lq = math.log1p(-a)
+    n = m
+    if et < 1.0:
+        ie = _first_reaching(A, T, np.float64(et), lq)
+        if ie < n:
+            n = ie
+    Tn = T * math.exp(n * lq)
+    d = T - Tn
+    ih = 0
+    if A < 0.5 and A + d >= 0.5:
+        ih = _first_reaching(A, T, 0.5, lq)
+        if ih > n:
+            ih = n
+    inv = 1.0 / dA
+    return (Tn, A + d, cr + (cr - c0r) * inv * d, cg + (cg - c0g) * inv * d,
+            cb + (cb - c0b) * inv * d, n, ih)
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
@@ -180,15 +243,49 @@ def composite_ray(kind, vol, payload, empty, block, rayin, ox, oy, oz, dx, dy, d
     depth_u = -ft(1.0, step)
     nsamp = 0
     nskip = 0
+    nuni = 0
     k = np.int64(0)  # not a literal 0: the sample loop is compiled for one signature
     u = step - step
+    one = ft(1.0, step)
     while u < L:
         if skipping and u >= recheck:
-            k, u, recheck, sk = skip_empty(empty, block, vol, k, u, L, j, step, gex, gey, gez,
-                                           gdx, gdy, gdz)
+            kn, un, recheck, sk, uniform = skip_empty(empty, block, vol, k, u, L, j, step, gex,
+                                                      gey, gez, gdx, gdy, gdz)
             if sk > 0:
                 nskip += sk
+                k = kn
+                u = un
                 continue  # look the landing sample's cell up too
+            if uniform:
+                # samples k … kn-1 lie in a uniform cell: the first full-step one is taken,
+                # the others added in closed form (the jittered first segment is shorter)
+                if k == 0 and j != one:
+                    k, u, T, A, cr, cg, cb, depth_u, ns, done = run_segment(
+                        kind, payload, vol, rayin.nearest, ft(dx, step), ft(dy, step),
+                        ft(dz, step), gex, gey, gez, gdx, gdy, gdz, L, j, step, rayin.et, k, u,
+                        u_at(k + 1, j, step), T, A, cr, cg, cb, depth_u)
+                    nsamp += ns
+                    if done:
+                        break
+                if kn > k + 1:
+                    T0, A0, c0r, c0g, c0b = T, A, cr, cg, cb
+                    k1, u1, T, A, cr, cg, cb, depth_u, ns, done = run_segment(
+                        kind, payload, vol, rayin.nearest, ft(dx, step), ft(dy, step),
+                        ft(dz, step), gex, gey, gez, gdx, gdy, gdz, L, j, step, rayin.et, k, u,
+                        u_at(k + 1, j, step), T, A, cr, cg, cb, depth_u)
+                    nsamp += ns
+                    if done:
+                        break
+                    T, A, cr, cg, cb, n, ih = uniform_tail(T0, A0, c0r, c0g, c0b, T, A, cr, cg,
+                                                           cb, kn - k1, rayin.et)
+                    nuni += n
+                    if ih > 0 and depth_u < 0:
+                        depth_u = u_at(k1 + ih - 1, j, step)
+                    k = k1 + n
+                    u = u_at(k, j, step)
+                    if rayin.et < one and A >= rayin.et:
+                        break  # early termination inside the run
+                continue
         lim = recheck if skipping and recheck < L else L
         k, u, T, A, cr, cg, cb, depth_u, ns, done = run_segment(
             kind, payload, vol, rayin.nearest, ft(dx, step), ft(dy, step), ft(dz, step),
@@ -203,4 +300,5 @@ def composite_ray(kind, vol, payload, empty, block, rayin, ox, oy, oz, dx, dy, d
     out[3] = A
     out[4] = t0 + depth_u if depth_u >= 0 else np.inf
     out[5] = nskip
+    out[6] = nuni
     return nsamp

@@ -99,18 +99,22 @@ def primary_ray(view, i, jc, sx, sy):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _tile(kind, i0, i1, j0, j1, view, vol_, chans_, cells_, rayin, extra_, out_rgba, out_depth):
-    """Output pixels [i0, i1) × [j0, j1) (window coordinates); returns samples taken and
-    skipped."""
+    """Output pixels [i0, i1) × [j0, j1) (window coordinates); returns samples taken,
+    skipped and composited in closed form."""
     vol, chans, cells, extra = _borrowed(vol_, chans_, cells_, extra_)
     step = rayin.step
     ss = view.ss
     inv_n = ft(1.0 / (ss * ss), step)
     vals_ = np.empty(max(vol.nc, 1), dtype=out_rgba.dtype)
-    out_ = np.empty(6, dtype=out_rgba.dtype)
+    # the march's outputs (r, g, b, a, depth, skipped, closed form) and, in out[7], what one
+    # ray hands the next (the MIP march: where its extreme was, to seed the next ray)
+    out_ = np.empty(8, dtype=out_rgba.dtype)
     vals = borrow(vals_)
     out = borrow(out_)
     nsamp = 0
     nskip = 0
+    nuni = 0
+    out[7] = np.inf
     for oi in range(i0, i1):
         i = oi + view.row0
         for oj in range(j0, j1):
@@ -132,9 +136,12 @@ def _tile(kind, i0, i1, j0, j1, view, vol_, chans_, cells_, rayin, extra_, out_r
                     for q in range(4):
                         out[q] = 0.0
                     out[4] = np.inf
+                    out[5] = 0.0
+                    out[6] = 0.0
                     nsamp += march(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy,
                                    dz, t0, t1, h, out, vals)
                     nskip += int(out[5])
+                    nuni += int(out[6])
                     r += out[0]
                     g += out[1]
                     b += out[2]
@@ -146,12 +153,12 @@ def _tile(kind, i0, i1, j0, j1, view, vol_, chans_, cells_, rayin, extra_, out_r
             out_rgba[oi, oj, 2] = b * inv_n
             out_rgba[oi, oj, 3] = a * inv_n
             out_depth[oi, oj] = dep
-    return nsamp, nskip
+    return nsamp, nskip, nuni
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
-def render_bands(kind, view, vol, chans, cells, rayin, extra, out_rgba, out_depth, out_samples,
-                 out_skipped, first, stride):
+def render_bands(kind, view, vol, chans, cells, rayin, extra, out_rgba, out_depth, out_counts,
+                 first, stride):
     """Render bands ``first, first + stride, …`` of the window ``out_rgba.shape[:2]``.
 
     The tiles (16 × 16 pixels) are dealt out interleaved, tile t to band t % nb, so that
@@ -168,8 +175,9 @@ def render_bands(kind, view, vol, chans, cells, rayin, extra, out_rgba, out_dept
         Linear RGB premultiplied, and alpha; pixel (i, j) is image pixel
         (view.row0 + i, view.col0 + j).
     out_depth : working float (h, w)
-    out_samples, out_skipped : int64 (nb,)
-        Samples taken and skipped per band; ``nb`` (>= 1) is the number of bands.
+    out_counts : int64 (nb, 3)
+        Per band: samples taken, skipped (empty space) and composited in closed form
+        (uniform cells); ``nb`` (>= 1) is the number of bands.
     first, stride : int
         The bands this call renders.
     """
@@ -178,17 +186,20 @@ def render_bands(kind, view, vol, chans, cells, rayin, extra, out_rgba, out_dept
     ntx = (w + TILE - 1) // TILE
     nty = (h + TILE - 1) // TILE
     ntiles = ntx * nty
-    nb = out_samples.shape[0]
+    nb = out_counts.shape[0]
     for band in range(first, nb, stride):
         nsamp = 0
         nskip = 0
+        nuni = 0
         for tile in range(band, ntiles, nb):
             ty = tile // ntx
             tx = tile - ty * ntx
-            ns, nk = _tile(kind, ty * TILE, min(h, ty * TILE + TILE), tx * TILE,
+            ns, nk, nu = _tile(kind, ty * TILE, min(h, ty * TILE + TILE), tx * TILE,
                            min(w, tx * TILE + TILE), view, vol, chans, cells, rayin, extra,
                            out_rgba, out_depth)
             nsamp += ns
             nskip += nk
-        out_samples[band] = nsamp
-        out_skipped[band] = nskip
+            nuni += nu
+        out_counts[band, 0] = nsamp
+        out_counts[band, 1] = nskip
+        out_counts[band, 2] = nuni

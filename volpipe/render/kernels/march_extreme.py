@@ -1,7 +1,9 @@
 """MIP / MinIP march: the extreme of the first entry's field along the ray.
 
 Skipping (``volpipe.render.macrocells``): each ray first takes a *seed*, the samples
-around the most promising macrocell met at one-cell intervals along the chord, then
+of about one macrocell around where the previous ray of its tile found its extreme
+(neighbouring rays see nearly the same structures), or, for a tile's first ray, around
+the most promising macrocell met at one-cell intervals along the chord; then it
 marches jumping every cube of cells whose (widened, dilated) extreme cannot beat the
 one found so far. Exact: the march still visits every cell that could hold a sample
 at least as extreme as the seed, and ties keep the first sample along the ray. The
@@ -78,9 +80,25 @@ def _seed_range(cells, gex, gey, gez, gdx, gdy, gdz, L, j, step):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _seed_near(uh, cells, gdx, gdy, gdz, L, j, step):
+    """Sample indices [lo, hi] spanning about one macrocell around parameter ``uh`` (the
+    previous ray's extreme, in this ray's parameter); (-1, -2) if ``uh`` is off the chord."""
+    if not (uh >= 0 and uh < L):
+        return -1, -2
+    speed = math.sqrt(np.float64(gdx) ** 2 + np.float64(gdy) ** 2 + np.float64(gdz) ** 2)
+    if not speed > 0:
+        return -1, -2
+    half = int(0.5 * cells.block / speed / step) + 1
+    kc = int(uh / step - j) + 1
+    lo = kc - half
+    return (lo if lo > 0 else 0), kc + half
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
     """March one ray over its chord [t0, t1]; writes (r, g, b, a, depth, skipped) into
-    ``out``; returns samples taken."""
+    ``out[:6]``; ``out[7]`` holds the previous ray's extreme (ray parameter t, inf for
+    none) on entry and this ray's on return; returns samples taken."""
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step
     is_max = kind.is_max
@@ -98,7 +116,11 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     seed_lo = -1  # sample indices taken before the march (none)
     seed_hi = -2
     if skipping:
-        seed_lo, seed_hi = _seed_range(cells, gex, gey, gez, gdx, gdy, gdz, L, j, step)
+        hint = np.float64(out[7])
+        if hint < np.inf:
+            seed_lo, seed_hi = _seed_near(hint - t0, cells, gdx, gdy, gdz, L, j, step)
+        if seed_lo < 0:
+            seed_lo, seed_hi = _seed_range(cells, gex, gey, gez, gdx, gdy, gdz, L, j, step)
         if seed_lo >= 0:
             u = u_at(seed_lo, j, step)
             lim = u_at(seed_hi + 1, j, step)
@@ -159,7 +181,9 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
         nsamp += ns
     out[5] = nskip
     if not math.isfinite(best):
+        out[7] = np.inf
         return nsamp
+    out[7] = t0 + best_u
     project(chans, rayin, best, t0 + best_u, out)
     return nsamp
 

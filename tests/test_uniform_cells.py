@@ -1,0 +1,174 @@
+"""Uniform macrocells: visible cells whose every component is constant are composited in
+closed form (one sample taken, the cell's other full steps added as a geometric series).
+
+Truths: the cell grids equal brute-force references; with closed forms on (skipping on)
+the image and depth equal the ones sampled step by step (skipping off) — with jitter,
+early termination inside a uniform run, shading and mixed fields — and a constant medium
+gives the exact transmittance ``(1 - a)^(L / unit)``.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import volpipe
+from volpipe import Grid, Scene, Timestep, Volume
+from volpipe.render.macrocells import (UNIFORM_BASE, build_uniform, cell_runs, n_cells,
+                                       uniform_radius)
+
+
+def _brute_uniform(vox, block):
+    nz, ny, nx, _ = vox.shape
+    shape = tuple(n_cells(n, block) for n in (nz, ny, nx))
+    out = np.zeros(shape, bool)
+    for cz, cy, cx in np.ndindex(shape):
+        blk = vox[cz * block: min((cz + 1) * block, nz - 1) + 1,
+                  cy * block: min((cy + 1) * block, ny - 1) + 1,
+                  cx * block: min((cx + 1) * block, nx - 1) + 1]
+        out[cz, cy, cx] = bool(np.all(blk == blk[0, 0, 0]))
+    return out
+
+
+def _blocky(seed, shape=(17, 13, 21), nc=2, block=4):
+    """Random piecewise-constant components on a coarse lattice, noise in a few cells."""
+    rng = np.random.default_rng(seed)
+    coarse = rng.integers(0, 2, size=(3, 3, 3, nc)).astype(np.float32)
+    idx = [np.minimum(np.arange(n) * 3 // n, 2) for n in shape]
+    vox = coarse[np.ix_(idx[0], idx[1], idx[2])].copy()
+    for _ in range(3):
+        z, y, x = (rng.integers(0, n) for n in shape)
+        vox[z, y, x, rng.integers(0, nc)] += 0.5
+    return vox
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("block", [2, 4])
+def test_uniform_cells_and_radii_match_brute_force(seed, block):
+    vox = _blocky(seed, block=block)
+    uni = build_uniform(vox, block=block)
+    np.testing.assert_array_equal(uni, _brute_uniform(vox, block))
+    rad = uniform_radius(vox, uni, block=block, cap=3)
+    for c in np.ndindex(uni.shape):
+        if not uni[c]:
+            assert rad[c] == 0
+            continue
+        const = vox[c[0] * block, c[1] * block, c[2] * block]
+        r = 1
+        while r <= 3:  # grow while every cell of the cube is uniform with the same constants
+            ok = True
+            for d in np.ndindex(uni.shape):
+                if max(abs(a - b) for a, b in zip(d, c)) <= r:
+                    same = np.array_equal(vox[d[0] * block, d[1] * block, d[2] * block], const)
+                    ok &= bool(uni[d]) and same
+            if not ok:
+                break
+            r += 1
+        assert rad[c] == r, c
+
+
+def test_a_nan_cell_is_never_uniform_and_bad_shapes_are_errors():
+    vox = np.zeros((9, 9, 9, 1), np.float32)
+    vox[1, 1, 1, 0] = np.nan
+    uni = build_uniform(vox, block=4)
+    assert not uni[0, 0, 0] and uni[1, 1, 1]
+    with pytest.raises(ValueError, match=r"\(nz, ny, nx, nc\)"):
+        build_uniform(np.zeros((4, 4, 4)), block=2)
+
+
+def test_cell_runs_code_uniform_cubes_below_uniform_base():
+    empty = np.zeros((3, 3, 3), bool)
+    empty[0] = True
+    rad = np.zeros((3, 3, 3), np.int32)
+    rad[2] = 2  # uniform, in a cube of radius 1
+    rad[0, 0, 0] = 3  # ignored: the cell is empty
+    runs = cell_runs(empty, rad)
+    assert np.all(runs[0] >= 1)
+    assert np.all(runs[2] == UNIFORM_BASE - 2)
+    assert np.all((runs[1] < 0) & (runs[1] > UNIFORM_BASE))  # visible, next to other kinds
+    assert np.all(runs[1] == -1)
+
+
+# --------------------------------------------------------------------------- renders
+
+def _slab_timestep(n=33):
+    """A constant slab (uniform cells) in front of a noisy one, in empty space: the
+    second field is constant where the first is, noisy elsewhere."""
+    rng = np.random.default_rng(7)
+    a = np.zeros((n, n, n), np.float32)
+    a[4:20, 3:30, 3:30] = 0.8
+    a[20:29, 3:30, 3:30] = rng.random((9, 27, 27), dtype=np.float32)
+    b = np.where(a > 0, 0.3, 0.0).astype(np.float32)
+    b[20:29] = rng.random((9, n, n), dtype=np.float32) * (a[20:29] > 0)
+    grid = Grid((n, n, n), origin=(0.0, 0.0, 0.0), spacing=(1.0, 1.2, 0.9))
+    return Timestep({"a": Volume(a, grid, name="a"), "b": Volume(b, grid, name="b")})
+
+
+OPAC = [[0.0, 0.0], [0.1, 0.0], [0.5, 0.03], [1.0, 0.2]]
+
+
+def _scene(**over):
+    d = {"fields": ["a"], "image": {"width": 24, "height": 20},
+         "camera": {"azimuth": 20, "elevation": 70, "distance": 2.4},
+         "render": {"precision": "float64", "step": 0.5, "jitter": False, "macrocell": 4},
+         "transfer": {"a": {"range": [0, 1], "colormap": "viridis", "opacity": OPAC}}}
+    for key, val in over.items():
+        d[key] = {**d.get(key, {}), **val} if isinstance(val, dict) else val
+    return Scene.from_dict(d)
+
+
+CASES = {
+    "plain": {},
+    "jitter": {"render": {"jitter": True, "seed": 5}},
+    "terminate": {"render": {"early_termination": 0.5},
+                  "transfer": {"a": {"range": [0, 1], "colormap": "viridis",
+                                     "opacity": [[0.0, 0.0], [0.1, 0.0], [0.8, 0.08], [1, 0.08]]}}},
+    "shaded": {"shading": {"model": "phong"}},
+    "mixed": {"fields": ["a", "b"],
+              "transfer": {"a": {"range": [0, 1], "colormap": "viridis", "opacity": OPAC},
+                           "b": {"range": [0, 1], "colormap": "magma",
+                                 "opacity": [[0, 0], [0.2, 0.1], [1, 0.4]]}}},
+    "float32": {"render": {"precision": "float32"}},
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_closed_form_uniform_cells_equal_sampling_every_step(case):
+    ts = _slab_timestep()
+    s = _scene(**CASES[case])
+    on = volpipe.render(s, ts)
+    off = volpipe.render(s.with_overrides({"render.empty_space_skipping": False}), ts)
+    share = 0.05 if case == "terminate" else 0.1  # rays there stop early, inside the slab
+    assert on.stats["samples_closed_form"] > share * off.stats["samples"], on.stats
+    assert on.stats["uniform_cells"] > 0
+    assert off.stats["samples_closed_form"] == 0
+    tol = 1e-6 if case == "float32" else 1e-12
+    np.testing.assert_allclose(on.rgba, off.rgba, rtol=0, atol=tol)
+    hit = np.isfinite(off.depth)
+    assert np.array_equal(np.isfinite(on.depth), hit)
+    # the sample that first reaches opacity 1/2 is the same one (same depth)
+    np.testing.assert_allclose(on.depth[hit], off.depth[hit], rtol=0, atol=1e-9)
+    if case == "terminate":  # some rays stop inside a uniform run
+        assert off.rgba[..., 3].max() >= 0.5
+
+
+@pytest.mark.parametrize("step", [0.3, 0.5, 1.7])
+def test_a_constant_medium_transmits_the_closed_form(step):
+    """An axis-aligned orthographic ray through a constant box of length L = 20 world
+    units transmits (1 - a)^(L / unit), whatever the step, with the closed-form path."""
+    n = 21
+    d = np.full((n, 3, 3), 0.5, np.float32)
+    grid = Grid((3, 3, n), origin=(0.0, 0.0, 0.0), spacing=(1.0, 1.0, 1.0))
+    ts = Timestep({"f": Volume(d, grid, name="f")})
+    a = 0.05
+    s = Scene.from_dict({
+        "fields": ["f"], "image": {"width": 1, "height": 1},
+        "camera": {"position": [1.0, 1.0, 100.0], "focal_point": [1.0, 1.0, 0.0],
+                   "view_up": [0.0, 1.0, 0.0], "projection": "orthographic",
+                   "parallel_scale": 0.01},
+        "render": {"precision": "float64", "step": step, "jitter": False, "macrocell": 4,
+                   "early_termination": 1.0},
+        "transfer": {"f": {"range": [0, 1], "color": [1.0, 1.0, 1.0],
+                           "opacity": [[0, a], [1, a]]}}})
+    r = volpipe.render(s, ts)
+    assert r.stats["samples_closed_form"] > 0
+    assert r.rgba[0, 0, 3] == pytest.approx(1.0 - (1.0 - a) ** 20.0, rel=1e-12)
