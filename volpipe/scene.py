@@ -297,6 +297,26 @@ class Scene:
         if r["mode"] == "isosurface" and r["isovalue"] is None:
             raise SceneError(f"{where}render.isovalue: got None, expected a number (required for "
                              "mode isosurface)")
+        for key, plain in (("integration", "post"), ("step_mode", "fixed")):
+            if r[key] != plain and r["mode"] != "composite":
+                raise SceneError(f"{where}render.{key}: got {r[key]!r} with render.mode "
+                                 f"{r['mode']!r}, expected {plain!r} (or render.mode composite: "
+                                 f"{r['mode']} reads sample values, not integrals over segments)")
+        if r["integration"] != "post" or r["step_mode"] != "fixed":
+            for name, tf in d["transfer"].items():
+                if r["mode"] == "composite" and (tf.get("levoy") or tf.get("triangles")):
+                    raise SceneError(
+                        f"{where}transfer.{name}: 2-D primitives (levoy / triangles) with "
+                        f"render.integration {r['integration']!r}, render.step_mode "
+                        f"{r['step_mode']!r}: expected integration post and step_mode fixed "
+                        "(pre-integration and adaptive steps integrate 1-D transfer functions)")
+                if r["integration"] == "preintegrated" and any(
+                        tf.get(k) is not None for k in ("color_field", "color_range", "color_scale")):
+                    raise SceneError(
+                        f"{where}transfer.{name}: color_field / color_range / color_scale with "
+                        "render.integration preintegrated: expected the colour of the entry's own "
+                        "value (the table integrates one value's opacity and colour along a "
+                        "segment), or render.integration post")
         try:  # shading and 2-D transfer functions: their own checks name the key path
             from .render.shading import Shading
             from .render.transfer2d import TransferFunction2D

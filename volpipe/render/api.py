@@ -92,6 +92,7 @@ class Prepared:
     gradient_fields: list = field(default_factory=list)
     gradient_s: float = 0.0
     nonfinite: dict = field(default_factory=dict)
+    segments: dict = field(default_factory=dict)  # segment march statistics (segments.py)
 
 
 def _view(cam: Camera, width: int, height: int, ss: int) -> KI.ViewIn:
@@ -267,10 +268,17 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     skip_fraction = float((empty > 0).mean()) if empty.size > 1 else 0.0
     cells = KI.CellsIn(empty, cellval, int(block))
     kind = _kind(scene, tfs, shading.enabled, t2, comp, gcomp, ch_diffnorm | crange)
+    seg_stats = {}
+    from .segments import segment_kind, uses_segments
+    if uses_segments(scene):  # render.integration / render.step_mode (march_segments.py)
+        kind, seg_stats = segment_kind(
+            scene, tfs, lut, t2, ch_diffnorm | crange | (chans.ccomp != chans.comp), dtype=dtype,
+            step=step, grid=grid, minmax=_minmax, timestep=timestep, empty=empty,
+            block=int(r["macrocell"]))
     view = _view(cam, img["width"], img["height"], img["supersample"])
     return Prepared(kind, view, vol, chans, cells, ray, extra, int(img["width"]),
                     int(img["height"]), dtype, cam, grid, tfs, skip_build_s, skip_fraction,
-                    shading.model, gnames, gradient_s, nonfinite)
+                    shading.model, gnames, gradient_s, nonfinite, seg_stats)
 
 
 def gradient_fields(scene: Scene, tfs: dict, shaded: bool, t2: dict) -> list[str]:
@@ -680,6 +688,13 @@ def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
              "shading": prep.shading, "gradient_fields": list(prep.gradient_fields),
              "gradient_s": prep.gradient_s, "nonfinite": dict(prep.nonfinite),
              "kernel": type(prep.kind).__name__}
+    if prep.segments:  # the segment march counts segments: samples + skipped of them
+        from .segments import chord_length_sum
+        stats.update(prep.segments)
+        win = None if window is None else _check_window(window, prep.width, prep.height)
+        total = chord_length_sum(prep.camera, prep.grid, prep.width, prep.height, ss, win)
+        nseg = samples + skipped
+        stats["mean_step"] = total / nseg / prep.grid.min_spacing if nseg else float("nan")
     from .. import __version__
     meta = {"volpipe:version": __version__, "volpipe:scene_hash": scene.hash(),
             "volpipe:render_s": f"{render_s:.6f}", "volpipe:samples": str(samples),

@@ -14,10 +14,10 @@ from numba import njit
 from numba.extending import overload
 
 from ..shading import MODEL_NONE, P_MODEL
-from . import march_average, march_extreme, march_iso
+from . import march_average, march_extreme, march_iso, march_segments
 from .composite import composite_ray
 from .inputs import (Average, CellsIn, ChannelsIn, CompositeMix, CompositeOne, CompositeOneShaded,
-                     Extreme, ExtraIn, Isosurface, MarchVolume, RayIn)
+                     CompositeSegments, Extreme, ExtraIn, Isosurface, MarchVolume, RayIn)
 from .sampling import FASTMATH, borrow, chord, ft, jitter_u
 
 TILE = 16  # pixel tile edge: neighbouring rays reuse cached voxels
@@ -48,6 +48,14 @@ def _march_overload(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, d
                                              chans.log[0, 0] != 0, extra.shade),
                                  cells.empty, cells.block, rayin, ox, oy, oz, dx, dy, dz, t0, t1,
                                  h, out)
+        return impl
+    if cls is CompositeSegments:
+        seg = march_segments.ray
+
+        def impl(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out,
+                 vals):
+            return seg(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h,
+                       out, vals)
         return impl
     mod = {Extreme: march_extreme, Average: march_average, Isosurface: march_iso}.get(cls)
     if mod is None:
@@ -105,7 +113,7 @@ def _tile(kind, i0, i1, j0, j1, view, vol_, chans_, cells_, rayin, extra_, out_r
     step = rayin.step
     ss = view.ss
     inv_n = ft(1.0 / (ss * ss), step)
-    vals_ = np.empty(max(vol.nc, 1), dtype=out_rgba.dtype)
+    vals_ = np.empty(2 * max(vol.nc, 1), dtype=out_rgba.dtype)  # front and back samples
     out_ = np.empty(6, dtype=out_rgba.dtype)
     vals = borrow(vals_)
     out = borrow(out_)

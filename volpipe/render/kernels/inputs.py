@@ -214,3 +214,36 @@ class Isosurface(NamedTuple):
     """First crossing of the isovalue, bisected: :mod:`.march_iso`."""
 
     tag: int = 0
+
+
+class CompositeSegments(NamedTuple):
+    """Composite over segments, pre-integrated and/or with a step per macrocell
+    (``render.integration``, ``render.step_mode``): :mod:`.march_segments`. Any number
+    of channels, shaded or not; no 2-D primitives. The kind carries its own tables.
+
+    preint, adaptive : bool
+    sig : float64 (K, n)
+        Extinction per world length at the LUT entries (the LUT's ``sigma`` column).
+    cum, opq : float64 (K, n), int64 (K, n)
+        ``volpipe.render.preintegration.PreintTable`` cumulative extinction and opaque
+        interval counts ((1, 2) when not pre-integrated).
+    ctab : working (K, N, N, 3)
+        Mean colour per (front, back) table node.
+    tscale : float
+        Table nodes per LUT entry, ``(N − 1) / (n − 1)``.
+    levels : int8 (ncz, ncy, ncx)
+        Adaptive: per macrocell the step level ``l`` (step ``Δs · 2^l``), ``−1 − l`` where
+        the cell is empty (skipped); (1, 1, 1) with fixed steps.
+    lblock : int
+        Voxels per macrocell edge of ``levels``.
+    """
+
+    preint: bool
+    adaptive: bool
+    sig: np.ndarray
+    cum: np.ndarray
+    opq: np.ndarray
+    ctab: np.ndarray
+    tscale: float
+    levels: np.ndarray
+    lblock: int
