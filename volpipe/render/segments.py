@@ -71,12 +71,11 @@ def segment_kind(scene: Scene, tfs: dict, lut: np.ndarray, t2: dict, diff_colour
     stats = {"integration": r["integration"], "step_mode": r["step_mode"]}
     if pre:
         t = time.perf_counter()
-        tabs = [build_table(sig[c], lut[c, :, L_R:L_B + 1], length=step, size=TABLE_SIZE)
-                for c in range(nk)]
+        tabs = [_table(sig[c], lut[c, :, L_R:L_B + 1], step) for c in range(nk)]
         cum = np.stack([tb.cum for tb in tabs])
         opq = np.stack([tb.opq for tb in tabs])
         ctab = np.ascontiguousarray(np.stack([tb.color for tb in tabs]), dtype=dtype)
-        stats["preint_build_s"] = time.perf_counter() - t
+        stats["preint_build_s"] = time.perf_counter() - t  # ~0 when cached
         stats["preint_bytes"] = int(cum.nbytes + opq.nbytes + ctab.nbytes + sig.nbytes)
         stats["preint_table"] = [TABLE_SIZE, TABLE_SIZE]
     else:
@@ -115,6 +114,24 @@ def segment_kind(scene: Scene, tfs: dict, lut: np.ndarray, t2: dict, diff_colour
     kind = KI.CompositeSegments(pre, adaptive, sig, cum, opq, ctab, float((TABLE_SIZE - 1) / (n - 1)),
                                 levels, lblock)
     return kind, stats
+
+
+_TABLES: dict = {}  # (sigma, rgb, length) digest -> PreintTable: the last few built
+
+
+def _table(sig, rgb, length):
+    """:func:`build_table` of one channel, cached: re-rendering a scene (another camera, a
+    window, the explorer) does not rebuild it."""
+    import hashlib
+    h = hashlib.sha256(np.ascontiguousarray(sig).tobytes())
+    h.update(np.ascontiguousarray(rgb).tobytes())
+    key = (h.hexdigest(), float(length), TABLE_SIZE)
+    hit = _TABLES.get(key)
+    if hit is None:
+        if len(_TABLES) >= 8:
+            _TABLES.clear()
+        hit = _TABLES[key] = build_table(sig, rgb, length=length, size=TABLE_SIZE)
+    return hit
 
 
 def _colour_norm(tf, spec):

@@ -73,14 +73,9 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     block = cells.block
     skipping = empty.size > 1 and not adaptive
     ncz, ncy, ncx = levels.shape[0], levels.shape[1], levels.shape[2]
-    T = 1.0
-    A = 0.0
-    cr = 0.0
-    cg = 0.0
-    cb = 0.0
+    T, A, cr, cg, cb = 1.0, 0.0, 0.0, 0.0, 0.0  # float64 accumulators (composite.py)
     depth_u = -ft(1.0, step)
-    nseg = 0
-    nskip = 0
+    nseg, nskip = 0, 0
     k = np.int64(0)
     u = zero
     recheck = -ft(np.inf, step)
