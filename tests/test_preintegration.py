@@ -151,15 +151,24 @@ def _smooth_ts(n=20):
                                  name="f")})
 
 
-def test_preintegrated_converges_to_post_and_skipping_is_exact():
+def _shaded(scene, shading):
+    if not shading:
+        return scene
+    d = scene.to_dict()
+    d["shading"] = {"model": "phong"}
+    return Scene.from_dict(d)
+
+
+@pytest.mark.parametrize("shading", [False, True])
+def test_preintegrated_converges_to_post_and_skipping_is_exact(shading):
     ts = _smooth_ts()
     diffs = []
     for st in (0.8, 0.2, 0.05):
-        a = volpipe.render(_smooth_scene(step=st), ts).rgba
-        b = volpipe.render(_smooth_scene(step=st, integration="preintegrated"), ts)
+        a = volpipe.render(_shaded(_smooth_scene(step=st), shading), ts).rgba
+        b = volpipe.render(_shaded(_smooth_scene(step=st, integration="preintegrated"), shading), ts)
         diffs.append(float(np.abs(a - b.rgba).max()))
-        off = volpipe.render(_smooth_scene(step=st, integration="preintegrated",
-                                           empty_space_skipping=False), ts)
+        off = volpipe.render(_shaded(_smooth_scene(step=st, integration="preintegrated",
+                                                   empty_space_skipping=False), shading), ts)
         assert b.stats["samples_skipped"] > 0
         assert np.abs(off.rgba - b.rgba).max() <= 1e-6
     assert diffs[0] > diffs[1] > diffs[2] and diffs[2] < 2e-3, diffs
