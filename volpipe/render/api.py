@@ -442,9 +442,11 @@ MIP_LEVELS = 4  # cubes of 1, 3, 5... cells: radii 0, 1, 3, 7
 
 
 def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
-    """MIP/MinIP skip grids: per-cell max (or −min) widened so that no interpolated
-    sample of the cell can exceed it, and its maxima over cubes of cells
-    (``volpipe.render.macrocells.dilate_max``); (1, 1, 1, 1) when off."""
+    """MIP/MinIP skip grids (2 L, ncz, ncy, ncx): per-cell max (or −min) widened so that no
+    interpolated sample of the cell can exceed it, its maxima over cubes of cells
+    (``volpipe.render.macrocells.dilate_max``, levels 0 … L−1) and its minima over the same
+    cubes (levels L … 2L−1: a cube no cell of which can be skipped yet needs no look-up);
+    (1, 1, 1, 1) when off."""
     r = scene.render
     off = np.zeros((1, 1, 1, 1))
     if r["mode"] not in ("mip", "minip") or not r["empty_space_skipping"]:
@@ -460,7 +462,8 @@ def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
         v = mx + e if r["mode"] == "mip" else -(mn - e)
     v = np.where(np.isnan(v), np.inf, v)  # cells with NaN are never skipped
     from .macrocells import dilate_max
-    return dilate_max(v, levels=MIP_LEVELS), block
+    return np.concatenate([dilate_max(v, levels=MIP_LEVELS),
+                           -dilate_max(-v, levels=MIP_LEVELS)]), block
 
 
 def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t2: dict,

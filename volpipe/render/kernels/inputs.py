@@ -148,9 +148,9 @@ class CellsIn(NamedTuple):
     empty : int32 (ncz, ncy, ncx)
         Composite: ``cell_runs`` of the cells transparent in every channel; (1, 1, 1)
         disables.
-    cellval : float64 (L, ncz, ncy, ncx)
-        MIP / MinIP: per-cell max (or −min) widened, dilated over cubes of radius
-        ``2^l − 1``; (1, 1, 1, 1) disables.
+    cellval : float64 (2 L, ncz, ncy, ncx)
+        MIP / MinIP: per-cell max (or −min) widened, its maxima (levels l < L) and minima
+        (levels L + l) over cubes of radius ``2^l − 1``; (1, 1, 1, 1) disables.
     block : int
         Voxels per cell edge.
     """

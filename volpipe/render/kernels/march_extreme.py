@@ -5,7 +5,8 @@ of about one macrocell around where the previous ray of its tile found its extre
 (neighbouring rays see nearly the same structures), or, for a tile's first ray, around
 the most promising macrocell met at one-cell intervals along the chord; then it
 marches jumping every cube of cells whose (widened, dilated) extreme cannot beat the
-one found so far. Exact: the march still visits every cell that could hold a sample
+one found so far, and without a look-up through every cube none of whose cells can be
+skipped yet (a cell there that later could be is sampled: exact, a little more work). Exact: the march still visits every cell that could hold a sample
 at least as extreme as the seed, and ties keep the first sample along the ray. The
 seed goes through the same loop, so the same arithmetic gives the same samples.
 """
@@ -107,6 +108,7 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     finite = vol.finite
     cellval = cells.cellval
     skipping = cellval.size > 1
+    nlev = cellval.shape[0] // 2  # maxima over cubes, then minima (``CellsIn``)
     ncz, ncy, ncx = cellval.shape[1], cellval.shape[2], cellval.shape[3]
     inf = ft(np.inf, step)
     best = -inf if is_max else inf
@@ -152,8 +154,13 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
             skip = cellval[0, cz, cy, cx] < thr
             rad = 0
             if skip:
-                for lev in range(1, cellval.shape[0]):
+                for lev in range(1, nlev):
                     if not cellval[lev, cz, cy, cx] < thr:
+                        break
+                    rad = (1 << lev) - 1
+            else:  # the largest cube none of whose cells can be skipped yet: march it whole
+                for lev in range(1, nlev):
+                    if not cellval[nlev + lev, cz, cy, cx] >= thr:
                         break
                     rad = (1 << lev) - 1
             dist = cube_exit_t(gx, gy, gz, gdx, gdy, gdz, cx, cy, cz, rad, cells.block,
