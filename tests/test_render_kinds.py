@@ -17,6 +17,7 @@ from volpipe import Scene
 # ≤ 2.3e-5 where a position's rounding is amplified (Levoy's surface, the isosurface's
 # bisected crossing). The bounds kept here are about twice those.
 F32_BOUND = {"CompositeOne": 6e-6, "CompositeOneShaded": 6e-6, "CompositeMix": 6e-6,
+             "CompositeMulti": 6e-6,
              "Extreme": 2e-6, "Average": 2e-6, "Isosurface": 5e-5}
 F32_BOUND_LEVOY = 3e-5
 
@@ -32,9 +33,9 @@ CASES = {
     "shaded": ({"fields": ["v02"], "transfer": {"v02": WATER}, "shading": {"model": "phong"}},
                "CompositeOneShaded"),
     "mixed": ({"fields": ["v02", "v03", "tev"], "transfer": {"v02": WATER, "v03": AST, "tev": TEV}},
-              "CompositeMix"),
+              "CompositeMulti"),
     "mixed_shaded": ({"fields": ["v02", "v03"], "transfer": {"v02": WATER, "v03": AST},
-                      "shading": {"model": "blinn-phong", "shininess": 7.5}}, "CompositeMix"),
+                      "shading": {"model": "blinn-phong", "shininess": 7.5}}, "CompositeMulti"),
     "levoy": ({"fields": ["v02"], "shading": {"model": "phong"},
                "transfer": {"v02": {**WATER, "levoy": [{"value": 0.5, "radius": 1.5,
                                                         "opacity": 0.6}]}}}, "CompositeMix"),
@@ -81,6 +82,21 @@ def test_kind_and_float32_within_the_stated_bound_of_float64(case, ts):
     # the same samples are taken and skipped, and the same pixels hit
     assert r32.stats["samples"] == pytest.approx(r64.stats["samples"], rel=1e-3)
     assert np.array_equal(np.isfinite(r32.depth), np.isfinite(r64.depth))
+
+
+@pytest.mark.parametrize("case", ["mixed", "mixed_shaded"])
+def test_the_multi_field_march_equals_the_general_one(case, ts):
+    """CompositeMulti is the general march without its per-channel tests: the same image."""
+    from volpipe.render.api import prepare, run_kernel
+    from volpipe.render.kernels.inputs import CompositeMix
+    prep = prepare(_scene(case, "float64", jitter=True, seed=2), ts)
+    assert type(prep.kind).__name__ == "CompositeMulti"
+    multi = run_kernel(prep)
+    prep.kind = CompositeMix()
+    general = run_kernel(prep)
+    assert multi.samples == general.samples and multi.closed_form == general.closed_form
+    np.testing.assert_allclose(multi.rgba, general.rgba, rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(np.isfinite(multi.depth), np.isfinite(general.depth))
 
 
 @pytest.mark.parametrize("case", ["one_jitter_ss", "shaded", "mixed", "mip", "iso"])

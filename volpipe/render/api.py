@@ -167,6 +167,10 @@ def _kind(scene: Scene, tfs: dict, shaded: bool, t2: dict, comp: dict, gcomp: di
         return KI.CompositeOne()
     if one and shaded and gcomp.get(names[0]) == 1:
         return KI.CompositeOneShaded()
+    own = all(not t2[n] and not diffnorm[i]
+              and (scene.transfer[n].get("color_field") or n) == n for i, n in enumerate(names))
+    if own:
+        return KI.CompositeMulti()
     return KI.CompositeMix()
 
 

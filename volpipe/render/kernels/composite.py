@@ -214,10 +214,10 @@ def run_segment(kind, payload, *args):  # pragma: no cover - resolved by the ove
 def _run_segment_overload(kind, payload, *args):
     """The kind's tight sample loop (from one macrocell look-up to the next)."""
     from . import march_composite, march_mix
-    from .inputs import CompositeMix, CompositeOne, CompositeOneShaded
+    from .inputs import CompositeMix, CompositeMulti, CompositeOne, CompositeOneShaded
     cls = getattr(kind, "instance_class", None)
     fn = {CompositeOne: march_composite.run_plain, CompositeOneShaded: march_composite.run_shaded,
-          CompositeMix: march_mix.run_mix}.get(cls)
+          CompositeMix: march_mix.run_mix, CompositeMulti: march_mix.run_multi}.get(cls)
     if fn is None:
         return None
     return lambda kind, payload, *args: fn(payload, *args)

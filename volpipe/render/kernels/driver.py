@@ -16,8 +16,8 @@ from numba.extending import overload
 from ..shading import MODEL_NONE, P_MODEL
 from . import march_average, march_extreme, march_iso, march_segments
 from .composite import composite_ray
-from .inputs import (Average, CellsIn, ChannelsIn, CompositeMix, CompositeOne, CompositeOneShaded,
-                     CompositeSegments, Extreme, ExtraIn, Isosurface, MarchVolume, RayIn)
+from .inputs import (Average, CellsIn, ChannelsIn, CompositeMix, CompositeMulti, CompositeOne,
+                     CompositeOneShaded, CompositeSegments, Extreme, ExtraIn, Isosurface, MarchVolume, RayIn)
 from .sampling import FASTMATH, borrow, chord, ft, jitter_u
 
 TILE = 16  # pixel tile edge: neighbouring rays reuse cached voxels
@@ -32,7 +32,7 @@ def march(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1,
 def _march_overload(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h,
                     out, vals):
     cls = getattr(kind, "instance_class", None)
-    if cls is CompositeMix:
+    if cls is CompositeMix or cls is CompositeMulti:
         def impl(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out,
                  vals):
             return composite_ray(kind, vol, (chans, extra, extra.shade[P_MODEL] != MODEL_NONE,

@@ -198,6 +198,14 @@ class CompositeMix(NamedTuple):
     tag: int = 0
 
 
+class CompositeMulti(NamedTuple):
+    """:class:`CompositeMix` where every channel colours by its own value through its own
+    1-D LUT (no 2-D primitives, colour fields or range colours), shaded or not:
+    :func:`.march_mix.run_multi`, the same arithmetic without the per-channel tests."""
+
+    tag: int = 0
+
+
 class Extreme(NamedTuple):
     """MIP (``is_max``) or MinIP: :mod:`.march_extreme`."""
 

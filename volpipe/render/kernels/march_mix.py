@@ -146,3 +146,83 @@ def run_mix(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, 
         u = u_next
         if not u < lim:
             return k, u, T, A, cr, cg, cb, depth_u, ns, False
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def run_multi(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
+              k, u, lim, T, A, cr, cg, cb, depth_u):
+    """:func:`run_mix` for channels that each colour by their own value through their own
+    1-D LUT (no 2-D primitives, colour fields or range colours; shaded or not): the
+    same arithmetic in the same order, without the general case's per-channel tests."""
+    chans, extra, shaded, vals = payload
+    comp, gcomp, norm, log, lut = chans.comp, chans.gcomp, chans.norm, chans.log, chans.lut
+    shade = extra.shade
+    data = vol.data
+    nc = vol.nc
+    sy = vol.nx * nc
+    sz = vol.nx * vol.ny * nc
+    one = ft(1.0, step)
+    zero = step - step
+    n = lut.shape[1]
+    ns = 0
+    while True:
+        u_next = u_at(k + 1, j, step)
+        ns += 1
+        gx = gex + u * gdx
+        gy = gey + u * gdy
+        gz = gez + u * gdz
+        if nearest:
+            o = nearest_offset(vol, gx, gy, gz)
+            for c in range(nc):
+                vals[c] = data[np.uint64(o + c)]
+        else:
+            b, fx, fy, fz = stencil(vol, gx, gy, gz)
+            for c in range(nc):
+                vals[c] = trilerp(data, b + c, nc, sy, sz, fx, fy, fz)
+        full = (k > 0 or j == one) and u_next < L
+        sig = zero
+        astep = zero
+        sr = zero
+        sg = zero
+        sb = zero
+        for c in range(comp.shape[0]):
+            p = lut_pos(vals[comp[c]], norm[c, 0], norm[c, 1], log[c, 0] != 0, n)
+            if p < 0:
+                continue  # a non-finite sample is empty
+            li, lf = lut_index(p, n, step)
+            sc = lerp3(lut, c, li, lf, L_SIGMA)
+            if not sc > 0:
+                continue
+            if full:
+                astep += (one - astep) * lerp3(lut, c, li, lf, L_ASTEP)
+            qr = lerp3(lut, c, li, lf, L_R)
+            qg = lerp3(lut, c, li, lf, L_G)
+            qb = lerp3(lut, c, li, lf, L_B)
+            if shaded:
+                gi = gcomp[c]
+                gxv = zero
+                gyv = zero
+                gzv = zero
+                if gi >= 0:
+                    gxv = vals[gi]
+                    gyv = vals[gi + 1]
+                    gzv = vals[gi + 2]
+                m, sp = lighting_terms(shade, gxv, gyv, gzv, dx, dy, dz)
+                qr = qr * m + sp
+                qg = qg * m + sp
+                qb = qb * m + sp
+            sig += sc
+            sr += sc * qr
+            sg += sc * qg
+            sb += sc * qb
+        if sig > 0:
+            alpha = astep if full else partial_alpha(sig, min(u_next, L) - u)
+            T, A, cr, cg, cb = over_mix(T, A, cr, cg, cb, alpha, sig, sr, sg, sb)
+            if depth_u < 0 and A >= 0.5:
+                depth_u = u
+            if et < one and A >= et:
+                return k, u, T, A, cr, cg, cb, depth_u, ns, True
+        k += 1
+        u = u_next
+        if not u < lim:
+            return k, u, T, A, cr, cg, cb, depth_u, ns, False
