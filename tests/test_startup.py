@@ -78,6 +78,21 @@ def test_render_path_imports_no_figure_or_colour_science(tmp_path):
     assert out.is_file()
     assert "numba" in mods and "volpipe.render.api" in mods  # it did render
     assert sorted(set(NOT_ON_RENDER_PATH) & mods) == []
+    # none of SciPy's heavy parts (Numba imports the bare package): the macrocell grids are
+    # volpipe's own, and the command line skips Numba's BLAS probe (volpipe/render/startup.py)
+    heavy = ("scipy.linalg", "scipy.ndimage", "scipy.sparse", "scipy.special")
+    assert sorted(m for m in mods if m.startswith(heavy)) == []
+
+
+def test_skipping_the_blas_probe_leaves_scipy_importable():
+    mods = _modules_after(
+        "from volpipe.render.startup import skip_blas_probe\n"
+        "assert skip_blas_probe() is True\n"
+        "import numba.np.arraymath as am\n"
+        "assert am._HAVE_BLAS is False\n"
+        "assert skip_blas_probe() is False  # already loaded: nothing to do\n"
+        "import scipy.linalg.cython_blas  # a later real import works")
+    assert "scipy.linalg.cython_blas" in mods
 
 
 def test_warmup_list_and_bad_input(capsys):

@@ -42,6 +42,8 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    from .render.startup import skip_blas_probe
+    skip_blas_probe()  # a command line process runs volpipe's kernels only (render/startup.py)
     try:
         return int(args.func(args) or 0)
     except (UserError, ValueError, KeyError, FileNotFoundError, OSError) as exc:

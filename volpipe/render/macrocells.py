@@ -580,6 +580,65 @@ def cube_exit_t(ix, iy, iz, dix, diy, diz, cx, cy, cz, r, block, ncx, ncy, ncz, 
     return min(tx, min(ty, tz))
 
 
+def _cube_max(v: np.ndarray, r: int) -> np.ndarray:
+    """Maximum over the cube of Chebyshev radius ``r`` around each cell, clipped to the
+    grid (separable: a running maximum along each axis in turn)."""
+    out = v
+    for axis in range(3):
+        n = out.shape[axis]
+        acc = out.copy()
+        for s in range(1, min(r, n - 1) + 1):
+            lo = [slice(None)] * 3
+            hi = [slice(None)] * 3
+            lo[axis], hi[axis] = slice(0, n - s), slice(s, n)
+            # cell i sees i ± s: max with the neighbour s above and s below
+            np.maximum(acc[tuple(lo)], out[tuple(hi)], out=acc[tuple(lo)])
+            np.maximum(acc[tuple(hi)], out[tuple(lo)], out=acc[tuple(hi)])
+        out = acc
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _chessboard_kernel(d):
+    # two raster passes over the 26-neighbourhood (the 13 neighbours before, then after,
+    # each cell): exact for the chessboard metric
+    nz, ny, nx = d.shape
+    for sweep in range(2):
+        for a in range(nz):
+            z = a if sweep == 0 else nz - 1 - a
+            for b in range(ny):
+                y = b if sweep == 0 else ny - 1 - b
+                for c in range(nx):
+                    x = c if sweep == 0 else nx - 1 - c
+                    best = d[z, y, x]
+                    if best == 0:
+                        continue
+                    for dz in range(-1, 2):
+                        for dy in range(-1, 2):
+                            for dx in range(-1, 2):
+                                # the neighbours already visited in this pass
+                                o = (dz * 3 + dy) * 3 + dx
+                                if (o >= 0) if sweep == 0 else (o <= 0):
+                                    continue
+                                zz = z + dz
+                                yy = y + dy
+                                xx = x + dx
+                                if 0 <= zz < nz and 0 <= yy < ny and 0 <= xx < nx:
+                                    if d[zz, yy, xx] + 1 < best:
+                                        best = d[zz, yy, xx] + 1
+                    d[z, y, x] = best
+
+
+def _chessboard_distance(sel: np.ndarray) -> np.ndarray:
+    """Chessboard distance of each cell of ``sel`` to the nearest cell outside it (0 for
+    cells outside; cells beyond the grid count as neither), as scipy's
+    ``distance_transform_cdt(sel, metric="chessboard")``; needs one cell outside."""
+    big = np.int64(sum(sel.shape) + 1)
+    d = np.where(sel, big, 0).astype(np.int64)
+    _chessboard_kernel(d)
+    return d
+
+
 def dilate_max(cellval, *, levels: int = 4) -> np.ndarray:
     """Maxima of a cell grid over growing cubes, for skipping many cells at once.
 
@@ -595,7 +654,6 @@ def dilate_max(cellval, *, levels: int = 4) -> np.ndarray:
     within Chebyshev radius ``2^l - 1`` (clipped to the grid); level 0 is
     ``cellval`` itself.
     """
-    from scipy.ndimage import maximum_filter
     v = np.asarray(cellval, dtype=np.float64)
     if v.ndim != 3:
         raise ValueError(f"dilate_max: expected a 3-D cell grid, got shape {v.shape}")
@@ -604,7 +662,7 @@ def dilate_max(cellval, *, levels: int = 4) -> np.ndarray:
     out = np.empty((int(levels),) + v.shape)
     out[0] = v
     for lev in range(1, int(levels)):
-        out[lev] = maximum_filter(v, size=2 * (2 ** lev - 1) + 1, mode="constant", cval=-np.inf)
+        out[lev] = _cube_max(v, 2 ** lev - 1)
     return out
 
 
@@ -631,7 +689,6 @@ def cell_runs(empty, uniform=None) -> np.ndarray:
     -------
     int32 array (ncz, ncy, ncx)
     """
-    from scipy.ndimage import distance_transform_cdt
     e = np.asarray(empty, dtype=bool)
     if e.ndim != 3:
         raise ValueError(f"cell_runs: expected a 3-D emptiness grid, got shape {e.shape}")
@@ -648,7 +705,7 @@ def cell_runs(empty, uniform=None) -> np.ndarray:
         if sel.all():
             out[sel] = sign * cap
             continue
-        d = distance_transform_cdt(sel, metric="chessboard")
+        d = _chessboard_distance(sel)
         out[sel] = sign * np.minimum(d[sel], cap)
     return out
 
