@@ -91,7 +91,7 @@ def test_unknown_key_names_path_value_and_allowed():
 def test_unknown_top_level_key():
     cfg = _base()
     cfg["scene"] = {}
-    with pytest.raises(ConfigError, match=r"unknown key 'scene'.*allowed keys: .*scenes"):
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['scene'\].*allowed keys are .*'scenes'"):
         validate_config(cfg)
 
 
@@ -124,14 +124,14 @@ def test_out_of_range_value_names_bound():
 def test_bad_format_choice_in_list():
     cfg = _base()
     cfg["animate"] = {"formats": ["mp4", "avi"]}
-    with pytest.raises(ConfigError, match=r"animate\.formats\.1.*'avi'.*\['mp4', 'gif'\]"):
+    with pytest.raises(ConfigError, match=r"animate\.formats\[1\].*'avi'.*\['mp4', 'gif'\]"):
         validate_config(cfg)
 
 
 def test_missing_required_key():
     cfg = _base()
     del cfg["scenes"]["water"]["file"]
-    with pytest.raises(ConfigError, match=r"scenes\.water.*missing required key 'file'"):
+    with pytest.raises(ConfigError, match=r"scenes\.water: missing required key\(s\) \['file'\]"):
         validate_config(cfg)
 
 

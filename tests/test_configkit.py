@@ -66,7 +66,6 @@ def test_keyframe_set_path_replaces_none_by_a_mapping():
 
 
 # -- CHANGED: one setter for both ------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason='the setters are not merged yet')
 def test_changed_scene_set_reaches_list_items():
     """CHANGED: ``--set transfer.f.opacity.1.1=0.5`` used to fail ('holds [...], not a
     mapping'); the merged setter indexes lists as the keyframes always did."""
@@ -76,7 +75,6 @@ def test_changed_scene_set_reaches_list_items():
         Scene.from_dict(BASE).with_overrides({"transfer.f.opacity.5.1": 0.5})
 
 
-@pytest.mark.xfail(strict=True, reason='the setters are not merged yet')
 def test_changed_workflow_overrides_switch_the_camera_form():
     """CHANGED: a workflow ``set: {camera.position: ...}`` (or a keyframed camera.position)
     on an orbit scene kept the orbit keys, so the scene failed validation ('either the

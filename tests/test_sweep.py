@@ -57,17 +57,18 @@ def test_points_union_of_block_products_without_duplicates():
 
 
 @pytest.mark.parametrize("change, match", [
-    ({"stepz": 1}, r"unknown key 'stepz'"),
-    ({"repeats": 3}, r"sweep key 'repeats': value 3 is out of range; expected a number >= 5"),
-    ({"repeats": "five"}, r"sweep key 'repeats': value 'five' has type string; expected integer"),
-    ({"metric": "psnr"}, r"sweep key 'metric': value 'psnr' is not allowed"),
-    ({"grid": [{"step": [0.0]}]}, r"sweep key 'grid.0.step.0'"),
-    ({"grid": [{"interpolation": ["cubic"]}]}, r"grid.0.interpolation.0.*'cubic'"),
-    ({"grid": [{"image_size": [16]}]}, r"grid.0.image_size.*16 does not divide.*24"),
-    ({"grid": [{"image_size": [8]}]}, r"grid.0.image_size.0.: value 8 is out of range; expected a number >= 11"),
-    ({"reference": {"step": 0.5}}, r"sweep key 'reference.step': value 0.5 is out of range"),
-    ({"input": {"kind": "file"}}, r"sweep key 'input.path': missing"),
-    ({"scene": {"fields": ["v02"]}}, r"sweep key 'scene':.*transfer"),
+    # one message style for every config (volpipe.configkit.error_message)
+    ({"stepz": 1}, r"unknown key\(s\) \['stepz'\]"),
+    ({"repeats": 3}, r"^repeats: got 3, expected a number >= 5"),
+    ({"repeats": "five"}, r"^repeats: got 'five' \(string\), expected type integer"),
+    ({"metric": "psnr"}, r"^metric: got 'psnr', expected one of \['delta_e2000_p95'"),
+    ({"grid": [{"step": [0.0]}]}, r"^grid\[0\]\.step\[0\]: got 0.0, expected a number > 0"),
+    ({"grid": [{"interpolation": ["cubic"]}]}, r"grid\[0\]\.interpolation\[0\]: got 'cubic'"),
+    ({"grid": [{"image_size": [16]}]}, r"grid\[0\]\.image_size: got 16, expected a divisor.*24"),
+    ({"grid": [{"image_size": [8]}]}, r"grid\[0\]\.image_size\[0\]: got 8, expected a number >= 11"),
+    ({"reference": {"step": 0.5}}, r"^reference\.step: got 0.5, expected a number > 0 and <= 0.0625"),
+    ({"input": {"kind": "file"}}, r"^input\.path: missing"),
+    ({"scene": {"fields": ["v02"]}}, r"^scene:.*transfer"),
 ])
 def test_bad_config_errors_name_the_key(change, match):
     with pytest.raises(S.SweepError, match=match):

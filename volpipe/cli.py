@@ -13,10 +13,7 @@ import importlib
 import sys
 
 from . import __version__
-
-
-class UserError(Exception):
-    """An error in the user's input: printed as one line, exit status 2."""
+from .errors import UserError  # noqa: F401 (re-exported: the type commands raise)
 
 
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:

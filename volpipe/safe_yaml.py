@@ -25,6 +25,8 @@ from pathlib import Path
 
 import yaml
 
+from .errors import YAMLInputError
+
 __all__ = ["load_yaml", "read_yaml", "YAMLInputError", "MAX_NODES", "ALLOWED_TAGS"]
 
 #: Most nodes a document may hold with its aliases expanded (a long scene has a few thousand).
@@ -36,11 +38,6 @@ _FLOAT = re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
                     |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
                     |[-+]?\.(?:inf|Inf|INF)
                     |\.(?:nan|NaN|NAN))$""", re.X)
-
-
-class YAMLInputError(ValueError):
-    """YAML that volpipe refuses (syntax, duplicate key, alias bomb, binary or unknown tag);
-    the message names the source, line, the value and what is expected."""
 
 
 class _Loader(yaml.SafeLoader):

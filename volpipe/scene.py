@@ -9,34 +9,29 @@ stable digest of it. Errors are :class:`SceneError` naming the key path
 from __future__ import annotations
 
 import copy
-import functools
 import hashlib
 import json
-from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
+from . import configkit
+from .configkit import EXPLICIT_KEYS, ORBIT_KEYS  # noqa: F401 (re-exported)
 from .render.camera import Camera, CameraError, orbit_camera
 from .render.transfer import TransferError, TransferFunction
+from .errors import SceneError
 from .volume import Grid
 
 __all__ = ["Scene", "SceneError", "load_schema", "absolute_file_paths", "referenced_files",
            "scene_yaml_dict"]
 
-ORBIT_KEYS = ("azimuth", "elevation", "distance")
-EXPLICIT_KEYS = ("position", "focal_point")
 
 
 def yaml_load(text: str, *, source: str = "<yaml>"):
     """Parse YAML with volpipe's one safe loader (:func:`volpipe.safe_yaml.load_yaml`)."""
     from .safe_yaml import load_yaml
     return load_yaml(text, source=source)
-
-
-class SceneError(ValueError):
-    """A scene value outside what the schema allows; the message names the key path."""
 
 
 def scene_yaml_dict(text: str, source: str) -> dict:
@@ -51,92 +46,20 @@ def scene_yaml_dict(text: str, source: str) -> dict:
     return d
 
 
-@functools.lru_cache(maxsize=1)
 def load_schema() -> dict:
-    """The scene JSON schema (a dict)."""
-    text = resources.files("volpipe").joinpath("schemas/scene.schema.json").read_text()
-    return json.loads(text)
+    """The scene JSON schema (``volpipe/schemas/scene.schema.json``, a shared dict).
 
+    Returns
+    -------
+    dict
+        The parsed schema; do not modify it.
 
-def _path(parts) -> str:
-    out = ""
-    for p in parts:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
-    return out or "(scene)"
-
-
-def _message(err, source: str | None) -> str:
-    """One line from a jsonschema error: key path, value found, what is allowed."""
-    key = _path(err.absolute_path)
-    where = f"{source}: " if source else ""
-    v, sch = err.validator, err.schema
-    inst = err.instance
-    if v == "enum":
-        exp = f"one of {sch['enum']}"
-    elif v in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"):
-        parts = []
-        if "minimum" in sch:
-            parts.append(f">= {sch['minimum']}")
-        if "exclusiveMinimum" in sch:
-            parts.append(f"> {sch['exclusiveMinimum']}")
-        if "maximum" in sch:
-            parts.append(f"<= {sch['maximum']}")
-        if "exclusiveMaximum" in sch:
-            parts.append(f"< {sch['exclusiveMaximum']}")
-        exp = "a number " + " and ".join(parts)
-    elif v == "type":
-        t = sch["type"]
-        exp = f"type {' or '.join(t) if isinstance(t, list) else t}"
-    elif v == "additionalProperties":
-        allowed = sorted(sch.get("properties", {}))
-        extra = sorted(set(inst) - set(allowed)) if isinstance(inst, dict) else []
-        return (f"{where}{key}: unknown key(s) {extra}; allowed keys are {allowed}")
-    elif v == "required":
-        missing = [r for r in sch["required"] if not isinstance(inst, dict) or r not in inst]
-        return f"{where}{key}: missing required key(s) {missing}"
-    elif v in ("minItems", "maxItems"):
-        n = sch.get("minItems"), sch.get("maxItems")
-        exp = (f"{n[0]} items" if n[0] == n[1] else f"at least {n[0]} item(s)" if n[1] is None
-               else f"at most {n[1]} item(s)" if n[0] is None
-               else f"between {n[0]} and {n[1]} items")
-    elif v == "minProperties":
-        exp = f"at least {sch['minProperties']} entry"
-    elif v == "uniqueItems":
-        exp = "no repeated items"
-    elif v == "minLength":
-        exp = "a non-empty string"
-    else:
-        exp = err.message
-    return f"{where}{key}: got {inst!r}, expected {exp}"
-
-
-def _first_nonfinite(obj, parts=()):
-    """The key path and value of the first NaN or infinite number in ``obj``, else None."""
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return _path(parts), obj
-    items = obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, list) else ()
-    for k, v in items:
-        hit = _first_nonfinite(v, parts + (k,))
-        if hit:
-            return hit
-    return None
-
-
-def _fill_defaults(d: dict, schema: dict) -> dict:
-    """Defaults of missing keys, recursively (objects with a ``default`` are created)."""
-    out = dict(d)
-    props = schema.get("properties", {})
-    for k, sub in props.items():
-        if k not in out and "default" in sub:
-            out[k] = copy.deepcopy(sub["default"])
-        if isinstance(out.get(k), dict) and sub.get("type") == "object":
-            out[k] = _fill_defaults(out[k], sub)
-    add = schema.get("additionalProperties")
-    if isinstance(add, dict) and add.get("type") == "object":
-        for k, v in list(out.items()):
-            if k not in props and isinstance(v, dict):
-                out[k] = _fill_defaults(v, add)
-    return out
+    Examples
+    --------
+    >>> load_schema()["properties"]["render"]["properties"]["step"]["default"]
+    0.5
+    """
+    return configkit.load_schema("scene")
 
 
 #: Keys of a transfer entry whose mapping form may name a file (preset, LUT).
@@ -170,21 +93,6 @@ def referenced_files(d: Mapping) -> list[str]:
             if isinstance(spec, dict) and isinstance(spec.get("file"), str) and spec["file"] not in out:
                 out.append(spec["file"])
     return out
-
-
-def _set_path(d: dict, key: str, value) -> None:
-    parts = key.split(".")
-    if not all(parts):
-        raise SceneError(f"override key {key!r}: expected dotted names like render.step")
-    cur = d
-    for p in parts[:-1]:
-        nxt = cur.get(p)
-        if nxt is None:
-            nxt = cur[p] = {}
-        if not isinstance(nxt, dict):
-            raise SceneError(f"override key {key!r}: {p!r} holds {nxt!r}, not a mapping")
-        cur = nxt
-    cur[parts[-1]] = value
 
 
 class Scene:
@@ -236,36 +144,24 @@ class Scene:
                     value = yaml_load(value, source=f"override {key}={value!r}")
                 except YAMLInputError as exc:
                     raise SceneError(str(exc)) from None
-            cam = d.get("camera", {})
-            if key in ("camera.position", "camera.focal_point"):  # switch to the explicit form
-                for k in ORBIT_KEYS:
-                    cam.pop(k, None)
-            elif key in tuple(f"camera.{k}" for k in ORBIT_KEYS):  # switch to an orbit
-                cam.pop("position", None)
-                cam.pop("focal_point", None)
-            _set_path(d, key, value)
+            # one setter for --set, workflow overrides and keyframes: list indices, and
+            # camera.position / camera.azimuth switch the camera's form
+            configkit.set_path(d, key, value, error=SceneError)
         return Scene(d, source=self.source)
 
     @staticmethod
     def _validate(d: Mapping, source: str | None) -> dict:
-        import jsonschema
         schema = load_schema()
         d = json.loads(json.dumps(d, default=_json_default))  # plain JSON types (tuples → lists)
         where = f"{source}: " if source else ""
-        bad = _first_nonfinite(d)  # NaN passes "type: number"; name it before it spreads
-        if bad:
-            raise SceneError(f"{where}{bad[0]}: got {bad[1]!r}, expected a finite number")
-        validator = jsonschema.Draft202012Validator(schema)
-        err = jsonschema.exceptions.best_match(validator.iter_errors(d))
-        if err is not None:
-            raise SceneError(_message(err, source))
+        configkit.validate(d, schema, source=source, error=SceneError, finite=True)
         raw_cam = d.get("camera", {})
         orbit_given = [k for k in ORBIT_KEYS if k in raw_cam]
         if raw_cam.get("position") is not None and orbit_given:
             raise SceneError(f"{where}camera: got position {raw_cam['position']} and orbit key(s) "
                              f"{orbit_given}; expected either the explicit form "
                              "(position, focal_point, view_up) or an orbit (azimuth, elevation, distance)")
-        d = _fill_defaults(d, schema)
+        d = configkit.fill_defaults(d, schema)
         if d["camera"].get("position") is not None:  # explicit: orbit keys do not apply
             for k in ORBIT_KEYS:
                 d["camera"].pop(k, None)

@@ -17,18 +17,19 @@ that size (the stratified sub-pixel centres nest).
 """
 from __future__ import annotations
 
-import copy
 import csv
 import itertools
 import json
 import math
 import os
 import time
-from functools import lru_cache
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
+
+from . import configkit
+from .errors import SweepError
 
 __all__ = ["SweepError", "load_sweep", "points", "peers", "base_scene", "point_scene",
            "load_timestep", "run_reference", "run_point", "run_peer", "collect", "recommend",
@@ -39,40 +40,16 @@ SCHEMA_PATH = Path(__file__).resolve().parent / "schemas" / "sweep.schema.json"
 SETTINGS = {"step": "render.step", "image_size": "image.width", "supersample": "image.supersample",
             "interpolation": "render.interpolation", "precision": "render.precision",
             "early_termination": "render.early_termination", "jitter": "render.jitter",
-            "empty_space_skipping": None}
+            "empty_space_skipping": "render.empty_space_skipping"}
 _ABBR = {"step": "s", "image_size": "px", "supersample": "ss", "interpolation": "i",
          "precision": "f", "early_termination": "et", "jitter": "j", "empty_space_skipping": "ess"}
 METRICS = ("delta_e2000_mean", "delta_e2000_p95", "delta_e2000_max", "rmse", "psnr_db", "ssim",
            "flip_mean")
 
 
-class SweepError(ValueError):
-    """A sweep config value that is missing, of the wrong type or not allowed."""
-
-
-@lru_cache(maxsize=1)
 def schema() -> dict:
-    return json.loads(SCHEMA_PATH.read_text())
-
-
-def _fill(node, sch, root):
-    from .workflow.config import _resolve
-    sch = _resolve(sch, root)
-    if not isinstance(node, dict):
-        return node
-    for k, sub in sch.get("properties", {}).items():
-        sub = _resolve(sub, root)
-        if k not in node and "default" in sub:
-            node[k] = copy.deepcopy(sub["default"])
-        if k in node and isinstance(node[k], dict) and sub.get("type") == "object":
-            _fill(node[k], sub, root)
-    return node
-
-
-def _skip_key() -> str | None:
-    from .scene import load_schema
-    props = load_schema()["properties"]["render"]["properties"]
-    return next((f"render.{k}" for k in props if "skip" in k), None)
+    """The sweep JSON schema (``volpipe/schemas/sweep.schema.json``, parsed once)."""
+    return configkit.load_schema("sweep")
 
 
 def load_sweep(config, *, source: str | None = None) -> dict:
@@ -83,8 +60,6 @@ def load_sweep(config, *, source: str | None = None) -> dict:
     SweepError
         Naming the key path, the value and what is allowed (the workflow config's style).
     """
-    import jsonschema
-    from .workflow.config import _message
     if isinstance(config, (str, os.PathLike)):
         from .safe_yaml import YAMLInputError, read_yaml
         source = str(config)
@@ -96,28 +71,20 @@ def load_sweep(config, *, source: str | None = None) -> dict:
             raise SweepError(f"{source}: expected a mapping of sweep keys, got "
                              f"{type(config).__name__}")
     where = f"{source}: " if source else ""
-    root = schema()
-    errors = list(jsonschema.Draft202012Validator(root).iter_errors(dict(config)))
-    if errors:
-        err = max(errors, key=lambda e: len(list(e.absolute_path)))
-        msg = _message(err, root).replace("config key", "sweep key")
-        raise SweepError(where + msg)
-    cfg = _fill(copy.deepcopy(dict(config)), root, root)
+    configkit.validate(dict(config), schema(), source=source, error=SweepError)
+    cfg = configkit.fill_defaults(dict(config), schema())
     cfg["_source"] = source
     scene = base_scene(cfg)  # the scene and the overrides must make a valid scene
     ref_w = scene.image["width"]
     for b, block in enumerate(cfg["grid"]):
         for size in block.get("image_size", []):
             if ref_w % size or scene.image["height"] != ref_w:
-                raise SweepError(f"{where}sweep key 'grid.{b}.image_size': value {size} does not "
-                                 f"divide the reference's square image edge {ref_w} (scene "
-                                 f"image {ref_w}x{scene.image['height']}); expected a divisor")
-        if "empty_space_skipping" in block and _skip_key() is None:
-            raise SweepError(f"{where}sweep key 'grid.{b}.empty_space_skipping': the renderer's "
-                             "scene schema has no empty-space skipping key (render.*skip*) yet")
+                raise SweepError(f"{where}grid[{b}].image_size: got {size}, expected a divisor "
+                                 f"of the reference's square image edge {ref_w} (scene "
+                                 f"image {ref_w}x{scene.image['height']})")
     if cfg["input"]["kind"] == "file" and not cfg["input"]["path"]:
-        raise SweepError(f"{where}sweep key 'input.path': missing; expected a path template "
-                         "with {tid} for input.kind file")
+        raise SweepError(f"{where}input.path: missing, expected a path template with {{tid}} "
+                         "for input.kind file")
     return cfg
 
 
@@ -130,7 +97,7 @@ def base_scene(cfg: Mapping):
             else Scene.from_dict(cfg["scene"], source=f"{cfg.get('_source')}:scene")
         return sc.with_overrides(dict(cfg.get("overrides", {}))) if cfg.get("overrides") else sc
     except (SceneError, FileNotFoundError) as exc:
-        raise SweepError(f"{where}sweep key 'scene': {exc}") from None
+        raise SweepError(f"{where}scene: {exc}") from None
 
 
 def _fmt(v) -> str:
@@ -177,7 +144,7 @@ def _overrides(settings: Mapping) -> dict:
         if n == "image_size":
             ov["image.width"] = ov["image.height"] = int(v)
         elif n == "empty_space_skipping":
-            ov[_skip_key()] = bool(v)
+            ov[SETTINGS[n]] = bool(v)
         else:
             ov[SETTINGS[n]] = v
     return ov

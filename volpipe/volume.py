@@ -12,11 +12,9 @@ from typing import Mapping
 
 import numpy as np
 
+from .errors import VolumeError
+
 __all__ = ["Grid", "FieldStats", "Volume", "Timestep", "VolumeError"]
-
-
-class VolumeError(ValueError):
-    """Raised for data that does not fit the data model (shape, dtype, grid)."""
 
 
 @dataclass(frozen=True)

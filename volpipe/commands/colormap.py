@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cli import UserError
+from ..errors import UserError
 
 _DESIGN_KEYS = {"points", "space", "lightness", "hue", "chroma", "positions", "n", "name"}
 _FORMATS = ("vtk-json", "paraview", "csv")

@@ -96,7 +96,7 @@ def _recommend(args) -> int:
     if best is None:
         print(f"no volpipe point has {args.metric} <= {args.threshold:g}")
         return 1
-    from ..sweep import SETTINGS, _skip_key
+    from ..sweep import SETTINGS
     sets = []
     for name, key in SETTINGS.items():
         v = best.get(name)
@@ -105,7 +105,6 @@ def _recommend(args) -> int:
         if name == "image_size":
             sets += [f"--set image.width={v}", f"--set image.height={v}"]
         else:
-            key = key or _skip_key()
             v = {"True": "true", "False": "false"}.get(v, v)
             sets.append(f"--set {key}={v}")
     print(f"{best['id']}: {best['time_ms']:.2f} ms, {args.metric} {best[args.metric]:.4g}"

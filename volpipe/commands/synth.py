@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sys
 
-from ..cli import UserError
+from ..errors import UserError
 
 
 def register(subparsers) -> None:

@@ -13,14 +13,11 @@ from typing import Iterator
 
 import numpy as np
 
+from ..errors import FormatError
+
 __all__ = ["FormatError", "atomic_path", "atomic_paths", "atomic_write_bytes",
            "timestep_from_name", "run_from_path", "CONTEST_UNITS", "NON_FIELD_ARRAYS",
            "select_names", "require_file", "clean_stale_temporaries"]
-
-
-class FormatError(ValueError):
-    """A file that does not follow its format (the message names the file,
-    what was found and what was expected)."""
 
 
 # Units of the SciVis 2018 contest arrays (docs/formats.md); fields not listed get "".

@@ -30,13 +30,11 @@ import numpy as np
 
 from volpipe.colormaps._srgb import linear_to_srgb
 
+from ..errors import ImageError
+
 __all__ = ["write_png", "write_exr", "read_image", "to_srgb8", "png_pixels", "image_stream",
            "composite", "split_background",
            "ImageError"]
-
-
-class ImageError(OSError, ValueError):
-    """An image that cannot be written or read (the message names the file)."""
 
 
 def _linear_to_srgb(v: np.ndarray) -> np.ndarray:

@@ -32,14 +32,12 @@ from typing import Literal
 
 import numpy as np
 
+from ..errors import CameraError
+
 __all__ = ["Camera", "CameraError", "orbit_camera", "look_basis"]
 
 Projection = Literal["perspective", "orthographic"]
 PROJECTIONS = ("perspective", "orthographic")
-
-
-class CameraError(ValueError):
-    """A camera that cannot form an image (degenerate directions, bad angles)."""
 
 
 def _vec3(v, name: str) -> np.ndarray:

@@ -37,16 +37,14 @@ from typing import Literal, Mapping
 
 import numpy as np
 
+from ..errors import TransferError
+
 __all__ = ["TransferFunction", "TransferError", "colormap_lut", "SIGMA_MAX", "LUT_SIZE"]
 
 LUT_SIZE = 1024
 #: Cap of the extinction (per world unit): opaque for any step ≥ 1e-28 world units.
 SIGMA_MAX = 1e30
 PRIMITIVES = ("gaussian", "tent", "step", "ramp")
-
-
-class TransferError(ValueError):
-    """A transfer-function value outside its allowed domain (the message names the key)."""
 
 
 def colormap_lut(name: str, n: int = LUT_SIZE) -> np.ndarray:

@@ -27,80 +27,36 @@ import copy
 import math
 from typing import Any, Mapping, Sequence
 
+from .. import configkit
+from ..errors import KeyframeError
+
 __all__ = ["KeyframeError", "split_path", "get_path", "set_path", "apply_overrides",
            "interpolate_value", "interpolate_keys", "scene_at", "ease"]
 
 
-class KeyframeError(ValueError):
-    """A key path or keyframe value that cannot be used."""
-
-
 def split_path(path: str) -> list[str | int]:
-    """``'transfer.v02.opacity.points.1.0'`` → ``['transfer', 'v02', 'opacity', 'points', 1, 0]``."""
-    if not isinstance(path, str) or not path or any(p == "" for p in path.split(".")):
-        raise KeyframeError(f"key path {path!r} is not valid; expected dot-separated names like "
-                            "'render.step' or 'transfer.v02.opacity.points.1.1'")
-    return [int(p) if p.lstrip("-").isdigit() else p for p in path.split(".")]
+    """``'transfer.v02.opacity.points.1.0'`` → ``['transfer', 'v02', 'opacity', 'points', 1, 0]``
+    (:func:`volpipe.configkit.split_path`, raising :class:`KeyframeError`)."""
+    return configkit.split_path(path, error=KeyframeError)
 
 
 def get_path(tree: Any, path: str) -> Any:
-    """The value at a dotted ``path`` (raises :class:`KeyframeError` naming the path)."""
-    node = tree
-    for i, part in enumerate(split_path(path)):
-        here = ".".join(map(str, split_path(path)[:i])) or "<top level>"
-        if isinstance(node, Mapping):
-            if part not in node and str(part) not in node:
-                raise KeyframeError(f"key path {path!r}: {here!r} has no key {part!r}; "
-                                    f"it has {sorted(map(str, node))}")
-            node = node[part] if part in node else node[str(part)]
-        elif isinstance(node, list) and isinstance(part, int):
-            if not -len(node) <= part < len(node):
-                raise KeyframeError(f"key path {path!r}: index {part} out of range for {here!r} "
-                                    f"(a list of {len(node)} items)")
-            node = node[part]
-        else:
-            raise KeyframeError(f"key path {path!r}: {here!r} is a {type(node).__name__}, "
-                                f"cannot take {part!r}")
-    return node
+    """The value at a dotted ``path`` (:func:`volpipe.configkit.get_path`, raising
+    :class:`KeyframeError` naming the path)."""
+    return configkit.get_path(tree, path, error=KeyframeError)
 
 
 def set_path(tree: dict, path: str, value: Any) -> None:
-    """Set the value at a dotted ``path`` in place, creating missing mappings."""
-    parts = split_path(path)
-    node: Any = tree
-    for i, part in enumerate(parts[:-1]):
-        here = ".".join(map(str, parts[:i + 1]))
-        if isinstance(node, dict):
-            key = part if not isinstance(part, int) or part in node else str(part)
-            if key not in node or node[key] is None:
-                node[key] = {}
-            node = node[key]
-        elif isinstance(node, list) and isinstance(part, int):
-            if not -len(node) <= part < len(node):
-                raise KeyframeError(f"key path {path!r}: index {part} out of range at {here!r} "
-                                    f"(a list of {len(node)} items)")
-            node = node[part]
-        else:
-            raise KeyframeError(f"key path {path!r}: {here!r} is a {type(node).__name__}, "
-                                "cannot hold keys")
-    last = parts[-1]
-    if isinstance(node, dict):
-        node[last if not isinstance(last, int) or last in node else str(last)] = copy.deepcopy(value)
-    elif isinstance(node, list) and isinstance(last, int):
-        if not -len(node) <= last < len(node):
-            raise KeyframeError(f"key path {path!r}: index {last} out of range "
-                                f"(a list of {len(node)} items)")
-        node[last] = copy.deepcopy(value)
-    else:
-        raise KeyframeError(f"key path {path!r}: parent is a {type(node).__name__}, cannot set {last!r}")
+    """Set the value at a dotted ``path`` in place (:func:`volpipe.configkit.set_path`:
+    list indices, missing mappings created, the camera's orbit/explicit form switched),
+    raising :class:`KeyframeError`."""
+    configkit.set_path(tree, path, value, error=KeyframeError)
 
 
 def apply_overrides(tree: Mapping, overrides: Mapping[str, Any]) -> dict:
-    """A deep copy of ``tree`` with each dotted path in ``overrides`` set, in order."""
-    out = copy.deepcopy(dict(tree))
-    for path, value in overrides.items():
-        set_path(out, path, value)
-    return out
+    """A deep copy of ``tree`` with each dotted path in ``overrides`` set, in order
+    (:func:`set_path`)."""
+    return configkit.apply_overrides(tree, overrides, error=KeyframeError)
 
 
 def ease(w: float, interpolation: str) -> float:

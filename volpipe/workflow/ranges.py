@@ -25,12 +25,10 @@ from typing import Mapping
 
 import numpy as np
 
+from ..errors import RangeError
+
 __all__ = ["RangeError", "resolve_range", "rescale_transfer", "apply_ranges",
            "percentile_from_histogram"]
-
-
-class RangeError(ValueError):
-    """A range mode that cannot be resolved (missing statistics, no positive values, ...)."""
 
 
 def _fwd(v: float, scale: str) -> float:
