@@ -126,25 +126,27 @@ def test_lut_error_is_small_for_triangles_and_large_for_levoy_near_zero_gradient
     assert e_fine["mean_abs"] < e_lev["mean_abs"]
 
 
+# The checks live in the scene schema's levoy / triangles items (volpipe/schemas/); the
+# messages are volpipe.configkit's one style: key, value found, what is allowed.
 @pytest.mark.parametrize("cfg, match", [
-    ({"levoy": [{"value": 0.5}]}, r"transfer.v02.levoy\[0\]: missing key\(s\) \['radius'\]"),
-    ({"levoy": [{"value": 0.5, "radius": 0}]}, r"transfer.v02.levoy\[0\].radius: expected a number > 0"),
-    ({"levoy": [{"value": 0.5, "radius": 1, "opacity": 1.5}]}, r"levoy\[0\].opacity: expected a number <= 1"),
-    ({"levoy": [{"value": 0.5, "radius": 1, "color": [1, 0]}]}, r"levoy\[0\].color: expected a linear RGB"),
+    ({"levoy": [{"value": 0.5}]}, r"transfer.v02.levoy\[0\]: missing required key\(s\) \['radius'\]"),
+    ({"levoy": [{"value": 0.5, "radius": 0}]}, r"transfer.v02.levoy\[0\].radius: got 0, expected a number > 0"),
+    ({"levoy": [{"value": 0.5, "radius": 1, "opacity": 1.5}]}, r"levoy\[0\].opacity: got 1.5, expected a number >= 0 and <= 1"),
+    ({"levoy": [{"value": 0.5, "radius": 1, "color": [1, 0]}]}, r"levoy\[0\].color: got \[1, 0\], expected 3 items"),
     ({"levoy": [{"value": 0.5, "radius": 1, "color": "red"}]}, r"levoy\[0\].color"),
-    ({"levoy": [{"value": "x", "radius": 1}]}, r"levoy\[0\].value: expected a finite number, got 'x'"),
+    ({"levoy": [{"value": "x", "radius": 1}]}, r"levoy\[0\].value: got 'x' \(string\), expected type number"),
     ({"levoy": [{"value": 0.5, "radius": 1, "thickness": 2}]}, r"unknown key\(s\) \['thickness'\]"),
-    ({"levoy": {"value": 0.5}}, r"transfer.v02.levoy: expected a list"),
-    ({"levoy": [3]}, r"levoy\[0\]: expected a mapping"),
-    ({"triangles": [{"value": 0.5, "width": 0.1}]}, r"triangles\[0\]: missing key\(s\) \['gradient'\]"),
+    ({"levoy": {"value": 0.5}}, r"transfer.v02.levoy: got \{'value': 0.5\} \(object\), expected type array"),
+    ({"levoy": [3]}, r"levoy\[0\]: got 3 \(integer\), expected type object"),
+    ({"triangles": [{"value": 0.5, "width": 0.1}]}, r"triangles\[0\]: missing required key\(s\) \['gradient'\]"),
     ({"triangles": [{"value": 0.5, "width": -1, "gradient": 1}]}, r"triangles\[0\].width"),
     ({"triangles": [{"value": 0.5, "width": 1, "gradient": 0}]}, r"triangles\[0\].gradient"),
     ({"triangles": [{"value": 0.5, "width": 1, "gradient": 1, "gradient_range": [2, 1]}]},
-     r"triangles\[0\].gradient_range: expected gmin < gmax"),
+     r"triangles\[0\].gradient_range: got \[2, 1\], expected gmin < gmax"),
     ({"triangles": [{"value": 0.5, "width": 1, "gradient": 1, "gradient_range": [1]}]},
-     r"triangles\[0\].gradient_range: expected \[gmin, gmax\]"),
+     r"triangles\[0\].gradient_range: got \[1\], expected 2 items"),
     ({"triangles": [{"value": 0.5, "width": 1, "gradient": 1, "falloff": 2}]}, r"triangles\[0\].falloff"),
-    ({"triangles": "big"}, r"transfer.v02.triangles: expected a list"),
+    ({"triangles": "big"}, r"transfer.v02.triangles: got 'big' \(string\), expected type array"),
 ])
 def test_bad_config(cfg, match):
     with pytest.raises(ValueError, match=match):
@@ -219,7 +221,7 @@ def test_tf2d_histogram_cli_writes_png(sphere_vti, tmp_path):
     ("fields: [v02, v03]\ntransfer:\n  v03: {range: [0, 1]}\n", [], r"transfer.v02: not in the scene"),
     ("fields: [v02]\ntransfer:\n  v02: {range: [0, 1]}\nshading: {model: flat}\n", [], r"shading.model"),
     ("fields: [v02]\ntransfer:\n  v02: {range: [0, 1], levoy: [{value: 0.5}]}\n", [],
-     r"transfer.v02.levoy\[0\]: missing key\(s\) \['radius'\]"),
+     r"transfer.v02.levoy\[0\]: missing required key\(s\) \['radius'\]"),
     ("[1, 2]\n", [], "expected a mapping"),
     (None, ["--bins", "1", "8"], r"--bins \[1, 8\]"),
     (None, ["--value-range", "1", "0"], r"--value-range"),
@@ -343,7 +345,7 @@ def test_levoy_surface_rendered_in_float32_agrees_with_float64():
     ({"levoy": [{"value": 0.5, "radius": 1, "opacity": 2}]}, r"transfer.f.levoy\[0\].opacity"),
     ({"levoy": [{"value": 0.5, "radius": 1, "colour": [1, 0, 0]}]}, r"unknown key\(s\) \['colour'\]"),
     ({"triangles": [{"value": 0.5, "width": 0.1, "gradient": 1, "gradient_range": [1, 0.5]}]},
-     r"transfer.f.triangles\[0\].gradient_range: expected gmin < gmax"),
+     r"transfer.f.triangles\[0\].gradient_range: got \[1, 0.5\], expected gmin < gmax"),
     ({"triangles": [{"value": 0.5, "width": 0.1}]}, r"transfer.f.triangles\[0\]: missing (required )?key\(s\) \['gradient'\]"),
 ])
 def test_bad_scene_2d_entries(entry, match):

@@ -126,7 +126,8 @@ def _deepest(errors):
     return max(errors, key=lambda e: (len(list(e.absolute_path)), e.validator != "type"))
 
 
-def error_message(err, root: Mapping | None = None, *, source: str | None = None) -> str:
+def error_message(err, root: Mapping | None = None, *, source: str | None = None,
+                  at: str = "") -> str:
     """One line from a :class:`jsonschema.ValidationError`: where, what, what is allowed.
 
     Parameters
@@ -137,6 +138,8 @@ def error_message(err, root: Mapping | None = None, *, source: str | None = None
         The whole schema (to resolve ``$ref`` in the forms of a ``oneOf``).
     source : str, optional
         The file the tree came from; it starts the message.
+    at : str, optional
+        The dotted key of the validated tree inside a larger one (``'transfer.f'``).
 
     Returns
     -------
@@ -153,7 +156,7 @@ def error_message(err, root: Mapping | None = None, *, source: str | None = None
     >>> error_message(err, source="s.yaml")
     's.yaml: step: got -1, expected a number >= 0'
     """
-    key = format_path(err.absolute_path)
+    key = format_path((at.split(".") if at else []) + list(err.absolute_path))
     where = f"{source}: " if source else ""
     v, inst = err.validator, err.instance
     sch = err.schema if isinstance(err.schema, Mapping) else {}
@@ -169,7 +172,7 @@ def error_message(err, root: Mapping | None = None, *, source: str | None = None
         # The error of the alternative whose type matches the value says most.
         specific = [e for e in err.context if e.validator != "type"]
         if specific:
-            return error_message(_deepest(specific), root, source=source)
+            return error_message(_deepest(specific), root, source=source, at=at)
         forms = [resolve(alt, root or {}).get("description") or resolve(alt, root or {}).get("type")
                  for alt in err.validator_value]
         exp = f"one of the forms {forms}"
@@ -216,7 +219,7 @@ def first_nonfinite(obj, parts=()):
     return None
 
 
-def validate(tree: Any, schema: Mapping, *, source: str | None = None,
+def validate(tree: Any, schema: Mapping, *, source: str | None = None, at: str = "",
              error: type[Exception] = ValueError, finite: bool = False) -> None:
     """Check ``tree`` against ``schema``; raise ``error`` with :func:`error_message`'s line.
 
@@ -228,6 +231,8 @@ def validate(tree: Any, schema: Mapping, *, source: str | None = None,
         A JSON schema, draft 2020-12 (see :func:`load_schema`).
     source : str, optional
         The file the tree came from (starts the message).
+    at : str, optional
+        The dotted key of ``tree`` inside a larger config (starts every key named).
     error : exception type
         What to raise (:class:`~volpipe.errors.SceneError`, ``ConfigError``, ...).
     finite : bool
@@ -250,13 +255,13 @@ def validate(tree: Any, schema: Mapping, *, source: str | None = None,
     import jsonschema
     where = f"{source}: " if source else ""
     if finite:
-        bad = first_nonfinite(tree)
+        bad = first_nonfinite(tree, tuple(at.split(".")) if at else ())
         if bad:
             raise error(f"{where}{bad[0]}: got {bad[1]!r}, expected a finite number")
     errors = list(jsonschema.Draft202012Validator(schema).iter_errors(tree))
     if errors:
         more = f" (and {len(errors) - 1} more error(s))" if len(errors) > 1 else ""
-        raise error(error_message(_deepest(errors), schema, source=source) + more)
+        raise error(error_message(_deepest(errors), schema, source=source, at=at) + more)
 
 
 def fill_defaults(tree: Any, schema: Mapping, root: Mapping | None = None) -> Any:

@@ -46,6 +46,7 @@ from typing import Mapping, Sequence
 import numpy as np
 from numba import njit
 
+from .. import configkit
 from ._numba_cache import install as _install_cache
 
 _install_cache()  # cached kernels keyed by all renderer sources (see _numba_cache)
@@ -360,54 +361,41 @@ class TransferFunction2D:
         Other keys of ``cfg`` are ignored here (they belong to the 1-D part).
         """
         voxel = _num(voxel, "voxel", lo=0.0, lo_open=True)
+        # types, bounds, required and unknown keys: the scene schema's levoy / triangles items
+        configkit.validate({k: cfg[k] for k in ("levoy", "triangles") if k in cfg},
+                           entry_schema_2d(), at=path, finite=True)
 
-        def colour(item, p, value):
+        def colour(item, value):
             c = item.get("color")
             if c is None:
                 return (1.0, 1.0, 1.0) if default_color is None else tuple(
                     float(x) for x in default_color(value))
-            return _color(c, f"{p}.color")
+            return tuple(float(x) for x in c)
 
-        levoy, tris = [], []
-        raw = cfg.get("levoy", [])
-        if not isinstance(raw, (list, tuple)):
-            raise ValueError(f"{path}.levoy: expected a list of {{value, radius, opacity, color}}, got {raw!r}")
-        for k, item in enumerate(raw):
-            p = f"{path}.levoy[{k}]"
-            if not isinstance(item, Mapping):
-                raise ValueError(f"{p}: expected a mapping {{value, radius, opacity, color}}, got {item!r}")
-            _keys(item, p, required={"value", "radius"}, allowed={"value", "radius", "opacity", "color"})
-            levoy.append(LevoySurface(
-                value=_num(item["value"], f"{p}.value"),
-                radius=_num(item["radius"], f"{p}.radius", lo=0.0, lo_open=True) * voxel,
-                opacity=_num(item.get("opacity", 1.0), f"{p}.opacity", lo=0.0, hi=1.0),
-                color=colour(item, p, item["value"])))
-        raw = cfg.get("triangles", [])
-        if not isinstance(raw, (list, tuple)):
-            raise ValueError(f"{path}.triangles: expected a list of {{value, width, gradient, ...}}, got {raw!r}")
-        for k, item in enumerate(raw):
-            p = f"{path}.triangles[{k}]"
-            if not isinstance(item, Mapping):
-                raise ValueError(f"{p}: expected a mapping {{value, width, gradient, ...}}, got {item!r}")
-            _keys(item, p, required={"value", "width", "gradient"},
-                  allowed={"value", "width", "gradient", "opacity", "color", "gradient_range", "falloff"})
+        levoy = tuple(LevoySurface(value=float(item["value"]), radius=float(item["radius"]) * voxel,
+                                   opacity=float(item.get("opacity", 1.0)),
+                                   color=colour(item, item["value"]))
+                      for item in cfg.get("levoy", []))
+        tris = []
+        for k, item in enumerate(cfg.get("triangles", [])):
             gr = item.get("gradient_range")
-            if gr is not None:
-                if not isinstance(gr, (list, tuple)) or len(gr) != 2:
-                    raise ValueError(f"{p}.gradient_range: expected [gmin, gmax], got {gr!r}")
-                gr = (_num(gr[0], f"{p}.gradient_range[0]", lo=0.0),
-                      _num(gr[1], f"{p}.gradient_range[1]", lo=0.0))
-                if not gr[1] > gr[0]:
-                    raise ValueError(f"{p}.gradient_range: expected gmin < gmax, got {list(gr)!r}")
+            if gr is not None and not gr[1] > gr[0]:  # a relation between values: not in the schema
+                raise ValueError(f"{path}.triangles[{k}].gradient_range: got {list(gr)!r}, "
+                                 "expected gmin < gmax")
             tris.append(Triangle(
-                value=_num(item["value"], f"{p}.value"),
-                width=_num(item["width"], f"{p}.width", lo=0.0, lo_open=True),
-                gradient=_num(item["gradient"], f"{p}.gradient", lo=0.0, lo_open=True),
-                opacity=_num(item.get("opacity", 1.0), f"{p}.opacity", lo=0.0, hi=1.0),
-                color=colour(item, p, item["value"]),
-                gradient_range=gr,
-                falloff=_num(item.get("falloff", 0.0), f"{p}.falloff", lo=0.0, hi=1.0)))
-        return cls(tuple(levoy), tuple(tris))
+                value=float(item["value"]), width=float(item["width"]),
+                gradient=float(item["gradient"]), opacity=float(item.get("opacity", 1.0)),
+                color=colour(item, item["value"]),
+                gradient_range=None if gr is None else (float(gr[0]), float(gr[1])),
+                falloff=float(item.get("falloff", 0.0))))
+        return cls(levoy, tuple(tris))
+
+
+def entry_schema_2d() -> dict:
+    """The JSON schema of a transfer entry's ``levoy`` and ``triangles`` keys (taken from
+    ``volpipe/schemas/scene.schema.json``, where they are documented)."""
+    entry = configkit.load_schema("scene")["properties"]["transfer"]["additionalProperties"]
+    return {"type": "object", "properties": {k: entry["properties"][k] for k in ("levoy", "triangles")}}
 
 
 def scene_tf2d(scene, grid, *, default_colors=None) -> dict:
@@ -475,15 +463,6 @@ def pack(tfs) -> tuple:
     tris = np.concatenate(ts) if ts else np.zeros((0, TRIANGLE_COLS))
     return (np.ascontiguousarray(levoy, dtype=np.float64), lspan,
             np.ascontiguousarray(tris, dtype=np.float64), tspan)
-
-
-def _keys(item, path, *, required, allowed):
-    missing = sorted(required - set(item))
-    if missing:
-        raise ValueError(f"{path}: missing key(s) {missing}; expected {sorted(allowed)}")
-    extra = sorted(set(item) - allowed)
-    if extra:
-        raise ValueError(f"{path}: unknown key(s) {extra}; allowed: {sorted(allowed)}")
 
 
 def evaluate(tf: TransferFunction2D, values, gradients) -> np.ndarray:
