@@ -21,7 +21,6 @@ column, what was found and what is expected. See ``docs/hostile.md``.
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import yaml
 

@@ -166,20 +166,10 @@ def load_timestep(cfg: Mapping, tid: int, fields):
     return read(inp["path"].format(tid=int(tid)), fields=list(fields))
 
 
-def _write_json(path, obj) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=1, default=_json_default, allow_nan=True))
-    os.replace(tmp, path)
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"{o!r} is not JSON")
+def write_record(path, obj) -> None:
+    """Write a sweep record atomically; NaN metrics stay NaN (read back by json.loads)."""
+    from .io._common import write_json
+    write_json(path, obj, nonfinite="allow")
 
 
 def run_reference(cfg: Mapping, tid: int, out_exr, out_json, *, progress=print) -> dict:
@@ -197,7 +187,7 @@ def run_reference(cfg: Mapping, tid: int, out_exr, out_json, *, progress=print) 
     write_exr(ref, out_exr,
               metadata={"volpipe:reference": "converged", "volpipe:converged": str(ref.converged)})
     rec = {"timestep": int(tid), "wall_s": time.perf_counter() - t, **ref.summary()}
-    _write_json(out_json, rec)
+    write_record(out_json, rec)
     return rec
 
 
@@ -255,7 +245,7 @@ def run_point(cfg: Mapping, point_id: str, tid: int, ref_exr, out_json) -> dict:
            "samples": int(res.stats["samples"]), "rays": int(res.stats["rays"]),
            "wall_s": wall, "scene_hash": scene.hash(), "notes": []}
     rec.update(_score(_read_reference(ref_exr), res.rgba, scene.image["background"][:3]))
-    _write_json(out_json, rec)
+    write_record(out_json, rec)
     return rec
 
 
@@ -298,7 +288,7 @@ def run_peer(cfg: Mapping, peer_id: str, tid: int, ref_exr, out_json) -> dict:
                     "setup_s": r["setup_s"], "notes": r["notes"], "yt_version": r["yt_version"]})
     rec["wall_s"] = time.perf_counter() - t
     rec.update(_score(_read_reference(ref_exr), rgba, scene.image["background"]))
-    _write_json(out_json, rec)
+    write_record(out_json, rec)
     return rec
 
 
@@ -363,13 +353,12 @@ def collect(cfg: Mapping, records, out_dir) -> dict:
     rows = [json.loads(Path(p).read_text()) if not isinstance(p, dict) else p for p in records]
     metric, thr = cfg["metric"], cfg["threshold"]
     # CSV
-    tmp = out / "results.csv.tmp"
-    with open(tmp, "w", newline="") as fh:
+    from .io._common import atomic_path, atomic_write_text
+    with atomic_path(out / "results.csv") as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=_COLUMNS, extrasaction="ignore")
         w.writeheader()
         for r in rows:
             w.writerow({**r, "notes": "; ".join(r.get("notes") or [])})
-    os.replace(tmp, out / "results.csv")
 
     vp = [r for r in rows if r["kind"] == "volpipe"]
     full = [r for r in vp if r.get("image_size") is None]  # at the reference's image size
@@ -456,7 +445,7 @@ def collect(cfg: Mapping, records, out_dir) -> dict:
                      f"{r['samples'] if r.get('samples') is not None else '–'} | "
                      f"{r['delta_e2000_mean']:.3f} | {r['delta_e2000_p95']:.3f} | "
                      f"{r['rmse']:.2e} | {r['flip_mean']:.4f} |")
-    (out / "table.md").write_text("\n".join(lines) + "\n")
+    atomic_write_text(out / "table.md", "\n".join(lines))
     summary = {"name": cfg["name"], "metric": metric, "threshold": thr,
                "recommended": None if rec is None else {
                    "id": rec["id"], "time_ms": rec["time_ms"], metric: rec[metric],
@@ -465,5 +454,5 @@ def collect(cfg: Mapping, records, out_dir) -> dict:
                "pareto": [r["id"] for r in front], "convergence_order": orders,
                "local_order": local,
                "points": len(vp), "peers": len(rows) - len(vp)}
-    _write_json(out / "summary.json", summary)
+    write_record(out / "summary.json", summary)
     return summary

@@ -7,7 +7,7 @@ units. Non-finite values are counted and reported, never silently used.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np

@@ -60,12 +60,7 @@ def plot_report(report: Report, path: str | os.PathLike) -> Path:
     axd.set_xlabel("position along the map")
     axd.set_ylim(bottom=0)
     axd.grid(alpha=0.3)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}.png")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    try:
+    from ..io._common import atomic_path
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path

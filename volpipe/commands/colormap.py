@@ -114,11 +114,8 @@ def _write_text(path: str | None, text: str) -> None:
     if path is None:
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
         return
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
-    tmp.write_text(text if text.endswith("\n") else text + "\n")
-    os.replace(tmp, out)
+    from ..io._common import atomic_write_text
+    atomic_write_text(path, text)
 
 
 def _list(args) -> int:
@@ -233,9 +230,9 @@ def _design(args) -> int:
     suffix = out.suffix.lower()
     out.parent.mkdir(parents=True, exist_ok=True)
     if suffix == ".npy":
-        tmp = out.with_name(f".{out.name}.tmp{os.getpid()}.npy")
-        np.save(tmp, result.linear)
-        os.replace(tmp, out)
+        from ..io._common import atomic_path
+        with atomic_path(out) as tmp, open(tmp, "wb") as fh:
+            np.save(fh, result.linear)
     elif suffix == ".json":
         _write_text(str(out), json.dumps({
             "name": name, "design": result.params, "n": len(result.linear),

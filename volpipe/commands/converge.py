@@ -30,7 +30,7 @@ def run(args) -> int:
     from ..io import read
     from ..io.images import write_exr
     from ..scene import Scene
-    from ..sweep import _write_json
+    from ..sweep import write_record
     from .render import parse_overrides
     scene = Scene.from_yaml(args.scene)
     if args.overrides:
@@ -43,7 +43,7 @@ def run(args) -> int:
               metadata={"volpipe:reference": "converged", "volpipe:converged": str(ref.converged)})
     summary = ref.summary()
     if args.json:
-        _write_json(args.json, summary)
+        write_record(args.json, summary)
     print(json.dumps({k: summary[k] for k in ("converged", "change_delta_e2000_p95", "step",
                                               "supersample")}))
     if not ref.converged:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import json
 import os
 import re
 import stat
@@ -15,7 +16,8 @@ import numpy as np
 
 from ..errors import FormatError
 
-__all__ = ["FormatError", "atomic_path", "atomic_paths", "atomic_write_bytes",
+__all__ = ["FormatError", "atomic_path", "atomic_paths", "atomic_write_bytes", "atomic_write_text",
+           "write_json", "json_default",
            "timestep_from_name", "run_from_path", "CONTEST_UNITS", "NON_FIELD_ARRAYS",
            "select_names", "require_file", "clean_stale_temporaries"]
 
@@ -199,3 +201,81 @@ def atomic_write_bytes(path: str | os.PathLike, *chunks) -> None:
                 np.ascontiguousarray(chunk).tofile(fh)
             else:
                 fh.write(chunk)
+
+
+def atomic_write_text(path: str | os.PathLike, text: str, *, newline: bool = True) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically (:func:`atomic_path`).
+
+    Parameters
+    ----------
+    path : path-like
+        The file; its directory is created.
+    text : str
+        The contents.
+    newline : bool
+        End the file with a newline when ``text`` does not.
+    """
+    if newline and not text.endswith("\n"):
+        text += "\n"
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def json_default(o):
+    """JSON for NumPy values (scalars → numbers, arrays → lists); ``TypeError`` otherwise."""
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"{o!r} ({type(o).__name__}) is not JSON")
+
+
+def _nan_to_null(x):
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    if isinstance(x, np.floating) and not np.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _nan_to_null(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_nan_to_null(v) for v in x]
+    return x
+
+
+def write_json(path: str | os.PathLike, obj, *, nonfinite: str = "error", indent: int = 1) -> None:
+    """Write ``obj`` as JSON to ``path`` atomically: volpipe's one JSON writer.
+
+    Parameters
+    ----------
+    path : path-like
+        The file; its directory is created.
+    obj : JSON value
+        Mappings, lists, numbers, strings; NumPy scalars and arrays are converted.
+    nonfinite : {'error', 'null', 'allow'}
+        NaN and infinite floats: refused (``ValueError``; strict JSON has no NaN), written
+        as ``null``, or written as Python's ``NaN`` / ``Infinity`` tokens (read back by
+        :func:`json.loads`, not by strict parsers).
+    indent : int
+        Indentation of the output.
+
+    Raises
+    ------
+    ValueError
+        With ``nonfinite='error'``, for a NaN or infinite number; for an unknown choice.
+    TypeError
+        For a value JSON cannot hold.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "a.json"
+    >>> write_json(p, {"x": float("nan")}, nonfinite="null")
+    >>> p.read_text()
+    '{\\n "x": null\\n}\\n'
+    """
+    if nonfinite not in ("error", "null", "allow"):
+        raise ValueError(f"nonfinite: got {nonfinite!r}, expected one of ['error', 'null', 'allow']")
+    if nonfinite == "null":
+        obj = _nan_to_null(json.loads(json.dumps(obj, default=json_default)))
+    text = json.dumps(obj, indent=indent, default=json_default, allow_nan=nonfinite != "error")
+    atomic_write_text(path, text)

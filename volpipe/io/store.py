@@ -14,7 +14,6 @@ incomplete (an interrupted write) and :func:`read_store` rejects it.
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 from pathlib import Path
@@ -22,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..volume import FieldStats, Grid, Timestep, Volume
-from ._common import FormatError, atomic_path, select_names
+from ._common import FormatError, atomic_path, select_names, write_json
 
 __all__ = ["write_store", "read_store", "field_stats", "compute_field_stats", "is_store_entry",
            "store_entry_path", "PERCENTILES", "HIST_BINS", "STORE_VERSION"]
@@ -34,20 +33,8 @@ _INDEX = "timestep.json"
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.+-]+$")
 
 
-def _clean(x):
-    """JSON-safe: non-finite floats become null (strict JSON has no NaN)."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    return x
-
-
 def _write_json(path: Path, obj) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(_clean(obj), indent=1, allow_nan=False) + "\n")
+    write_json(path, obj, nonfinite="null")  # strict JSON has no NaN
 
 
 def store_entry_path(root: str | os.PathLike, run: str | None, timestep: int | None) -> Path:

@@ -41,10 +41,9 @@ def versions() -> dict:
 
 
 def write_json_atomic(path: str | os.PathLike, obj) -> None:
-    from ..io._common import atomic_path
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(obj, indent=1, allow_nan=False) + "\n")
-        os.chmod(tmp, 0o644)
+    """Write strict JSON atomically (:func:`volpipe.io._common.write_json`)."""
+    from ..io._common import write_json
+    write_json(path, obj)
 
 
 # ----------------------------------------------------------------------------- convert
