@@ -351,7 +351,7 @@ def test_compare_timesteps_must_be_rendered(tmp_path):
 
 @pytest.mark.parametrize("edit, expect", [
     ({"compare": {"timesteps": "mid"}}, r"compare\.timesteps.*'mid'"),
-    ({"compare": {"mappers": ["vtk"]}}, r"compare\.mappers\.0.*'vtk'.*\['gpu', 'fixed_point', 'smart'\]"),
+    ({"compare": {"mappers": ["vtk"]}}, r"compare\.mappers\[0\].*'vtk'.*\['gpu', 'fixed_point', 'smart'\]"),
     ({"compare": {"mappers": []}}, r"compare\.mappers"),
     ({"compare": {"repeats": 0}}, r"compare\.repeats"),
     ({"report": {"embed": "yes"}}, r"report\.embed.*'yes'.*boolean"),
