@@ -93,3 +93,32 @@ def test_changed_workflow_overrides_switch_the_camera_form():
 def test_keyframe_errors_are_still_keyframe_errors():
     with pytest.raises(KeyframeError, match="index 5 out of range"):
         set_path({"a": [1]}, "a.5", 1)
+
+
+# -- one gradient rule for the renderer and the workflow ---------------------------------------
+@pytest.mark.parametrize("mode, shading, levoy, want", [
+    ("composite", "none", False, []),
+    ("composite", "none", True, ["g"]),
+    ("composite", "phong", False, ["f", "g"]),
+    ("isosurface", "phong", False, ["f"]),
+    ("isosurface", "none", True, []),
+    ("mip", "phong", True, []),        # CHANGED for the workflow: it cached these, unread
+    ("minip", "phong", False, []),
+    ("average", "phong", True, []),
+])
+def test_gradient_fields_one_rule(tmp_path, mode, shading, levoy, want):
+    import yaml
+
+    from volpipe.render import api
+    from volpipe.scene import gradient_fields
+    from volpipe.workflow import plan
+    tr = {"f": {"range": [0, 1]}, "g": {"range": [0, 1]}}
+    if levoy:
+        tr["g"]["levoy"] = [{"value": 0.5, "radius": 1}]
+    d = {"fields": ["f", "g"], "transfer": tr, "shading": {"model": shading},
+         "render": {"mode": mode, "isovalue": 0.5}}
+    assert gradient_fields(d) == want
+    assert api.gradient_fields(Scene.from_dict(d)) == want
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(d))
+    cfg = {"scenes": {"s": {"file": str(tmp_path / "s.yaml")}}}
+    assert plan.gradient_fields(cfg, "s") == want

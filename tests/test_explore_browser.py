@@ -263,6 +263,10 @@ def test_readme_screenshot(tmp_path):
         png = page.screenshot(full_page=True)
         browser.close()
     from PIL import Image
+    shot = Image.open(io.BytesIO(png)).convert("RGB")
+    # what the README shows: the full-width page with a render in it, not a blank or
+    # half-loaded UI (flat UI colours alone give few distinct colours; a shaded volume many)
+    assert shot.width == 1130 and shot.height >= 800
+    assert len(shot.getcolors(maxcolors=1 << 20) or []) > 256
     # 256-colour palette: a small file for the README (the UI is flat colours anyway)
-    Image.open(io.BytesIO(png)).convert("RGB").quantize(256, dither=Image.Dither.NONE).save(
-        DOCS_IMG, optimize=True)
+    shot.quantize(256, dither=Image.Dither.NONE).save(DOCS_IMG, optimize=True)

@@ -119,11 +119,6 @@ def _check_premultiplied(rgba, color=COLOR, rtol=2e-5):
     np.testing.assert_allclose(rgba[..., :3], want, rtol=rtol, atol=1e-30)
 
 
-def _has_render_key(word: str) -> str | None:
-    props = load_schema()["properties"]["render"]["properties"]
-    return next((k for k in props if word in k), None)
-
-
 # --------------------------------------------------------------------------- step
 @pytest.mark.parametrize("precision", PRECISIONS)
 @pytest.mark.parametrize("step", [1e-4, 1e-3, 0.01, 0.37, 1.0, 7.3, 100.0])
@@ -375,8 +370,6 @@ def test_memory_estimate_names_the_image_keys_and_gradients(monkeypatch):
 
 # --------------------------------------------------------------------------- shading, Levoy
 def _shading_scene(grid, **kw):
-    if "shading" not in load_schema()["properties"]:
-        pytest.skip("issue 4 (shading) has not landed: the scene schema has no `shading` key")
     return _scene(grid, extra={"shading": {"model": "phong"}}, **kw)
 
 
@@ -660,18 +653,19 @@ def test_property_early_termination_bounds(et, a, step):
     _check_premultiplied(r.rgba)
 
 
-def _skip_key() -> str:
-    key = _has_render_key("skip")
-    if key is None:
-        pytest.skip("issue 4 (empty-space skipping) has not landed: no render.*skip* key")
-    return key
+def test_the_exact_feature_keys_exist():
+    """The shading and skipping tests below use these keys by name: a rename fails here
+    instead of skipping them silently."""
+    schema = load_schema()["properties"]
+    assert "model" in schema["shading"]["properties"]
+    assert schema["render"]["properties"]["empty_space_skipping"]["default"] is True
 
 
 @_PROP
 @given(seed=st.integers(0, 2**31 - 1), lo=st.floats(0.0, 0.8), step=st.floats(0.1, 2.0),
        az=st.floats(-180.0, 180.0))
 def test_property_empty_space_skipping_does_not_change_the_image(seed, lo, step, az):
-    key = _skip_key()
+    key = "empty_space_skipping"  # render.empty_space_skipping
     rng = np.random.default_rng(seed)
     d = np.zeros((24, 24, 24), np.float32)
     d[8:16, 4:20, 6:14] = rng.random((8, 16, 8))  # a blob in empty space

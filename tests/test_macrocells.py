@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from volpipe.render.gradient import gradient
 from volpipe.render.macrocells import (SKIP_MARGIN, FieldCells, build_gradient_max, build_minmax,
-                                cell_exit_t, cell_of, cell_runs, cube_exit_t, dilate_max,
+                                cell_of, cell_runs, cube_exit_t, dilate_max,
                                 empty_cells, lut_empty, n_cells, range_max, range_max_table,
                                 steps_to_skip)
 from volpipe.render.transfer2d import LevoySurface, TransferFunction2D, Triangle, evaluate
@@ -187,7 +187,7 @@ def test_lut_empty_edges():
        r=st.integers(0, 3))
 @HYP
 def test_skip_keeps_lattice_and_never_leaves_the_cube(o, d, ds, block, t0, r):
-    """Samples skipped from sample k all lie in k's cell (``cell_exit_t``) or, for a cube
+    """Samples skipped from sample k all lie in k's cell (``cube_exit_t`` with r = 0) or, for a cube
     of Chebyshev radius r (``cube_exit_t``), in cells within r of it (clipped to the
     grid); the landing sample is k + n on the same lattice t0 + j·Δs."""
     dims = (21, 13, 10)  # nx, ny, nz
@@ -209,8 +209,7 @@ def test_skip_keeps_lattice_and_never_leaves_the_cube(o, d, ds, block, t0, r):
     while k < 400 and inside(idx(t0 + k * ds)):
         p = idx(t0 + k * ds)
         c = cell_of(*p, block, *nc)
-        dist = (cell_exit_t(*p, *di, *c, block, *nc, *dims) if r == 0 else
-                cube_exit_t(*p, *di, *c, r, block, *nc, *dims))
+        dist = cube_exit_t(*p, *di, *c, r, block, *nc, *dims)
         n = steps_to_skip(dist, ds)
         assert n >= 1
         for j in range(1, n):
@@ -220,10 +219,11 @@ def test_skip_keeps_lattice_and_never_leaves_the_cube(o, d, ds, block, t0, r):
 
 
 def test_cube_exit_of_radius_zero_is_the_cell_exit():
-    args = (3.3, 2.2, 1.1, 0.6, -0.3, 0.74)
-    for c in [(0, 0, 0), (1, 1, 0), (2, 3, 1)]:
-        assert cube_exit_t(*args, *c, 0, 4, 6, 4, 3, 21, 13, 10) == \
-            cell_exit_t(*args, *c, 4, 6, 4, 3, 21, 13, 10)
+    # cell (1, 1, 0) with block 4 ends at index x = 8, y = 8, z = 4; the ray leaves through z
+    args = (3.3 + 4, 2.2 + 4, 1.1, 0.6, -0.3, 0.74)
+    assert cube_exit_t(*args, 1, 1, 0, 0, 4, 6, 4, 3, 21, 13, 10) == \
+        pytest.approx(min((8 - SKIP_MARGIN - 7.3) / 0.6, (4 - SKIP_MARGIN - 1.1) / 0.74,
+                          (6.2 - 4 - SKIP_MARGIN) / 0.3))
     # radius 2 around cell 1 along +x with block 4: cells 0..3 end at x = 16
     assert cube_exit_t(0.5, 1.0, 1.0, 1.0, 0.0, 0.0, 1, 0, 0, 2, 4, 6, 4, 3, 25, 13, 10) == \
         pytest.approx(16 - SKIP_MARGIN - 0.5)
@@ -281,7 +281,7 @@ def test_dilate_max_matches_brute_force():
 
 def test_skip_count_on_an_axis_ray():
     # x from 0.25 along +x, unit index speed, block 8: exit plane x = 8 − margin
-    dist = cell_exit_t(0.25, 3.0, 3.0, 1.0, 0.0, 0.0, 0, 0, 0, 8, 3, 3, 3, 20, 20, 20)
+    dist = cube_exit_t(0.25, 3.0, 3.0, 1.0, 0.0, 0.0, 0, 0, 0, 0, 8, 3, 3, 3, 20, 20, 20)
     assert dist == pytest.approx(8 - SKIP_MARGIN - 0.25)
     assert steps_to_skip(dist, 0.5) == 16   # samples 0.75 … 7.75 skipped, 8.25 taken
     assert steps_to_skip(-1.0, 0.5) == 1

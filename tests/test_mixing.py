@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from volpipe.render.mixing import ACC_SIZE, combine_two, mix_add, mix_extinction, mix_reset, mix_result, optical_depth
+from naive_mixing import ACC_SIZE, combine_two, mix_add, mix_extinction, mix_reset, mix_result, optical_depth
 
 
 def test_two_constant_fields_closed_form():

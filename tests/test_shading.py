@@ -319,10 +319,10 @@ def test_preallocated_gradients_equal_volpipe_gradient():
     np.testing.assert_array_equal(g[0], gradient(ts["f"]))
     np.testing.assert_array_equal(g[1], gradient(ts["g"]))
     assert api._gradients(ts, ["f", "g"]) is g  # cached per timestep
-    scene = _composite_scene({}, TRANSFER_2, mode="isosurface", isovalue=0.5)
-    tfs = scene.transfer_functions(ts.grid)
-    assert api.gradient_fields(scene, tfs, True, {"f": [], "g": []}) == ["f"]
-    assert api.gradient_fields(scene, tfs, False, {"f": [], "g": []}) == []
+    scene = _composite_scene({}, TRANSFER_2, mode="isosurface", isovalue=0.5)  # phong
+    assert api.gradient_fields(scene) == ["f"]
+    assert api.gradient_fields(_composite_scene({"model": "none"}, TRANSFER_2, mode="isosurface",
+                                                isovalue=0.5)) == []
 
 
 def test_given_gradients_are_used_and_checked():

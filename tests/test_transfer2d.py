@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from volpipe.render.transfer2d import (LevoySurface, TransferFunction2D, Triangle, bake_lut, evaluate,
-                                lut_error)
+from volpipe.render.transfer2d import LevoySurface, TransferFunction2D, Triangle, evaluate
 
 from naive_shading import combine, levoy, triangle
+from naive_tf2d_lut import bake_lut, lut_error
 
 
 def _levoy_tf(*surfs):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["read_frame", "draw_label", "png_text", "append_below"]
+__all__ = ["read_frame", "draw_label", "png_text", "append_below", "load_font"]
 
 
 def read_frame(path: str | os.PathLike, *, background=(0, 0, 0)) -> np.ndarray:
@@ -38,7 +38,8 @@ def read_frame(path: str | os.PathLike, *, background=(0, 0, 0)) -> np.ndarray:
         raise ValueError(f"frame {str(path)!r} is not a readable image") from None
 
 
-def _font(size: int):
+def load_font(size: int):
+    """PIL's default TrueType font at ``size`` pixels (its bitmap font where it has none)."""
     from PIL import ImageFont
     try:
         return ImageFont.load_default(size=size)
@@ -58,7 +59,7 @@ def draw_label(rgb: np.ndarray, text: str, *, position: str = "top-left",
     size = size or max(10, h // 18)
     im = Image.fromarray(np.ascontiguousarray(rgb))
     draw = ImageDraw.Draw(im)
-    font = _font(size)
+    font = load_font(size)
     pad = max(2, size // 3)
     stroke = max(1, size // 12)
     left, top, right, bottom = draw.textbbox((0, 0), text, font=font, stroke_width=stroke)

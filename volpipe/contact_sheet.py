@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ._frames import _font, append_below, png_text, read_frame
+from ._frames import load_font, append_below, png_text, read_frame
 
 __all__ = ["contact_sheet", "grid_shape"]
 
@@ -88,7 +88,7 @@ def contact_sheet(frames: Sequence[str | os.PathLike], path: str | os.PathLike, 
         tiles.append(im)
     tw, th = tiles[0].size
     font_px = max(10, min(32, tw // 14))
-    font = _font(font_px)
+    font = load_font(font_px)
     gap = max(4, tw // 40)
     label_h = (font_px + gap) if labels is not None else 0
     title_h = (int(font_px * 1.4) + 2 * gap) if title else 0
@@ -98,7 +98,7 @@ def contact_sheet(frames: Sequence[str | os.PathLike], path: str | os.PathLike, 
     draw = ImageDraw.Draw(sheet)
     ink = (0, 0, 0) if sum(bg) > 3 * 127 else (255, 255, 255)
     if title:
-        draw.text((gap, gap), title, fill=ink, font=_font(int(font_px * 1.4)))
+        draw.text((gap, gap), title, fill=ink, font=load_font(int(font_px * 1.4)))
     for i, im in enumerate(tiles):
         r, c = divmod(i, cols)
         x = gap + c * (tw + gap)

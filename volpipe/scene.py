@@ -24,7 +24,7 @@ from .errors import SceneError
 from .volume import Grid
 
 __all__ = ["Scene", "SceneError", "load_schema", "absolute_file_paths", "referenced_files",
-           "scene_yaml_dict"]
+           "scene_yaml_dict", "gradient_fields"]
 
 
 
@@ -321,6 +321,49 @@ class Scene:
             except TransferError as exc:
                 raise SceneError(str(exc)) from None
         return out
+
+
+def gradient_fields(scene: "Scene | Mapping") -> list[str]:
+    """The transfer entries whose field gradient a render of ``scene`` reads.
+
+    The one rule for the renderer (which computes only these) and the workflow (which
+    caches only these): in ``composite`` mode, every entry when the scene is shaded, else
+    the entries with 2-D (``levoy`` / ``triangles``) opacity; in ``isosurface`` mode, the
+    first entry's field when shaded (its normal); in ``mip``, ``minip`` and ``average``
+    mode, none (they neither shade nor use 2-D transfer functions).
+
+    Parameters
+    ----------
+    scene : Scene or mapping
+        A scene, or a scene dict (its defaults are filled in; it is not validated).
+
+    Returns
+    -------
+    list of str
+        Transfer entry names (= field names), in the scene's order.
+
+    Examples
+    --------
+    >>> d = {"fields": ["a", "b"], "transfer": {"a": {"range": [0, 1]},
+    ...      "b": {"range": [0, 1], "levoy": [{"value": 0.5, "radius": 1}]}}}
+    >>> gradient_fields(d)
+    ['b']
+    >>> gradient_fields({**d, "shading": {"model": "phong"}})
+    ['a', 'b']
+    >>> gradient_fields({**d, "shading": {"model": "phong"}, "render": {"mode": "mip"}})
+    []
+    """
+    d = scene.to_dict() if isinstance(scene, Scene) else configkit.fill_defaults(
+        dict(scene), load_schema())
+    entries = list(d.get("transfer") or {})
+    shaded = (d.get("shading") or {}).get("model", "phong") != "none"
+    mode = d["render"]["mode"]
+    if mode == "composite":
+        return [n for n in entries
+                if shaded or (d["transfer"][n] or {}).get("levoy") or (d["transfer"][n] or {}).get("triangles")]
+    if mode == "isosurface" and shaded and entries:
+        return entries[:1]
+    return []
 
 
 def _json_default(o):

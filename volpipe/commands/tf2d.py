@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from ..report.tf2d_plot import value_gradient_histogram
 
-__all__ = ["register", "run", "value_gradient_histogram", "scene_tf2d"]
+__all__ = ["register", "run", "value_gradient_histogram", "scene_file_tf2d"]
 
 
 def register(subparsers) -> None:
@@ -29,23 +29,23 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def scene_tf2d(scene_path, field, grid):
+def scene_file_tf2d(scene_path, field, grid):
     """The 2-D transfer function of ``transfer.<field>`` in a scene file (may be empty);
     the scene is validated as ``volpipe render`` would."""
     from ..scene import Scene
-    from ..render.transfer2d import scene_tf2d as _scene_tf2d
+    from ..render.transfer2d import scene_tf2d
     scene = Scene.from_yaml(scene_path)
     if field not in scene.transfer:
         raise ValueError(f"{scene_path}: transfer.{field}: not in the scene (transfer has "
                          f"{sorted(scene.transfer)})")
-    return _scene_tf2d(scene, grid)[field]
+    return scene_tf2d(scene, grid)[field]
 
 
 def run(args) -> int:
     from ..io import read
     ts = read(args.input, fields=[args.field])
     vol = ts[args.field]
-    tf2d = scene_tf2d(args.scene, args.field, vol.grid) if args.scene else None
+    tf2d = scene_file_tf2d(args.scene, args.field, vol.grid) if args.scene else None
     counts, ve, ge = value_gradient_histogram(vol, bins=args.bins, value_range=args.value_range,
                                               gradient_max=args.gradient_max)
     from ..report.labels import field_label

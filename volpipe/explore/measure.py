@@ -20,9 +20,9 @@ import numpy as np
 
 
 def _turn(cam: dict, degrees: float) -> dict:
-    from ..render.camera import _rotate
+    from ..render.camera import rotate
     p, f = np.asarray(cam["position"]), np.asarray(cam["focal_point"])
-    off = _rotate(p - f, np.asarray(cam["view_up"], dtype=float), degrees)
+    off = rotate(p - f, np.asarray(cam["view_up"], dtype=float), degrees)
     return dict(cam, position=(f + off).tolist())
 
 

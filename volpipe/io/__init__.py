@@ -67,8 +67,8 @@ def field_names(path: str | os.PathLike) -> list[str] | None:
     ``None`` for the other formats (read them to find out)."""
     path = Path(path)
     if path.is_dir():
-        from .store import _load_index
-        return _load_index(path)["fields"]
+        from .store import load_index
+        return load_index(path)["fields"]
     if path.suffix.lower() == ".vti":
         return scan_vti(path).field_names
     return None

@@ -24,7 +24,7 @@ from ..volume import FieldStats, Grid, Timestep, Volume
 from ._common import FormatError, atomic_path, select_names, write_json
 
 __all__ = ["write_store", "read_store", "field_stats", "compute_field_stats", "is_store_entry",
-           "store_entry_path", "PERCENTILES", "HIST_BINS", "STORE_VERSION"]
+           "store_entry_path", "load_index", "PERCENTILES", "HIST_BINS", "STORE_VERSION"]
 
 STORE_VERSION = 1
 PERCENTILES = (0.1, 1, 5, 25, 50, 75, 95, 99, 99.9)
@@ -145,7 +145,10 @@ def write_store(timestep: Timestep, directory: str | os.PathLike, *, source: str
     return directory
 
 
-def _load_index(directory: Path) -> dict:
+def load_index(directory: Path) -> dict:
+    """The parsed ``timestep.json`` of a store entry directory, its grid as a :class:`Grid`
+    (FileNotFoundError when the directory is missing, FormatError naming the file when the
+    index is missing or invalid)."""
     if not directory.is_dir():
         raise FileNotFoundError(f"{directory}: no such store entry directory")
     index = directory / _INDEX
@@ -185,7 +188,7 @@ def read_store(directory: str | os.PathLike, *, fields=None, mmap: bool = True) 
         Fields whose ``stats`` come from the sidecars (no pass over the data).
     """
     directory = Path(directory)
-    meta = _load_index(directory)
+    meta = load_index(directory)
     grid = meta["grid"]
     names = select_names(meta["fields"], fields, path=directory)
     vols = {}

@@ -226,7 +226,7 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     shading = Shading.from_config(sh if sh["model"] != "none" else None)
     t2 = scene_tf2d(scene, grid)
     nonfinite = _check_nonfinite(scene, timestep, used)
-    gnames = gradient_fields(scene, tfs, shading.enabled, t2)
+    gnames = gradient_fields(scene)
     from .budget import check_budget
     check_budget(scene, grid)  # samples bound against render.max_samples, before any work
     check_memory(scene, grid, dtype, len(gnames), n_fields=len(used),
@@ -273,19 +273,11 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
                     shading.model, gnames, gradient_s, nonfinite)
 
 
-def gradient_fields(scene: Scene, tfs: dict, shaded: bool, t2: dict) -> list[str]:
-    """The transfer entries whose field gradient the kernel reads (nothing else is computed).
-
-    composite: entries that are shaded or carry 2-D primitives; isosurface: the first
-    entry's field when shaded (its normal); mip / minip / average: none (they neither
-    shade nor use 2-D transfer functions).
-    """
-    mode = scene.render["mode"]
-    if mode == "composite":
-        return [n for n in tfs if shaded or t2[n]]
-    if mode == "isosurface" and shaded:
-        return [next(iter(tfs))]
-    return []
+def gradient_fields(scene: Scene) -> list[str]:
+    """The transfer entries whose field gradient the kernel reads (nothing else is computed):
+    :func:`volpipe.scene.gradient_fields`, the rule the workflow caches by too."""
+    from ..scene import gradient_fields as rule
+    return rule(scene)
 
 
 def _check_nonfinite(scene: Scene, timestep: Timestep, used: list[str]) -> dict:

@@ -72,14 +72,10 @@ def check_budget(scene: Scene, grid: Grid) -> int:
 
 def _job_parts(scene: Scene, grid: Grid) -> tuple[int, int]:
     """(fields used, gradient volumes) of a render, as the renderer decides them."""
-    from .api import gradient_fields, kernel_transfer, used_fields
-    from .shading import Shading
-    from .transfer2d import scene_tf2d
-    tfs = kernel_transfer(scene, grid)
-    used = used_fields(scene, tfs)
-    sh = scene.shading
-    shaded = Shading.from_config(sh if sh["model"] != "none" else None).enabled
-    return len(used), len(gradient_fields(scene, tfs, shaded, scene_tf2d(scene, grid)))
+    from ..scene import gradient_fields
+    from .api import kernel_transfer, used_fields
+    used = used_fields(scene, kernel_transfer(scene, grid))
+    return len(used), len(gradient_fields(scene))
 
 
 def estimate_job_memory(scene: Scene, grid: Grid, *, outputs: Iterable[str] = ("png",),

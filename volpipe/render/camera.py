@@ -34,7 +34,7 @@ import numpy as np
 
 from ..errors import CameraError
 
-__all__ = ["Camera", "CameraError", "orbit_camera", "look_basis"]
+__all__ = ["Camera", "CameraError", "orbit_camera", "look_basis", "rotate"]
 
 Projection = Literal["perspective", "orthographic"]
 PROJECTIONS = ("perspective", "orthographic")
@@ -193,7 +193,7 @@ class Camera:
         return np.stack([row, col], axis=-1)
 
 
-def _rotate(v: np.ndarray, axis: np.ndarray, degrees: float) -> np.ndarray:
+def rotate(v: np.ndarray, axis: np.ndarray, degrees: float) -> np.ndarray:
     """Right-handed rotation of ``v`` about unit ``axis`` (Rodrigues)."""
     a = axis / np.linalg.norm(axis)
     th = np.radians(degrees)
@@ -237,13 +237,13 @@ def orbit_camera(center, radius: float, *, azimuth: float = 0.0, elevation: floa
         front = ref - un * np.dot(ref, un)
     front /= np.linalg.norm(front)
     off = front * distance * radius
-    off = _rotate(off, un, azimuth)                      # VTK Azimuth
+    off = rotate(off, un, azimuth)                      # VTK Azimuth
     fwd = -off / np.linalg.norm(off)
     right = np.cross(fwd, un)
     if np.linalg.norm(right) < 1e-12:
         raise CameraError(f"camera.view_up: got {up.tolist()}, parallel to the view direction; "
                           "expected a view_up not parallel to it")
-    off = _rotate(off, -right / np.linalg.norm(right), elevation)   # VTK Elevation
+    off = rotate(off, -right / np.linalg.norm(right), elevation)   # VTK Elevation
     return Camera(position=tuple(c + off), focal_point=tuple(c), view_up=tuple(up),
                   view_angle=view_angle,
                   parallel_scale=radius if parallel_scale is None else parallel_scale,

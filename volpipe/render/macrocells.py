@@ -20,7 +20,7 @@ nonzero entry the test missed) and, for 2-D transfer functions, over the
 wedges and triangles). The ``|∇f|`` bound holds because the renderer samples the
 gradient *vector* trilinearly and ``|Σ w_k g_k| ≤ max_k |g_k|``.
 
-Skipping (:func:`cell_exit_t`, :func:`cube_exit_t`, :func:`steps_to_skip`; whole
+Skipping (:func:`cube_exit_t`, :func:`steps_to_skip`; whole
 cubes of empty cells through :func:`cell_runs`, of cells that cannot beat a MIP
 extreme through :func:`dilate_max`): a ray at sample ``k``
 (``t_k = t0 + k·Δs``) in an empty cell jumps to sample ``k + steps_to_skip(...)``,
@@ -45,7 +45,7 @@ from ._numba_cache import install as _install_cache
 _install_cache()  # cached kernels keyed by all renderer sources (see _numba_cache)
 
 __all__ = ["n_cells", "build_minmax", "build_gradient_max", "range_max_table", "range_max",
-           "lut_empty", "tf2d_box_empty", "FieldCells", "empty_cells", "cell_of", "cell_exit_t",
+           "lut_empty", "tf2d_box_empty", "FieldCells", "empty_cells", "cell_of",
            "steps_to_skip", "cube_exit_t", "cell_runs", "dilate_max", "SKIP_MARGIN", "VALUE_SLACK", "INDEX_SLACK", "SCALE_LINEAR", "SCALE_LOG10"]
 
 SKIP_MARGIN = 1e-3  # index units kept between a skipped sample and the cell's exit plane
@@ -428,22 +428,16 @@ def _axis_exit(p, d, c, r, block, nc, n):
 
 
 @njit(cache=True, inline="always")
-def cell_exit_t(ix, iy, iz, dix, diy, diz, cx, cy, cz, block, ncx, ncy, ncz, nx, ny, nz):
-    """Ray-parameter distance from the sample at index coordinates (ix, iy, iz) to
-    the exit of cell (cx, cy, cz), shrunk by SKIP_MARGIN index units.
+def cube_exit_t(ix, iy, iz, dix, diy, diz, cx, cy, cz, r, block, ncx, ncy, ncz, nx, ny, nz):
+    """Ray-parameter distance from the sample at index coordinates (ix, iy, iz) to the
+    exit of the cube of cells within Chebyshev radius ``r`` of cell (cx, cy, cz), clipped
+    to the grid (``r = 0``: the cell itself), shrunk by SKIP_MARGIN index units.
 
     (dix, diy, diz) is the ray direction in index units per unit of the ray
     parameter (world direction divided by spacing), so the returned distance is in
     the same parameter as the renderer's t. Can be ≤ 0 near the exit plane. The
     last cell along an axis ends at the last grid point.
     """
-    return cube_exit_t(ix, iy, iz, dix, diy, diz, cx, cy, cz, 0, block, ncx, ncy, ncz, nx, ny, nz)
-
-
-@njit(cache=True, inline="always")
-def cube_exit_t(ix, iy, iz, dix, diy, diz, cx, cy, cz, r, block, ncx, ncy, ncz, nx, ny, nz):
-    """:func:`cell_exit_t` for the cube of cells within Chebyshev radius ``r`` of cell
-    (cx, cy, cz), clipped to the grid (``r = 0``: the cell itself)."""
     tx = _axis_exit(ix, dix, cx, r, block, ncx, nx)
     ty = _axis_exit(iy, diy, cy, r, block, ncy, ny)
     tz = _axis_exit(iz, diz, cz, r, block, ncz, nz)

@@ -117,8 +117,9 @@ def slice_image(volume: Volume, tf: TransferFunction, *, axis: str = "z", point=
 def bbox_overlay(grid: Grid, camera: Camera, color=(1.0, 1.0, 1.0)):
     """A ``write_png`` overlay drawing the 12 box edges (1-pixel lines, no occlusion) into
     uint8 RGB or straight-alpha RGBA (H, W, 3 | 4)."""
-    from ..io.images import _linear_to_srgb
-    col = np.round(_linear_to_srgb(np.asarray(color, dtype=np.float64)) * 255).astype(np.uint8)
+    from ..colormaps._srgb import linear_to_srgb
+    col = np.round(linear_to_srgb(np.clip(np.asarray(color, dtype=np.float64), 0.0, 1.0))
+                   * 255).astype(np.uint8)
     b = grid.bounds
     corners = np.array([[b[i], b[2 + j], b[4 + k]] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
     edges = [(a, c) for a in range(8) for c in range(a + 1, 8)

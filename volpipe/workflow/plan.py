@@ -180,24 +180,11 @@ def scene_cameras(cfg: Mapping, sname: str) -> int | None:
     return n if n > 0 else None
 
 
-def _shades(scene: Mapping) -> bool:
-    """Whether the scene's ``shading`` (volpipe.render.shading) is on: given and model not 'none'."""
-    shading = scene.get("shading")
-    if not isinstance(shading, Mapping):
-        return False
-    return shading.get("model", "phong") != "none"
-
-
 def gradient_fields(cfg: Mapping, sname: str) -> list[str]:
-    """Fields whose gradient the scene needs: every transfer entry's field when it shades,
-    and entries with gradient-based (Levoy or 2-D triangle) opacity."""
-    scene = scene_base(cfg, sname)
-    out = []
-    for f, tf in (scene.get("transfer") or {}).items():
-        tf = tf or {}
-        if (_shades(scene) or tf.get("levoy") or tf.get("triangles")) and f not in out:
-            out.append(f)
-    return out
+    """Fields whose gradient the scene ``sname`` reads, by the renderer's own rule
+    (:func:`volpipe.scene.gradient_fields`: none for MIP, MinIP and average renders)."""
+    from ..scene import gradient_fields as rule
+    return rule(scene_base(cfg, sname))
 
 
 def gradient_fields_for_run(cfg: Mapping, run: str) -> list[str]:

@@ -1,4 +1,9 @@
-"""Mixing several fields' transfer-function results at one sample.
+"""Naive reference: mixing several fields' transfer-function results at one sample.
+
+The renderer applies this rule inline in its kernels (volpipe/render/kernels/classify.py,
+on per-world-length extinctions from its LUTs); this module is the rule written out on its
+own, checked against closed forms in tests/test_mixing.py. It was volpipe.render.mixing,
+which nothing in the package used.
 
 The fields are treated as physically separate media sharing the sample's volume
 (extinction adds, emission is extinction-weighted). For field ``i`` with straight
@@ -41,10 +46,6 @@ import math
 
 import numpy as np
 from numba import njit
-
-from ._numba_cache import install as _install_cache
-
-_install_cache()  # cached kernels keyed by all renderer sources (see _numba_cache)
 
 __all__ = ["ACC_SIZE", "optical_depth", "alpha_to_depth", "mix_reset", "mix_add",
            "mix_result", "combine_two", "mix_extinction"]
