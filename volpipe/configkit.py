@@ -346,6 +346,20 @@ def _key(node: dict, part):
 def get_path(tree: Any, path: str, *, error: type[Exception] = KeyPathError) -> Any:
     """The value at a dotted ``path`` (integer parts index lists).
 
+    Parameters
+    ----------
+    tree : JSON value
+        The config tree.
+    path : str
+        Dotted key path (``'render.step'``, ``'transfer.f.opacity.1.1'``).
+    error : exception type
+        What to raise.
+
+    Returns
+    -------
+    JSON value
+        The value there (not a copy).
+
     Raises
     ------
     error

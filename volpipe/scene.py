@@ -96,14 +96,41 @@ def referenced_files(d: Mapping) -> list[str]:
 
 
 class Scene:
-    """A validated scene. Build with :meth:`from_yaml` or :meth:`from_dict`.
+    """A validated scene: everything one render needs. Build with :meth:`from_yaml` or
+    :meth:`from_dict`.
+
+    Parameters
+    ----------
+    d : mapping
+        The scene's keys (``volpipe/schemas/scene.schema.json``); missing keys get their
+        defaults. Lengths in voxels of the smallest grid spacing, angles in degrees,
+        colours linear RGB in [0, 1].
+    source : str, optional
+        The file the scene came from (starts every error message).
+    base_dir : path-like, optional
+        Directory against which relative preset / LUT paths resolve (default: the
+        working directory); they are stored absolute.
 
     Attributes
     ----------
     fields : list of str
         The fields read from the input.
-    camera, image, render, transfer : dict
-        The filled-in sections (read-only views of the canonical dict).
+    camera, image, render, transfer, shading, annotations : dict
+        The filled-in sections (views of the canonical dict; do not modify).
+
+    Raises
+    ------
+    SceneError
+        For any value the schema or the cross-checks refuse; the message names the
+        file, the key path, the value found and what is allowed.
+
+    Examples
+    --------
+    >>> s = Scene.from_dict({"fields": ["v02"], "transfer": {"v02": {"range": [0, 1]}}})
+    >>> s.render["step"], s.image["width"]
+    (0.5, 512)
+    >>> s.with_overrides({"render.step": "0.25"}).render["step"]
+    0.25
     """
 
     def __init__(self, d: Mapping[str, Any], *, source: str | None = None, base_dir=None) -> None:
@@ -115,11 +142,60 @@ class Scene:
     def from_dict(cls, d: Mapping[str, Any], *, source: str | None = None,
                   base_dir=None) -> "Scene":
         """A scene from a dict; relative preset / LUT paths resolve against ``base_dir``
-        (default: the working directory) and are stored absolute."""
+        (default: the working directory) and are stored absolute.
+
+        Parameters
+        ----------
+        d : mapping
+            The scene's keys; missing keys get their schema defaults.
+        source : str, optional
+            Where the dict came from, for error messages.
+        base_dir : path-like, optional
+            Directory of relative preset / LUT paths.
+
+        Returns
+        -------
+        Scene
+
+        Raises
+        ------
+        SceneError
+            Naming the key path, the value and what is allowed.
+
+        Examples
+        --------
+        >>> Scene.from_dict({"fields": ["f"], "transfer": {"f": {"range": [0, 1]}}}).fields
+        ['f']
+        """
         return cls(d, source=source, base_dir=base_dir)
 
     @classmethod
     def from_yaml(cls, path) -> "Scene":
+        """A scene from a YAML file (volpipe's safe loader); relative preset / LUT paths
+        resolve against the file's directory.
+
+        Parameters
+        ----------
+        path : path-like
+            The scene file.
+
+        Returns
+        -------
+        Scene
+
+        Raises
+        ------
+        SceneError
+            For YAML the safe loader refuses, a top level that is not a mapping, or a bad
+            value (naming the file and key).
+        FileNotFoundError
+            When the file is missing.
+
+        Examples
+        --------
+        >>> Scene.from_yaml("configs/scenes/temperature_mip.yaml").render["mode"]  # doctest: +SKIP
+        'mip'
+        """
         from .safe_yaml import YAMLInputError, read_yaml
         p = Path(path)
         try:
@@ -134,7 +210,32 @@ class Scene:
         """A new scene with dotted keys replaced (``{"render.step": 0.25}``).
 
         String values are parsed as YAML (``"0.25"`` → 0.25, ``"[1, 0, 0]"`` → a list),
-        the ``--set key=value`` semantics.
+        the ``--set key=value`` semantics. Keys are set by :func:`volpipe.configkit.set_path`
+        (the workflow's and the keyframes' setter too): integer parts index lists
+        (``transfer.f.opacity.1.1``), and ``camera.position`` / ``camera.azimuth`` switch
+        the camera between its explicit and orbit forms.
+
+        Parameters
+        ----------
+        overrides : mapping of str to value
+            Dotted key path → new value (a string is parsed as YAML).
+
+        Returns
+        -------
+        Scene
+            A new, validated scene; this one is unchanged.
+
+        Raises
+        ------
+        SceneError
+            For an invalid key path or a value the scene refuses.
+
+        Examples
+        --------
+        >>> s = Scene.from_dict({"fields": ["f"], "transfer": {"f": {"range": [0, 1]}}})
+        >>> e = s.with_overrides({"camera.position": "[0, 0, 10]"})
+        >>> e.camera["position"], "azimuth" in e.camera
+        ([0, 0, 10], False)
         """
         from .safe_yaml import YAMLInputError
         d = copy.deepcopy(self._d)
@@ -262,12 +363,36 @@ class Scene:
         return self._d.get("name", "")
 
     def to_dict(self) -> dict:
-        """The canonical filled-in dict (JSON-ready)."""
+        """The canonical filled-in dict (JSON-ready; a copy).
+
+        Returns
+        -------
+        dict
+            Every key of the schema, defaults filled in.
+
+        Examples
+        --------
+        >>> d = Scene.from_dict({"fields": ["f"], "transfer": {"f": {"range": [0, 1]}}}).to_dict()
+        >>> Scene.from_dict(d).to_dict() == d
+        True
+        """
         return copy.deepcopy(self._d)
 
     def hash(self) -> str:
         """Stable 16-hex-digit digest of the canonical dict (key order independent) and of
-        the contents of the preset / LUT files it refers to (an edited preset changes it)."""
+        the contents of the preset / LUT files it refers to (an edited preset changes it).
+
+        Returns
+        -------
+        str
+            16 hexadecimal digits (a SHA-256 prefix).
+
+        Examples
+        --------
+        >>> a = Scene.from_dict({"fields": ["f"], "transfer": {"f": {"range": [0, 1]}}})
+        >>> len(a.hash()), a.hash() == a.with_overrides({"render.step": 0.5}).hash()
+        (16, True)
+        """
         d = self.to_dict()
         files = referenced_files(d)
         if files:
@@ -286,7 +411,31 @@ class Scene:
 
     # -- things that need the grid ----------------------------------------------------------
     def camera_for(self, grid: Grid) -> Camera:
-        """The explicit :class:`Camera` for a grid (orbits are relative to its bounding sphere)."""
+        """The explicit :class:`Camera` for a grid (orbits are relative to its bounding sphere).
+
+        Parameters
+        ----------
+        grid : Grid
+            The grid rendered: an orbit's centre is its centre, its distance in units of
+            the bounding sphere's radius (half the diagonal, world units).
+
+        Returns
+        -------
+        Camera
+
+        Raises
+        ------
+        SceneError
+            When the camera is degenerate for this grid (naming the scene file).
+
+        Examples
+        --------
+        >>> from volpipe import Grid
+        >>> s = Scene.from_dict({"fields": ["f"], "transfer": {"f": {"range": [0, 1]}},
+        ...                      "camera": {"azimuth": 0, "elevation": 0, "distance": 2}})
+        >>> s.camera_for(Grid((3, 3, 3), (0, 0, 0), (1, 1, 1))).focal_point
+        (1.0, 1.0, 1.0)
+        """
         cam = self.camera
         center = np.asarray(grid.center)
         radius = 0.5 * float(np.linalg.norm(grid.extent))
@@ -308,7 +457,29 @@ class Scene:
             raise SceneError(f"{where}{exc}") from None
 
     def transfer_functions(self, grid: Grid) -> dict[str, TransferFunction]:
-        """Opacity-and-colour transfer function per entry of ``transfer`` (in order)."""
+        """Opacity-and-colour transfer function per entry of ``transfer`` (in order).
+
+        Parameters
+        ----------
+        grid : Grid
+            Its smallest spacing is the default opacity unit (world units).
+
+        Returns
+        -------
+        dict of str to TransferFunction
+
+        Raises
+        ------
+        SceneError
+            For a transfer value the transfer function refuses.
+
+        Examples
+        --------
+        >>> from volpipe import Grid
+        >>> s = Scene.from_dict({"fields": ["f"], "transfer": {"f": {"range": [0, 1]}}})
+        >>> s.transfer_functions(Grid((3, 3, 3), (0, 0, 0), (0.5, 1, 1)))["f"].opacity_unit
+        0.5
+        """
         out = {}
         for name, tf in self.transfer.items():
             d = dict(tf)

@@ -85,11 +85,27 @@ def read(path: str | os.PathLike, *, fields=None) -> Timestep:
         Only these fields are read (for ``.vti`` and the store the others are
         never decoded). Single-field formats name their field ``"scalar"``.
 
+    Returns
+    -------
+    Timestep
+        The fields as :class:`~volpipe.volume.Volume` arrays of shape ``(nz, ny, nx)`` on
+        one :class:`~volpipe.volume.Grid` (origin and spacing in the file's world units).
+
     Raises
     ------
     FileNotFoundError, FormatError, KeyError
         Missing file, malformed file or unknown format (the message lists the
         supported ones), missing field (the message lists those present).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> from volpipe import Grid, Timestep, Volume, read, write
+    >>> g = Grid((4, 3, 2), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "t.vti"
+    >>> _ = write(Timestep({"f": Volume(np.zeros(g.shape, np.float32), g, name="f")}), p)
+    >>> read(p)["f"].data.shape
+    (2, 3, 4)
     """
     path = Path(path)
     if path.is_dir():
@@ -112,11 +128,39 @@ def read(path: str | os.PathLike, *, fields=None) -> Timestep:
 
 
 def write(timestep: Timestep, path: str | os.PathLike, **options) -> Path:
-    """Write a timestep, choosing the writer by the path's suffix.
+    """Write a timestep, choosing the writer by the path's suffix; atomically (a reader
+    never sees a half-written file).
 
-    ``.vti``, ``.fld``, ``.mhd``/``.mha``, ``.nhdr``/``.nrrd``, ``.dat``,
-    ``name_WxHxD_dtype.raw`` (dims must match), or a path without a suffix for
-    a store entry. ``options`` go to the writer (e.g. ``compress=False``).
+    Parameters
+    ----------
+    timestep : Timestep
+        The fields to write (arrays of shape ``(nz, ny, nx)`` on one grid).
+    path : path-like
+        ``.vti``, ``.fld``, ``.mhd``/``.mha``, ``.nhdr``/``.nrrd``, ``.dat``,
+        ``name_WxHxD_dtype.raw`` (dims must match), or a path without a suffix for a
+        store entry.
+    **options
+        Passed to the writer (e.g. ``compress=False``).
+
+    Returns
+    -------
+    Path
+        The file (or store directory) written.
+
+    Raises
+    ------
+    FormatError
+        For a suffix no writer handles (the message lists the supported ones), a raw
+        name that does not match the grid, or data the format cannot hold.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> from volpipe import Grid, Timestep, Volume, write
+    >>> g = Grid((2, 2, 2), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    >>> ts = Timestep({"f": Volume(np.ones(g.shape, np.float32), g, name="f")})
+    >>> write(ts, pathlib.Path(tempfile.mkdtemp()) / "t.nrrd").suffix
+    '.nrrd'
     """
     path = Path(path)
     suffix = path.suffix.lower()

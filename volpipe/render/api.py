@@ -58,6 +58,19 @@ class RenderResult:
     scene : Scene
     camera : Camera
     grid : Grid
+    metadata : dict
+        Free-form provenance the writers store with the image.
+
+    Examples
+    --------
+    >>> import numpy as np, volpipe
+    >>> g = volpipe.Grid((8, 8, 8), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    >>> ts = volpipe.Timestep({"f": volpipe.Volume(np.full(g.shape, 0.5, np.float32), g, name="f")})
+    >>> s = volpipe.Scene.from_dict({"fields": ["f"], "image": {"width": 4, "height": 4},
+    ...                              "transfer": {"f": {"range": [0, 1]}}})
+    >>> r = volpipe.render(s, ts)  # doctest: +SKIP
+    >>> r.rgba.shape, r.stats["rays"]  # doctest: +SKIP
+    ((4, 4, 4), 16)
     """
 
     rgba: np.ndarray
@@ -654,6 +667,23 @@ def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     RenderResult
         ``rgba`` (height, width, 4) linear premultiplied, ``depth`` (height, width), in
         the working precision; ``stats``.
+
+    Raises
+    ------
+    SceneError
+        For a field the timestep lacks, non-finite voxels with ``strict: true``, or a
+        render above ``render.max_samples``; ``MemoryError`` before any allocation when
+        the buffers do not fit; :class:`RenderCancelled` when ``cancel`` returns true.
+
+    Examples
+    --------
+    >>> import numpy as np, volpipe
+    >>> g = volpipe.Grid((8, 8, 8), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    >>> ts = volpipe.Timestep({"f": volpipe.Volume(np.full(g.shape, 0.5, np.float32), g, name="f")})
+    >>> s = volpipe.Scene.from_dict({"fields": ["f"], "image": {"width": 4, "height": 4},
+    ...                              "transfer": {"f": {"range": [0, 1]}}})
+    >>> volpipe.render(s, ts).rgba.shape  # doctest: +SKIP
+    (4, 4, 4)
     """
     prep = prepare(scene, timestep, camera=camera, gradients=gradients)
     if cancel is None:

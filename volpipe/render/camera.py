@@ -89,6 +89,19 @@ class Camera:
     parallel_scale : float
         Half the view height in world units, > 0; orthographic only.
     projection : {"perspective", "orthographic"}
+        Perspective rays from ``position``, or parallel rays along the view direction.
+
+    Raises
+    ------
+    CameraError
+        For a non-finite vector, ``position == focal_point``, ``view_up`` parallel to the
+        view direction, or an angle, scale or projection outside the allowed values.
+
+    Examples
+    --------
+    >>> cam = Camera(position=(0, 0, 10), focal_point=(0, 0, 0), view_angle=30)
+    >>> cam.forward.tolist()
+    [0.0, 0.0, -1.0]
     """
 
     position: tuple[float, float, float]

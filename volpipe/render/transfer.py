@@ -86,6 +86,18 @@ class TransferFunction:
         World length per which opacities are given, > 0.
     key : str
         Key path for error messages (e.g. ``"transfer.v02"``).
+
+    Raises
+    ------
+    TransferError
+        For a value outside its domain; the message names ``key`` and the sub-key.
+
+    Examples
+    --------
+    >>> tf = TransferFunction(range=(0.0, 1.0), colormap="viridis",
+    ...                       opacity=[[0.0, 0.0], [1.0, 0.5]])
+    >>> tf.bake(4).shape[0]
+    4
     """
 
     range: tuple[float, float]
