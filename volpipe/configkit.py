@@ -28,8 +28,8 @@ from typing import Any, Mapping
 from .errors import KeyPathError
 
 __all__ = ["load_schema", "resolve", "format_path", "describe_type", "error_message",
-           "first_nonfinite", "validate", "fill_defaults", "split_path", "get_path", "set_path",
-           "apply_overrides", "ORBIT_KEYS", "EXPLICIT_KEYS", "EXCLUSIVE_FORMS"]
+           "first_nonfinite", "json_default", "validate", "fill_defaults", "split_path",
+           "get_path", "set_path", "apply_overrides", "read_mapping", "ORBIT_KEYS", "EXPLICIT_KEYS", "EXCLUSIVE_FORMS"]
 
 #: Camera keys of the orbit form and of the explicit form of a scene's ``camera``.
 ORBIT_KEYS = ("azimuth", "elevation", "distance")
@@ -206,6 +206,14 @@ def error_message(err, root: Mapping | None = None, *, source: str | None = None
     return f"{where}{key}: got {inst!r}, expected {exp}"
 
 
+def json_default(o):
+    """JSON for NumPy values (``json.dumps(..., default=json_default)``): scalars become
+    numbers and arrays lists (anything with ``tolist``); ``TypeError`` otherwise."""
+    if hasattr(o, "tolist") and callable(o.tolist):
+        return o.tolist()
+    raise TypeError(f"{o!r} ({type(o).__name__}) is not JSON")
+
+
 def first_nonfinite(obj, parts=()):
     """``(dotted key, value)`` of the first NaN or infinite number in a tree, else None
     (a NaN passes ``type: number``; name it before it spreads)."""
@@ -321,6 +329,61 @@ def _one_form(node, sch) -> bool:
     forms (``type: [string, object]``) is kept as given, its form's keys unfilled."""
     want = {dict: "object", list: "array"}.get(type(node))
     return want is not None and sch.get("type", want) == want
+
+
+# --------------------------------------------------------------------------- files
+def read_mapping(path, *, what: str, error: type[Exception] = ValueError,
+                 missing_is_error: bool = False, empty_is_mapping: bool = False) -> dict:
+    """Parse a YAML file that must hold a mapping, with volpipe's safe loader
+    (:func:`volpipe.safe_yaml.read_yaml`: YAML 1.2 floats, no duplicate keys, bombs or tags).
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    what : str
+        What the file is (``'scene file'``), for messages.
+    error : exception type
+        What to raise for YAML the loader refuses or a top level that is not a mapping.
+    missing_is_error : bool
+        Raise ``error`` (not :class:`FileNotFoundError`) for a missing file.
+    empty_is_mapping : bool
+        An empty file is ``{}`` (else an error).
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    error
+        Naming the file, what was found and what was expected.
+    FileNotFoundError
+        For a missing file, unless ``missing_is_error``.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "s.yaml"
+    >>> _ = p.write_text("render: {step: 0.25}\n")
+    >>> read_mapping(p, what="scene file")
+    {'render': {'step': 0.25}}
+    """
+    from .safe_yaml import YAMLInputError, read_yaml
+    try:
+        data = read_yaml(path, what=what)
+    except FileNotFoundError as exc:
+        if missing_is_error:
+            raise error(str(exc)) from None
+        raise
+    except YAMLInputError as exc:
+        raise error(str(exc)) from None
+    if data is None and empty_is_mapping:
+        data = {}
+    if not isinstance(data, dict):
+        raise error(f"{what} {str(path)!r}: expected a mapping of keys at the top, got "
+                    f"{describe_type(data)}")
+    return data
 
 
 # --------------------------------------------------------------------------- key paths

@@ -196,14 +196,8 @@ class Scene:
         >>> Scene.from_yaml("configs/scenes/temperature_mip.yaml").render["mode"]  # doctest: +SKIP
         'mip'
         """
-        from .safe_yaml import YAMLInputError, read_yaml
         p = Path(path)
-        try:
-            d = read_yaml(p, what="scene file")
-        except YAMLInputError as exc:
-            raise SceneError(str(exc)) from None
-        if not isinstance(d, dict):
-            raise SceneError(f"{p}: expected a mapping of scene keys at the top, got {type(d).__name__}")
+        d = configkit.read_mapping(p, what="scene file", error=SceneError)
         return cls(d, source=str(p), base_dir=p.resolve().parent)
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> "Scene":
@@ -253,7 +247,7 @@ class Scene:
     @staticmethod
     def _validate(d: Mapping, source: str | None) -> dict:
         schema = load_schema()
-        d = json.loads(json.dumps(d, default=_json_default))  # plain JSON types (tuples → lists)
+        d = json.loads(json.dumps(d, default=configkit.json_default))  # plain JSON types (tuples → lists)
         where = f"{source}: " if source else ""
         configkit.validate(d, schema, source=source, error=SceneError, finite=True)
         raw_cam = d.get("camera", {})
@@ -535,11 +529,3 @@ def gradient_fields(scene: "Scene | Mapping") -> list[str]:
     if mode == "isosurface" and shaded and entries:
         return entries[:1]
     return []
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"{o!r} is not a scene value")

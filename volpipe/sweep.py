@@ -61,15 +61,9 @@ def load_sweep(config, *, source: str | None = None) -> dict:
         Naming the key path, the value and what is allowed (the workflow config's style).
     """
     if isinstance(config, (str, os.PathLike)):
-        from .safe_yaml import YAMLInputError, read_yaml
         source = str(config)
-        try:
-            config = read_yaml(config, what="sweep config")
-        except (FileNotFoundError, YAMLInputError) as exc:
-            raise SweepError(str(exc)) from None
-        if not isinstance(config, dict):
-            raise SweepError(f"{source}: expected a mapping of sweep keys, got "
-                             f"{type(config).__name__}")
+        config = configkit.read_mapping(config, what="sweep config", error=SweepError,
+                                        missing_is_error=True)
     where = f"{source}: " if source else ""
     configkit.validate(dict(config), schema(), source=source, error=SweepError)
     cfg = configkit.fill_defaults(dict(config), schema())

@@ -162,15 +162,9 @@ def _parse_point(text: str, where: str):
 
 
 def _load_config(path: str) -> dict:
-    from ..safe_yaml import YAMLInputError, read_yaml
+    from ..configkit import read_mapping
     p = Path(path)
-    try:
-        data = read_yaml(p, what="design config")
-    except YAMLInputError as exc:
-        raise UserError(str(exc)) from None
-    if not isinstance(data, dict):
-        raise UserError(f"{path}: expected a mapping with keys {sorted(_DESIGN_KEYS)}, got "
-                        f"{type(data).__name__}")
+    data = read_mapping(p, what="design config", error=UserError)
     unknown = set(data) - _DESIGN_KEYS
     if unknown:
         raise UserError(f"{path}: unknown key(s) {sorted(unknown)}; expected {sorted(_DESIGN_KEYS)}")

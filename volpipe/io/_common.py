@@ -14,10 +14,11 @@ from typing import Iterator
 
 import numpy as np
 
+from ..configkit import json_default
 from ..errors import FormatError
 
 __all__ = ["FormatError", "atomic_path", "atomic_paths", "atomic_write_bytes", "atomic_write_text",
-           "write_json", "json_default",
+           "write_json",
            "timestep_from_name", "run_from_path", "CONTEST_UNITS", "NON_FIELD_ARRAYS",
            "select_names", "require_file", "clean_stale_temporaries"]
 
@@ -219,15 +220,6 @@ def atomic_write_text(path: str | os.PathLike, text: str, *, newline: bool = Tru
         text += "\n"
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
-
-
-def json_default(o):
-    """JSON for NumPy values (scalars → numbers, arrays → lists); ``TypeError`` otherwise."""
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"{o!r} ({type(o).__name__}) is not JSON")
 
 
 def _nan_to_null(x):

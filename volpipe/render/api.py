@@ -63,11 +63,8 @@ class RenderResult:
 
     Examples
     --------
-    >>> import numpy as np, volpipe
-    >>> g = volpipe.Grid((8, 8, 8), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
-    >>> ts = volpipe.Timestep({"f": volpipe.Volume(np.full(g.shape, 0.5, np.float32), g, name="f")})
-    >>> s = volpipe.Scene.from_dict({"fields": ["f"], "image": {"width": 4, "height": 4},
-    ...                              "transfer": {"f": {"range": [0, 1]}}})
+    With ``s`` and ``ts`` as in :func:`render`'s example:
+
     >>> r = volpipe.render(s, ts)  # doctest: +SKIP
     >>> r.rgba.shape, r.stats["rays"]  # doctest: +SKIP
     ((4, 4, 4), 16)

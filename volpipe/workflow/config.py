@@ -48,22 +48,10 @@ def fill_defaults(config: Mapping) -> dict:
 
 
 def read_yaml(path: str | Path, *, what: str = "file") -> dict:
-    """Parse a YAML mapping, with errors that name the file."""
-    from ..safe_yaml import YAMLInputError
-    from ..safe_yaml import read_yaml as read_safe
-    path = Path(path)
-    try:  # volpipe's safe loader: YAML 1.2 floats, no duplicate keys, bombs or tags
-        data = read_safe(path, what=what)
-    except FileNotFoundError as exc:
-        raise ConfigError(str(exc)) from None
-    except YAMLInputError as exc:
-        raise ConfigError(f"{what} {exc}") from None
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{what} {str(path)!r}: expected a mapping at the top level, "
-                          f"got {configkit.describe_type(data)}")
-    return data
+    """Parse a YAML mapping (empty: ``{}``), with errors that name the file
+    (:func:`volpipe.configkit.read_mapping`)."""
+    return configkit.read_mapping(path, what=what, error=ConfigError, missing_is_error=True,
+                                  empty_is_mapping=True)
 
 
 def _check_scene(cfg: Mapping, sname: str, scene: dict, path: str) -> None:
