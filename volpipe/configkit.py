@@ -365,7 +365,7 @@ def read_mapping(path, *, what: str, error: type[Exception] = ValueError,
     --------
     >>> import tempfile, pathlib
     >>> p = pathlib.Path(tempfile.mkdtemp()) / "s.yaml"
-    >>> _ = p.write_text("render: {step: 0.25}\n")
+    >>> _ = p.write_text("render: {step: 0.25}")
     >>> read_mapping(p, what="scene file")
     {'render': {'step': 0.25}}
     """
