@@ -401,6 +401,14 @@ def split_path(path: str, *, error: type[Exception] = KeyPathError) -> list[str 
     return [int(p) if p.lstrip("-").isdigit() else p for p in path.split(".")]
 
 
+def _index(node: list, part: int, path: str, parts, error) -> int:
+    """``part`` when it indexes ``node`` (the list at ``parts``), else ``error``."""
+    if not -len(node) <= part < len(node):
+        raise error(f"key path {path!r}: index {part} out of range for "
+                    f"{format_path(parts)!r} (a list of {len(node)} items)")
+    return part
+
+
 def _key(node: dict, part):
     """The mapping key a path part names: an integer part also matches the string key."""
     return part if not isinstance(part, int) or part in node else str(part)
@@ -443,10 +451,7 @@ def get_path(tree: Any, path: str, *, error: type[Exception] = KeyPathError) -> 
                             f"it has {sorted(map(str, node))}")
             node = node[_key(node, part)]
         elif isinstance(node, list) and isinstance(part, int):
-            if not -len(node) <= part < len(node):
-                raise error(f"key path {path!r}: index {part} out of range for {here!r} "
-                            f"(a list of {len(node)} items)")
-            node = node[part]
+            node = node[_index(node, part, path, parts[:i], error)]
         else:
             raise error(f"key path {path!r}: {here!r} is a {type(node).__name__}, "
                         f"cannot take {part!r}")
@@ -490,17 +495,13 @@ def set_path(tree: dict, path: str, value: Any, *, error: type[Exception] = KeyP
     parts = split_path(path, error=error)
     node: Any = tree
     for i, part in enumerate(parts[:-1]):
-        here = format_path(parts[:i + 1])
         if isinstance(node, dict):
             key = _key(node, part)
             if node.get(key) is None:
                 node[key] = {}
             node = node[key]
         elif isinstance(node, list) and isinstance(part, int):
-            if not -len(node) <= part < len(node):
-                raise error(f"key path {path!r}: index {part} out of range at {here!r} "
-                            f"(a list of {len(node)} items)")
-            node = node[part]
+            node = node[_index(node, part, path, parts[:i], error)]
         else:
             raise error(f"key path {path!r}: {format_path(parts[:i])!r} holds "
                         f"{node!r}, which cannot hold keys")
@@ -513,10 +514,7 @@ def set_path(tree: dict, path: str, value: Any, *, error: type[Exception] = KeyP
     if isinstance(node, dict):
         node[_key(node, last)] = copy.deepcopy(value)
     elif isinstance(node, list) and isinstance(last, int):
-        if not -len(node) <= last < len(node):
-            raise error(f"key path {path!r}: index {last} out of range "
-                        f"(a list of {len(node)} items)")
-        node[last] = copy.deepcopy(value)
+        node[_index(node, last, path, parts[:-1], error)] = copy.deepcopy(value)
     else:
         raise error(f"key path {path!r}: {format_path(parts[:-1])!r} holds {node!r}, "
                     "which cannot hold keys")
