@@ -95,6 +95,11 @@ def referenced_files(d: Mapping) -> list[str]:
     return out
 
 
+def _section(name: str, doc: str) -> property:
+    """A read-only property returning the filled-in section ``name`` of a scene."""
+    return property(lambda self: self._d[name], doc=doc)
+
+
 class Scene:
     """A validated scene: everything one render needs. Build with :meth:`from_yaml` or
     :meth:`from_dict`.
@@ -322,30 +327,13 @@ class Scene:
     def fields(self) -> list[str]:
         return list(self._d["fields"])
 
-    @property
-    def camera(self) -> dict:
-        return self._d["camera"]
-
-    @property
-    def image(self) -> dict:
-        return self._d["image"]
-
-    @property
-    def render(self) -> dict:
-        return self._d["render"]
-
-    @property
-    def transfer(self) -> dict:
-        return self._d["transfer"]
-
-    @property
-    def shading(self) -> dict:
-        return self._d["shading"]
-
-    @property
-    def annotations(self) -> dict:
-        """The ``annotations`` section (all off by default: a bare render)."""
-        return self._d["annotations"]
+    camera = _section("camera", "The ``camera`` section (orbit or explicit form).")
+    image = _section("image", "The ``image`` section (size in pixels, background, supersampling).")
+    render = _section("render", "The ``render`` section (mode, step in voxels, precision, ...).")
+    transfer = _section("transfer", "The ``transfer`` section: one entry per field.")
+    shading = _section("shading", "The ``shading`` section (``model: none`` when unshaded).")
+    annotations = _section("annotations",
+                           "The ``annotations`` section (all off by default: a bare render).")
 
     @property
     def strict(self) -> bool:
