@@ -27,9 +27,9 @@ from typing import Any, Mapping
 
 from .errors import KeyPathError
 
-__all__ = ["load_schema", "resolve", "format_path", "describe_type", "error_message",
-           "first_nonfinite", "json_default", "validate", "fill_defaults", "split_path",
-           "get_path", "set_path", "apply_overrides", "read_mapping", "ORBIT_KEYS", "EXPLICIT_KEYS", "EXCLUSIVE_FORMS"]
+__all__ = ["load_schema", "resolve", "format_path", "error_message", "json_default", "validate",
+           "fill_defaults", "split_path", "get_path", "set_path", "apply_overrides",
+           "read_mapping", "ORBIT_KEYS", "EXPLICIT_KEYS", "EXCLUSIVE_FORMS"]
 
 #: Camera keys of the orbit form and of the explicit form of a scene's ``camera``.
 ORBIT_KEYS = ("azimuth", "elevation", "distance")
@@ -98,7 +98,7 @@ _JSON_TYPES = ((bool, "boolean"), (int, "integer"), (float, "number"), (str, "st
                (list, "array"), (dict, "object"))
 
 
-def describe_type(value) -> str:
+def _describe_type(value) -> str:
     """The JSON type name of a Python value (``'null'``, ``'boolean'``, ``'array'``, ...)."""
     if value is None:
         return "null"
@@ -185,7 +185,7 @@ def error_message(err, root: Mapping | None = None, *, source: str | None = None
     elif v == "type":
         want = err.validator_value
         want = " or ".join(want) if isinstance(want, list) else want
-        return f"{where}{key}: got {inst!r} ({describe_type(inst)}), expected type {want}"
+        return f"{where}{key}: got {inst!r} ({_describe_type(inst)}), expected type {want}"
     elif v in ("minItems", "maxItems"):
         exp = _count(sch)
     elif v == "minProperties":
@@ -214,14 +214,14 @@ def json_default(o):
     raise TypeError(f"{o!r} ({type(o).__name__}) is not JSON")
 
 
-def first_nonfinite(obj, parts=()):
+def _first_nonfinite(obj, parts=()):
     """``(dotted key, value)`` of the first NaN or infinite number in a tree, else None
     (a NaN passes ``type: number``; name it before it spreads)."""
     if isinstance(obj, float) and not math.isfinite(obj):
         return format_path(parts), obj
     items = obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, list) else ()
     for k, v in items:
-        hit = first_nonfinite(v, parts + (k,))
+        hit = _first_nonfinite(v, parts + (k,))
         if hit:
             return hit
     return None
@@ -263,7 +263,7 @@ def validate(tree: Any, schema: Mapping, *, source: str | None = None, at: str =
     import jsonschema
     where = f"{source}: " if source else ""
     if finite:
-        bad = first_nonfinite(tree, tuple(at.split(".")) if at else ())
+        bad = _first_nonfinite(tree, tuple(at.split(".")) if at else ())
         if bad:
             raise error(f"{where}{bad[0]}: got {bad[1]!r}, expected a finite number")
     errors = list(jsonschema.Draft202012Validator(schema).iter_errors(tree))
@@ -382,7 +382,7 @@ def read_mapping(path, *, what: str, error: type[Exception] = ValueError,
         data = {}
     if not isinstance(data, dict):
         raise error(f"{what} {str(path)!r}: expected a mapping of keys at the top, got "
-                    f"{describe_type(data)}")
+                    f"{_describe_type(data)}")
     return data
 
 

@@ -20,7 +20,7 @@ from ..errors import FormatError
 __all__ = ["FormatError", "atomic_path", "atomic_paths", "atomic_write_bytes", "atomic_write_text",
            "write_json",
            "timestep_from_name", "run_from_path", "CONTEST_UNITS", "NON_FIELD_ARRAYS",
-           "select_names", "require_file", "clean_stale_temporaries"]
+           "select_names", "require_file"]
 
 
 # Units of the SciVis 2018 contest arrays (docs/formats.md); fields not listed get "".
@@ -108,7 +108,7 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-def clean_stale_temporaries(path: str | os.PathLike) -> list[Path]:
+def _clean_stale_temporaries(path: str | os.PathLike) -> list[Path]:
     """Remove the temporaries a killed writer of ``path`` left (``.<name>.<pid>.*.tmp*``
     whose process no longer runs); returns what was removed. Live writers' files stay."""
     path = Path(path)
@@ -133,7 +133,7 @@ def _temporary(path: Path, keep_suffix: bool) -> Path:
     """A new empty temporary beside ``path``, named ``.<name>.<pid>.<random>.tmp`` (with
     ``keep_suffix``, ``...tmp<suffix>``: writers that choose the format by extension)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    clean_stale_temporaries(path)
+    _clean_stale_temporaries(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.",
                                suffix=".tmp" + (path.suffix if keep_suffix else ""),
                                dir=path.parent)

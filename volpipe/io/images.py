@@ -33,7 +33,7 @@ from volpipe.colormaps._srgb import linear_to_srgb
 from ..errors import ImageError
 
 __all__ = ["write_png", "write_exr", "read_image", "to_srgb8", "png_pixels", "image_stream",
-           "composite", "split_background",
+           "composite",
            "ImageError"]
 
 
@@ -63,7 +63,7 @@ def _strips(height: int, width: int):
     return ((y, min(height, y + rows)) for y in range(0, height, rows))
 
 
-def split_background(background) -> tuple[np.ndarray, float]:
+def _split_background(background) -> tuple[np.ndarray, float]:
     """``(rgb (3,), alpha)`` of a linear ``[r, g, b]`` or ``[r, g, b, a]`` in [0, 1]."""
     bg = np.asarray(background, dtype=np.float64)
     if bg.shape not in ((3,), (4,)) or not np.all((bg >= 0) & (bg <= 1)):
@@ -90,7 +90,7 @@ def composite(rgba: np.ndarray, background=(0.0, 0.0, 0.0)) -> tuple[np.ndarray,
         Coverage ``A + (1 − A)·a`` of the image over the background; ``None`` when the
         background is opaque (``a == 1``).
     """
-    bg, a_bg = split_background(background)
+    bg, a_bg = _split_background(background)
     rgba = np.nan_to_num(np.asarray(rgba, dtype=np.float64), nan=0.0)
     col, cov = rgba[..., :3], np.clip(rgba[..., 3:4], 0.0, 1.0)
     if a_bg >= 1.0:
@@ -113,7 +113,7 @@ def to_srgb8(rgba: np.ndarray, background=(0.0, 0.0, 0.0)) -> np.ndarray:
     ``[r, g, b, a]`` with ``a < 1`` (see :func:`composite`). Computed in strips of rows:
     float64 temporaries of one strip only.
     """
-    _, a_bg = split_background(background)  # a bad background is an error before any work
+    _, a_bg = _split_background(background)  # a bad background is an error before any work
     rgba = np.asarray(rgba)
     out = np.empty(rgba.shape[:2] + (3 if a_bg >= 1.0 else 4,), dtype=np.uint8)
     for y0, y1 in _strips(*rgba.shape[:2]):
@@ -206,7 +206,7 @@ def png_pixels(rgba: np.ndarray, background) -> tuple[np.ndarray, tuple, str]:
     """The PNG pixels of linear premultiplied RGBA over ``background``: (uint8 RGB, ("R",
     "G", "B"), "uint8") for an opaque background, (uint16 straight-alpha RGBA, ("R", "G",
     "B", "A"), "uint16") for a background with alpha < 1; computed in strips."""
-    _, a_bg = split_background(background)
+    _, a_bg = _split_background(background)
     if a_bg >= 1.0:
         return to_srgb8(rgba, background), ("R", "G", "B"), "uint8"
     h, w = rgba.shape[:2]

@@ -33,8 +33,7 @@ from ..volume import Grid, Timestep, Volume
 from ._common import (CONTEST_UNITS, NON_FIELD_ARRAYS, FormatError, atomic_path,
                       require_file, run_from_path, select_names, timestep_from_name)
 
-__all__ = ["read_vti", "write_vti", "scan_vti", "VtiHeader", "VtiArray", "component_names",
-           "split_component"]
+__all__ = ["read_vti", "write_vti", "scan_vti", "VtiHeader", "VtiArray"]
 
 _VTK_TYPES = {
     "Int8": "i1", "UInt8": "u1", "Int16": "i2", "UInt16": "u2", "Int32": "i4",
@@ -89,7 +88,7 @@ class VtiHeader:
         for n, a in self.arrays.items():
             if n in NON_FIELD_ARRAYS:
                 continue
-            out += [n] if a.components == 1 else component_names(n, a.components)
+            out += [n] if a.components == 1 else _component_names(n, a.components)
         return out
 
 
@@ -98,12 +97,12 @@ class VtiHeader:
 _COMPONENT = re.compile(r"^(?P<base>.+)\[(?P<which>\d+|mag)\]$")
 
 
-def component_names(name: str, k: int) -> list[str]:
+def _component_names(name: str, k: int) -> list[str]:
     """Field names of a ``k``-component array: ``name[0]`` ... ``name[k-1]``, ``name[mag]``."""
     return [f"{name}[{i}]" for i in range(k)] + [f"{name}[mag]"]
 
 
-def split_component(field: str) -> tuple[str, int | str | None]:
+def _split_component(field: str) -> tuple[str, int | str | None]:
     """``"vel[1]"`` → ``("vel", 1)``, ``"vel[mag]"`` → ``("vel", "mag")``, ``"v02"`` → ``("v02", None)``."""
     m = _COMPONENT.match(field)
     if not m:
@@ -488,7 +487,7 @@ def read_vti(path: str | os.PathLike, *, fields=None,
             valid = _decode_array(hdr, hdr.arrays["vtkValidPointMask"], fh).reshape(shape) != 0
         decoded: dict[str, np.ndarray] = {}  # a vector array is decoded once for its parts
         for name in names:
-            base, which = split_component(name) if name not in hdr.arrays else (name, None)
+            base, which = _split_component(name) if name not in hdr.arrays else (name, None)
             arr = hdr.arrays[base]
             if base not in decoded:
                 decoded[base] = _decode_array(hdr, arr, fh).reshape(-1, arr.components)

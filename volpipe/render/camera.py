@@ -34,7 +34,7 @@ import numpy as np
 
 from ..errors import CameraError
 
-__all__ = ["Camera", "CameraError", "orbit_camera", "look_basis", "rotate"]
+__all__ = ["Camera", "CameraError", "orbit_camera", "rotate"]
 
 Projection = Literal["perspective", "orthographic"]
 PROJECTIONS = ("perspective", "orthographic")
@@ -47,7 +47,7 @@ def _vec3(v, name: str) -> np.ndarray:
     return a
 
 
-def look_basis(position, focal_point, view_up) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _look_basis(position, focal_point, view_up) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Orthonormal camera frame ``(forward, right, up)``.
 
     ``forward`` points from the position to the focal point, ``right =
@@ -125,7 +125,7 @@ class Camera:
             raise CameraError(f"camera.parallel_scale: {self.parallel_scale!r} must be a finite number > 0")
         object.__setattr__(self, "view_angle", va)
         object.__setattr__(self, "parallel_scale", ps)
-        object.__setattr__(self, "_basis", look_basis(self.position, self.focal_point, self.view_up))
+        object.__setattr__(self, "_basis", _look_basis(self.position, self.focal_point, self.view_up))
 
     @property
     def forward(self) -> np.ndarray:

@@ -45,7 +45,7 @@ from ._numba_cache import install as _install_cache
 _install_cache()  # cached kernels keyed by all renderer sources (see _numba_cache)
 
 __all__ = ["n_cells", "build_minmax", "build_gradient_max", "range_max_table", "range_max",
-           "lut_empty", "tf2d_box_empty", "FieldCells", "empty_cells", "cell_of",
+           "lut_empty", "FieldCells", "empty_cells", "cell_of",
            "steps_to_skip", "cube_exit_t", "cell_runs", "dilate_max", "SKIP_MARGIN", "VALUE_SLACK", "INDEX_SLACK", "SCALE_LINEAR", "SCALE_LOG10"]
 
 SKIP_MARGIN = 1e-3  # index units kept between a skipped sample and the cell's exit plane
@@ -248,7 +248,7 @@ def _interval_dist(x, lo, hi):
 
 
 @njit(cache=True, inline="always")
-def tf2d_box_empty(levoy, tris, vmin, vmax, gmax):
+def _tf2d_box_empty(levoy, tris, vmin, vmax, gmax):
     """Whether the exact 2-D TF is 0 on [vmin, vmax] × [0, gmax] (conservative)."""
     if math.isnan(vmin) or math.isnan(vmax) or math.isnan(gmax):
         return False
@@ -283,7 +283,7 @@ def _classify_field(mn, mx, gmx, table, lo, hi, scale, has1d, levoy, tris, empty
                 if has1d:
                     e = lut_empty(table, a, b, lo, hi, scale)
                 if e and (levoy.shape[0] + tris.shape[0]) > 0:
-                    e = tf2d_box_empty(levoy, tris, a, b, gmx[cz, cy, cx])
+                    e = _tf2d_box_empty(levoy, tris, a, b, gmx[cz, cy, cx])
                 if not e:
                     empty[cz, cy, cx] = False
 

@@ -18,7 +18,7 @@ from .camera import Camera
 from .transfer import TransferFunction
 from ..volume import Grid, Volume
 
-__all__ = ["slice_image", "slice_plane", "bbox_overlay", "sample_world", "in_box"]
+__all__ = ["slice_image", "bbox_overlay"]
 
 # image (right, up) axes per slice normal: right × up is the normal (looking down it)
 _AXES = {"x": (np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0])),
@@ -26,18 +26,18 @@ _AXES = {"x": (np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0])),
          "z": (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))}
 
 
-def in_box(grid: Grid, points: np.ndarray) -> np.ndarray:
+def _in_box(grid: Grid, points: np.ndarray) -> np.ndarray:
     """Boolean ``points.shape[:-1]``: world points inside the box of grid points."""
     p = (np.asarray(points, dtype=np.float64) - np.asarray(grid.origin)) / np.asarray(grid.spacing)
     return np.all((p >= -1e-9) & (p <= np.asarray(grid.dims) - 1 + 1e-9), axis=-1)
 
 
-def sample_world(volume: Volume, points: np.ndarray, *, interpolation: str = "trilinear") -> np.ndarray:
+def _sample_world(volume: Volume, points: np.ndarray, *, interpolation: str = "trilinear") -> np.ndarray:
     """Field values at world points ``(..., 3)``; NaN outside the box of grid points."""
     g = volume.grid
     p = (np.asarray(points, dtype=np.float64) - np.asarray(g.origin)) / np.asarray(g.spacing)
     dims = np.asarray(g.dims)
-    inside = in_box(g, points)
+    inside = _in_box(g, points)
     data = volume.data
     if interpolation == "nearest":
         idx = np.clip(np.floor(p + 0.5).astype(np.int64), 0, dims - 1)
@@ -62,7 +62,7 @@ def sample_world(volume: Volume, points: np.ndarray, *, interpolation: str = "tr
     return np.where(inside, v, np.nan)
 
 
-def slice_plane(grid: Grid, *, axis: str = "z", point=None, camera: Camera | None = None,
+def _slice_plane(grid: Grid, *, axis: str = "z", point=None, camera: Camera | None = None,
                 width: int = 512, height: int | None = None):
     """World positions ``(height, width, 3)`` of the pixel centres of a slice plane.
 
@@ -102,12 +102,12 @@ def slice_image(volume: Volume, tf: TransferFunction, *, axis: str = "z", point=
     above-range colours show; NaN samples inside the volume show its NaN colour (opaque
     without ``opacity``) where it has one, and are transparent otherwise, as ±inf are.
     """
-    pts = slice_plane(volume.grid, axis=axis, point=point, camera=camera, width=width, height=height)
-    v = sample_world(volume, pts, interpolation=interpolation)
+    pts = _slice_plane(volume.grid, axis=axis, point=point, camera=camera, width=width, height=height)
+    v = _sample_world(volume, pts, interpolation=interpolation)
     inside = np.isfinite(v)
     shown = inside
     if tf.nan_color is not None and not opacity:
-        shown = inside | (np.isnan(v) & in_box(volume.grid, pts))
+        shown = inside | (np.isnan(v) & _in_box(volume.grid, pts))
     rgb = tf.color_of(np.where(inside | np.isnan(v), v, tf.range[0]))
     a = tf.opacity_of(np.where(inside, v, tf.range[0])) if opacity else np.ones_like(v)
     a = np.where(shown, a, 0.0)

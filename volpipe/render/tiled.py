@@ -17,14 +17,14 @@ import numpy as np
 from ..scene import Scene
 from ..volume import Timestep
 
-__all__ = ["render_to_files", "band_rows_for", "BAND_BYTES"]
+__all__ = ["render_to_files", "BAND_BYTES"]
 
 #: Working memory a band's buffers (RGBA + depth in the working precision, and their
 #: encoded copies) may take.
 BAND_BYTES = 64 << 20
 
 
-def band_rows_for(width: int, itemsize: int, *, budget: int = BAND_BYTES) -> int:
+def _band_rows_for(width: int, itemsize: int, *, budget: int = BAND_BYTES) -> int:
     """Rows per band so that a band's buffers stay within ``budget`` bytes: a multiple of
     the kernels' 16-pixel tile, at least one tile."""
     per_row = width * (5 * itemsize + 8 + 20)  # rgba + depth, uint16 RGBA, EXR float RGBAZ
@@ -65,7 +65,7 @@ def render_to_files(scene: Scene, timestep: Timestep, *, png=None, exr=None, ban
     if band_rows is not None and (isinstance(band_rows, bool) or not isinstance(band_rows, int)
                                   or band_rows < 1):
         raise ValueError(f"render_to_files: band_rows must be an integer >= 1, got {band_rows!r}")
-    rows = min(h, band_rows or band_rows_for(w, itemsize))
+    rows = min(h, band_rows or _band_rows_for(w, itemsize))
     prep = prepare(scene, timestep, camera=camera, gradients=gradients, buffer_rows=rows)
     meta = {"volpipe:version": __version__, "volpipe:scene_hash": scene.hash(),
             "volpipe:timestep": str(timestep.timestep), "volpipe:source": str(timestep.source)}

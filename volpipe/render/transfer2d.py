@@ -50,8 +50,7 @@ from ._numba_cache import install as _install_cache
 
 _install_cache()  # cached kernels keyed by all renderer sources (see _numba_cache)
 
-__all__ = ["LevoySurface", "Triangle", "TransferFunction2D", "levoy_opacity",
-           "triangle_opacity", "tf2d_eval", "pack", "scene_tf2d", "evaluate", "entry_schema_2d",
+__all__ = ["LevoySurface", "Triangle", "TransferFunction2D", "tf2d_eval", "pack", "scene_tf2d", "evaluate",
            "LEVOY_COLS", "TRIANGLE_COLS"]
 
 # Parameter array layouts (float64 rows), for the kernels.
@@ -64,7 +63,7 @@ TRIANGLE_COLS = 10
 # --------------------------------------------------------------------------- kernels
 
 @njit(cache=True, inline="always")
-def levoy_opacity(f, gm, fv, r, av):
+def _levoy_opacity(f, gm, fv, r, av):
     """Levoy's eq. 3 for one surface (see the module docstring)."""
     d = abs(fv - f)
     if gm > 0.0:
@@ -78,7 +77,7 @@ def levoy_opacity(f, gm, fv, r, av):
 
 
 @njit(cache=True, inline="always")
-def triangle_opacity(f, gm, v0, w, gtop, gmin, gmax, aw, falloff):
+def _triangle_opacity(f, gm, v0, w, gtop, gmin, gmax, aw, falloff):
     """Opacity of one triangle widget (see the module docstring)."""
     if not (gm >= gmin and gm <= gmax):
         return 0.0
@@ -140,12 +139,12 @@ def tf2d_eval_rows(levoy, l0, l1, tris, t0, t1, f, gm):
     og = 0.0
     ob = 0.0
     for i in range(l0, l1):
-        a = levoy_opacity(f, gm, levoy[i, L_VALUE], levoy[i, L_RADIUS], levoy[i, L_OPACITY])
+        a = _levoy_opacity(f, gm, levoy[i, L_VALUE], levoy[i, L_RADIUS], levoy[i, L_OPACITY])
         if a > 0.0:
             tau, sr, sg, sb, nop, orr, og, ob = _add_medium(
                 a, levoy[i, L_R], levoy[i, L_G], levoy[i, L_B], tau, sr, sg, sb, nop, orr, og, ob)
     for i in range(t0, t1):
-        a = triangle_opacity(f, gm, tris[i, T_VALUE], tris[i, T_WIDTH], tris[i, T_GTOP],
+        a = _triangle_opacity(f, gm, tris[i, T_VALUE], tris[i, T_WIDTH], tris[i, T_GTOP],
                              tris[i, T_GMIN], tris[i, T_GMAX], tris[i, T_OPACITY],
                              tris[i, T_FALLOFF])
         if a > 0.0:
@@ -311,7 +310,7 @@ class TransferFunction2D:
         voxel = _num(voxel, "voxel", lo=0.0, lo_open=True)
         # types, bounds, required and unknown keys: the scene schema's levoy / triangles items
         configkit.validate({k: cfg[k] for k in ("levoy", "triangles") if k in cfg},
-                           entry_schema_2d(), at=path, finite=True)
+                           _entry_schema_2d(), at=path, finite=True)
 
         def colour(item, value):
             c = item.get("color")
@@ -339,7 +338,7 @@ class TransferFunction2D:
         return cls(levoy, tuple(tris))
 
 
-def entry_schema_2d() -> dict:
+def _entry_schema_2d() -> dict:
     """The JSON schema of a transfer entry's ``levoy`` and ``triangles`` keys (taken from
     ``volpipe/schemas/scene.schema.json``, where they are documented)."""
     entry = configkit.load_schema("scene")["properties"]["transfer"]["additionalProperties"]
