@@ -156,7 +156,7 @@ def test_public_api_has_numpydoc_sections(obj, raises):
 
 
 @pytest.mark.parametrize("modname", ["volpipe.configkit", "volpipe.scene", "volpipe.io",
-                                     "volpipe.io._common", "volpipe.render.camera",
+                                     "volpipe.volume", "volpipe.io._common", "volpipe.render.camera",
                                      "volpipe.render.transfer"])
 def test_the_examples_run(modname):
     import doctest

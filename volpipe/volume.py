@@ -29,6 +29,17 @@ class Grid:
         World position of point ``[0, 0, 0]``.
     spacing : tuple of float, (dx, dy, dz)
         Distance between neighbouring points per axis, each > 0 and finite.
+
+    Raises
+    ------
+    VolumeError
+        For dims < 1, a non-finite origin, or a spacing that is not finite and > 0.
+
+    Examples
+    --------
+    >>> g = Grid((4, 3, 2), origin=(0.0, 0.0, 0.0), spacing=(0.5, 1.0, 2.0))
+    >>> g.shape, g.bounds, g.min_spacing
+    ((2, 3, 4), (0.0, 1.5, 0.0, 2.0, 0.0, 2.0), 0.5)
     """
 
     dims: tuple[int, int, int]
@@ -81,6 +92,7 @@ class Grid:
 
     @property
     def n_points(self) -> int:
+        """Number of grid points ``nx · ny · nz``."""
         nx, ny, nz = self.dims
         return nx * ny * nz
 
@@ -91,6 +103,23 @@ class Grid:
 
     @classmethod
     def from_dict(cls, d: Mapping) -> "Grid":
+        """The grid of a :meth:`to_dict` mapping (``bounds`` is ignored).
+
+        Parameters
+        ----------
+        d : mapping
+            ``{"dims": [nx, ny, nz], "origin": [x, y, z], "spacing": [dx, dy, dz]}``.
+
+        Returns
+        -------
+        Grid
+
+        Examples
+        --------
+        >>> g = Grid((4, 3, 2), (1.0, 0.0, 0.0), (0.5, 0.5, 0.5))
+        >>> Grid.from_dict(g.to_dict()) == g
+        True
+        """
         return cls(tuple(d["dims"]), tuple(d["origin"]), tuple(d["spacing"]))
 
     def allclose(self, other: "Grid", *, rtol: float = 1e-6) -> bool:
@@ -108,6 +137,20 @@ class FieldStats:
 
     ``min``/``max``/``mean`` are NaN when no value is finite. ``nan`` and ``inf``
     count the non-finite values (``inf`` counts both signs).
+
+    Parameters
+    ----------
+    min, max, mean : float
+        Of the finite values, in the field's units.
+    finite, nan, inf : int
+        Counts of finite, NaN and infinite values.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> s = FieldStats.of(np.array([1.0, np.nan, 3.0, np.inf], np.float32))
+    >>> s.min, s.max, s.mean, s.nonfinite
+    (1.0, 3.0, 2.0, 2)
     """
 
     min: float
@@ -119,15 +162,29 @@ class FieldStats:
 
     @property
     def nonfinite(self) -> int:
+        """Count of NaN and infinite values."""
         return self.nan + self.inf
 
     def to_dict(self) -> dict:
+        """JSON-ready mapping of the six statistics."""
         return {"min": self.min, "max": self.max, "mean": self.mean,
                 "finite": self.finite, "nan": self.nan, "inf": self.inf}
 
     @classmethod
     def of(cls, data: np.ndarray, *, chunk: int = 1 << 22) -> "FieldStats":
-        """Compute the statistics of ``data`` in chunks (no full-size temporaries)."""
+        """Compute the statistics of ``data`` in chunks (no full-size temporaries).
+
+        Parameters
+        ----------
+        data : ndarray, any shape
+            The values (float32 memory maps are read chunk by chunk).
+        chunk : int
+            Values per chunk.
+
+        Returns
+        -------
+        FieldStats
+        """
         flat = data.reshape(-1)
         lo, hi, total, nfin, nnan, ninf = np.inf, -np.inf, 0.0, 0, 0, 0
         for start in range(0, flat.size, chunk):
@@ -167,6 +224,18 @@ class Volume:
         Units of the values (e.g. ``"ubar"``), ``""`` when unknown.
     source : str, optional
         Where the data came from (a file path), for error messages and provenance.
+
+    Raises
+    ------
+    VolumeError
+        For data that is not 3-D or not numeric, or whose shape is not ``grid.shape``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> v = Volume(np.zeros((2, 3, 4)), Grid((4, 3, 2)), name="rho", units="g/cm^3")
+    >>> v.data.dtype, v.shape
+    (dtype('float32'), (2, 3, 4))
     """
 
     __slots__ = ("data", "grid", "name", "units", "source", "_stats")
@@ -201,6 +270,7 @@ class Volume:
 
     @property
     def shape(self) -> tuple[int, int, int]:
+        """Array shape ``(nz, ny, nx)``."""
         return self.grid.shape
 
     def __repr__(self) -> str:
@@ -224,6 +294,20 @@ class Timestep:
     time : float, optional
         The simulation time, where the data records one (a ``.vti`` file's ``TimeValue``
         field data, the synthetic generator's seconds since id 0); shown on figure labels.
+
+    Raises
+    ------
+    VolumeError
+        For no fields, a value that is not a :class:`Volume`, or fields on different grids.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = Grid((4, 3, 2))
+    >>> ts = Timestep({"a": Volume(np.zeros(g.shape), g, name="a"),
+    ...                "b": Volume(np.ones(g.shape), g, name="b")}, timestep=7)
+    >>> ts.names, float(ts["b"].data.max()), ts.select(["b"]).names
+    (['a', 'b'], 1.0, ['b'])
     """
 
     def __init__(self, fields: Mapping[str, Volume], *, timestep: int | None = None,
@@ -260,10 +344,26 @@ class Timestep:
 
     @property
     def names(self) -> list[str]:
+        """The field names, in order."""
         return list(self.fields)
 
     def select(self, names) -> "Timestep":
-        """A timestep with only ``names`` (raises naming the missing ones)."""
+        """A timestep with only ``names`` (the same arrays, no copy).
+
+        Parameters
+        ----------
+        names : sequence of str
+            The fields to keep, in the order wanted.
+
+        Returns
+        -------
+        Timestep
+
+        Raises
+        ------
+        KeyError
+            Naming the missing fields and those present.
+        """
         missing = [n for n in names if n not in self.fields]
         if missing:
             raise KeyError(f"fields {missing} not in timestep (source: {self.source}); "
