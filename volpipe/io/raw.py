@@ -141,6 +141,37 @@ def read_mhd(path: str | os.PathLike, *, fields=None) -> Timestep:
 
     The grid comes from ``DimSize``, ``ElementSpacing`` (or ``ElementSize``)
     and ``Offset``/``Origin``/``Position``; ``TransformMatrix`` must be the identity.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.mhd`` or ``.mha`` file.
+    fields : sequence of str or comma-separated str, optional
+        Only these fields (channels are named ``scalar`` or ``c0``, ``c1``, ...).
+
+    Returns
+    -------
+    Timestep
+        Arrays of shape ``(nz, ny, nx)``, float32; grid in the file's world units.
+
+    Raises
+    ------
+    FileNotFoundError
+        For a missing file (or data file).
+    FormatError
+        Naming the file, the header key or size found and what was expected.
+    KeyError
+        For a field not in the file (the message lists those present).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> from volpipe import Grid, Timestep, Volume
+    >>> g = Grid((4, 3, 2), spacing=(0.5, 0.5, 1.0))
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> p = write_mhd(Timestep({"f": Volume(np.arange(24.0).reshape(g.shape), g, name="f")}), d / "t.mhd")
+    >>> read_mhd(p)["scalar"].grid.dims
+    (4, 3, 2)
     """
     path = Path(path)
     require_file(path)
@@ -248,6 +279,32 @@ def write_mhd(timestep: Timestep, path: str | os.PathLike, *, dtype: str = "floa
     """Write MetaImage: ``.mhd`` (+ ``<stem>.raw`` or ``.zraw``) or ``.mha`` (inline).
 
     Several fields are written as channels, in order.
+
+    Parameters
+    ----------
+    timestep : Timestep
+        The fields (on one grid).
+    path : path-like
+        ``.mhd`` (header + data file) or ``.mha`` (one file).
+    dtype : str
+        Voxel type (``MET_*`` element types); integer types round, and values outside their range or not finite are a
+        ValueError.
+    compress : bool
+        zlib-compress the data (``.zraw``, ``CompressedData = True``).
+
+    Returns
+    -------
+    Path
+        The header file written (atomically, with its data file).
+
+    Raises
+    ------
+    ValueError
+        For an unknown dtype, or values the dtype cannot hold.
+
+    Examples
+    --------
+    See :func:`read_mhd`.
     """
     path = Path(path)
     npdt = np.dtype(dtype)
@@ -315,6 +372,37 @@ def read_nrrd(path: str | os.PathLike, *, fields=None) -> Timestep:
     Three space axes (plus optionally one leading component axis); spacing from
     ``spacings`` or a diagonal ``space directions``; origin from ``space origin``
     or ``axis mins``.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.nrrd`` or ``.nhdr`` file.
+    fields : sequence of str or comma-separated str, optional
+        Only these fields (components are named ``scalar`` or ``c0``, ``c1``, ...).
+
+    Returns
+    -------
+    Timestep
+        Arrays of shape ``(nz, ny, nx)``, float32; grid in the file's world units.
+
+    Raises
+    ------
+    FileNotFoundError
+        For a missing file (or data file).
+    FormatError
+        Naming the file, the header key or size found and what was expected.
+    KeyError
+        For a field not in the file (the message lists those present).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> from volpipe import Grid, Timestep, Volume
+    >>> g = Grid((4, 3, 2), spacing=(0.5, 0.5, 1.0))
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> p = write_nrrd(Timestep({"f": Volume(np.arange(24.0).reshape(g.shape), g, name="f")}), d / "t.nrrd")
+    >>> read_nrrd(p)["scalar"].grid.dims
+    (4, 3, 2)
     """
     path = Path(path)
     require_file(path)
@@ -450,6 +538,32 @@ def write_nrrd(timestep: Timestep, path: str | os.PathLike, *, dtype: str = "flo
     """Write NRRD: attached ``.nrrd``, or ``.nhdr`` + ``<stem>.raw`` (``.raw.gz`` for gzip).
 
     Several fields become a leading component axis, in order.
+
+    Parameters
+    ----------
+    timestep : Timestep
+        The fields (on one grid).
+    path : path-like
+        ``.nrrd`` (one file) or ``.nhdr`` (header + data file).
+    dtype : str
+        Voxel type (little-endian); integer types round, and values outside their range or not finite are a
+        ValueError.
+    encoding : {'raw', 'gzip'}
+        Data encoding.
+
+    Returns
+    -------
+    Path
+        The header file written (atomically, with its data file).
+
+    Raises
+    ------
+    ValueError
+        For an unknown dtype or encoding, or values the dtype cannot hold.
+
+    Examples
+    --------
+    See :func:`read_nrrd`.
     """
     path = Path(path)
     npdt = np.dtype(dtype).newbyteorder("<")
@@ -490,6 +604,38 @@ def read_raw(path: str | os.PathLike, *, fields=None, dims=None, dtype=None,
 
     ``dims`` (x, y, z) and ``dtype`` come from a ``name_WxHxD_dtype.raw`` file
     name unless given. Spacing is unit unless given.
+
+    Parameters
+    ----------
+    path : path-like
+        The raw file.
+    fields : sequence of str, optional
+        The one field is named after the file's ``name`` part.
+    dims : (nx, ny, nz), optional
+        Points per axis (default: from the file name).
+    dtype : str, optional
+        One of ``RAW_DTYPES`` (default: from the file name).
+    spacing, origin : (x, y, z)
+        Grid spacing and origin, world units.
+
+    Returns
+    -------
+    Timestep
+
+    Raises
+    ------
+    FileNotFoundError, FormatError, KeyError
+        Missing file; a name that does not follow the pattern or a size that does not
+        match dims × dtype; an unknown field.
+
+    Examples
+    --------
+    >>> import tempfile, numpy as np
+    >>> from volpipe import Grid, Timestep, Volume
+    >>> g = Grid((4, 3, 2))
+    >>> p = write_raw(Timestep({"f": Volume(np.zeros(g.shape), g, name="f")}), tempfile.mkdtemp(), "pig")
+    >>> p.name, read_raw(p).grid.dims
+    ('pig_4x3x2_float32.raw', (4, 3, 2))
     """
     path = Path(path)
     require_file(path)
@@ -508,7 +654,34 @@ def read_raw(path: str | os.PathLike, *, fields=None, dims=None, dtype=None,
 
 def write_raw(timestep: Timestep, directory: str | os.PathLike, name: str, *,
               dtype: str = "float32") -> Path:
-    """Write the single field of ``timestep`` as ``<directory>/<name>_WxHxD_<dtype>.raw``."""
+    """Write the single field of ``timestep`` as ``<directory>/<name>_WxHxD_<dtype>.raw``.
+
+    Parameters
+    ----------
+    timestep : Timestep
+        Exactly one field.
+    directory : path-like
+        Where the file goes.
+    name : str
+        The file name's first part.
+    dtype : str
+        One of ``RAW_DTYPES``; integer types round, and values outside their range or not finite are a
+        ValueError.
+
+    Returns
+    -------
+    Path
+        The file written (atomically).
+
+    Raises
+    ------
+    ValueError
+        For several fields, an unknown dtype, or values the dtype cannot hold.
+
+    Examples
+    --------
+    See :func:`read_raw`.
+    """
     if len(timestep.names) != 1:
         raise ValueError(f"raw files hold one field, got {timestep.names}")
     if dtype not in RAW_DTYPES:
@@ -523,7 +696,35 @@ def write_raw(timestep: Timestep, directory: str | os.PathLike, name: str, *,
 # ----------------------------------------------------------------------------- .dat
 
 def read_dat(path: str | os.PathLike, *, fields=None) -> Timestep:
-    """Read a ``.dat`` volume: uint16 dims (x, y, z), then uint16 voxels, little-endian."""
+    """Read a ``.dat`` volume: uint16 dims (x, y, z), then uint16 voxels, little-endian.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    fields : sequence of str, optional
+        The one field is ``scalar``.
+
+    Returns
+    -------
+    Timestep
+        One float32 field of shape ``(nz, ny, nx)``, unit spacing.
+
+    Raises
+    ------
+    FileNotFoundError, FormatError, KeyError
+        Missing file; a header or size that does not match; an unknown field.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> from volpipe import Grid, Timestep, Volume
+    >>> g = Grid((4, 3, 2))
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "v.dat"
+    >>> _ = write_dat(Timestep({"f": Volume(np.full(g.shape, 7.0), g, name="f")}), p)
+    >>> float(read_dat(p)["scalar"].data.max())
+    7.0
+    """
     path = Path(path)
     require_file(path)
     size = path.stat().st_size
@@ -538,7 +739,29 @@ def read_dat(path: str | os.PathLike, *, fields=None) -> Timestep:
 
 
 def write_dat(timestep: Timestep, path: str | os.PathLike) -> Path:
-    """Write the single field of ``timestep`` as a ``.dat`` (uint16) volume."""
+    """Write the single field of ``timestep`` as a ``.dat`` (uint16) volume.
+
+    Parameters
+    ----------
+    timestep : Timestep
+        Exactly one field; values are rounded to uint16 (outside [0, 65535] or not
+        finite: ValueError).
+    path : path-like
+        The file (written atomically).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ValueError
+        For several fields, dims above 65535, or values outside uint16.
+
+    Examples
+    --------
+    See :func:`read_dat`.
+    """
     if len(timestep.names) != 1:
         raise ValueError(f".dat files hold one field, got {timestep.names}")
     dims = timestep.grid.dims
