@@ -287,7 +287,8 @@ def write_mhd(timestep: Timestep, path: str | os.PathLike, *, dtype: str = "floa
     path : path-like
         ``.mhd`` (header + data file) or ``.mha`` (one file).
     dtype : str
-        Voxel type (``MET_*`` element types); integer types round, and values outside their range or not finite are a
+        Voxel type (``MET_*`` element types);
+        integer types round, and values outside their range or not finite are a
         ValueError.
     compress : bool
         zlib-compress the data (``.zraw``, ``CompressedData = True``).
@@ -546,7 +547,8 @@ def write_nrrd(timestep: Timestep, path: str | os.PathLike, *, dtype: str = "flo
     path : path-like
         ``.nrrd`` (one file) or ``.nhdr`` (header + data file).
     dtype : str
-        Voxel type (little-endian); integer types round, and values outside their range or not finite are a
+        Voxel type (little-endian);
+        integer types round, and values outside their range or not finite are a
         ValueError.
     encoding : {'raw', 'gzip'}
         Data encoding.
@@ -665,7 +667,8 @@ def write_raw(timestep: Timestep, directory: str | os.PathLike, name: str, *,
     name : str
         The file name's first part.
     dtype : str
-        One of ``RAW_DTYPES``; integer types round, and values outside their range or not finite are a
+        One of ``RAW_DTYPES``;
+        integer types round, and values outside their range or not finite are a
         ValueError.
 
     Returns
