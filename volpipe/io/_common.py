@@ -38,7 +38,13 @@ _RUN_RE = re.compile(r"^y[A-Z]\d\d")
 
 
 def timestep_from_name(path: str | os.PathLike) -> int | None:
-    """Timestep id from a name like ``pv_insitu_300x300x300_04566.vti`` (-> 4566)."""
+    """Timestep id from a name like ``pv_insitu_300x300x300_04566.vti`` (-> 4566).
+
+    Examples
+    --------
+    >>> timestep_from_name("data/pv_insitu_300x300x300_04566.vti"), timestep_from_name("a.vti")
+    (4566, None)
+    """
     m = _TIMESTEP_RE.search(Path(path).stem)
     return int(m.group(1)) if m else None
 
@@ -150,6 +156,27 @@ def atomic_paths(*paths: str | os.PathLike, keep_suffix: bool = False) -> Iterat
     (put the sidecar last), so a process killed in between leaves no mix of old and
     new files: at worst some new ones without the last (the sidecar), which marks the
     set as incomplete. Temporaries a killed writer left are removed on the next run.
+
+    Parameters
+    ----------
+    *paths : path-like
+        The final files, in renaming order (the sidecar last).
+    keep_suffix : bool
+        As in :func:`atomic_path`.
+
+    Yields
+    ------
+    list of Path
+        One temporary per final path.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> with atomic_paths(d / "a.png", d / "a.json") as (png, side):
+    ...     _ = png.write_bytes(b"x"), side.write_text("{}")
+    >>> sorted(p.name for p in d.iterdir())
+    ['a.json', 'a.png']
     """
     finals = [Path(p) for p in paths]
     tmps: list[Path] = []
@@ -180,6 +207,28 @@ def atomic_path(path: str | os.PathLike, *, keep_suffix: bool = False) -> Iterat
     was, so nothing half-written ever carries the final name. The temporary keeps
     ``path``'s suffix with ``keep_suffix``; leftovers of a killed earlier writer are
     removed first.
+
+    Parameters
+    ----------
+    path : path-like
+        The final file; its directory is created.
+    keep_suffix : bool
+        End the temporary's name with ``path``'s suffix (for writers that choose the format
+        by extension).
+
+    Yields
+    ------
+    Path
+        The temporary to write (it exists, empty; the result gets the umask's mode).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "out.txt"
+    >>> with atomic_path(p) as tmp:
+    ...     _ = tmp.write_text("whole")
+    >>> p.read_text()
+    'whole'
     """
     path = Path(path)
     tmp = _temporary(path, keep_suffix)
@@ -195,7 +244,23 @@ def atomic_path(path: str | os.PathLike, *, keep_suffix: bool = False) -> Iterat
 
 
 def atomic_write_bytes(path: str | os.PathLike, *chunks) -> None:
-    """Write the byte chunks (bytes or arrays) to ``path`` atomically."""
+    """Write the byte chunks (bytes or arrays) to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    *chunks : bytes or ndarray
+        Written in order (arrays as their C-order bytes).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "b.bin"
+    >>> atomic_write_bytes(p, b"hd", np.arange(2, dtype="<u2"))
+    >>> p.read_bytes()
+    b'hd\\x00\\x00\\x01\\x00'
+    """
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         for chunk in chunks:
             if isinstance(chunk, np.ndarray):
@@ -215,6 +280,14 @@ def atomic_write_text(path: str | os.PathLike, text: str, *, newline: bool = Tru
         The contents.
     newline : bool
         End the file with a newline when ``text`` does not.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "t.md"
+    >>> atomic_write_text(p, "# title")
+    >>> p.read_text()
+    '# title\\n'
     """
     if newline and not text.endswith("\n"):
         text += "\n"
