@@ -234,6 +234,25 @@ def write_png(result, path, *, background=None, metadata=None, overlay=None) -> 
         Extra string attributes (added to the result's own).
     overlay : callable, optional
         ``overlay(srgb_uint8) -> srgb_uint8`` applied before writing (bounding box).
+
+    Returns
+    -------
+    Path
+        The file, written atomically in strips of rows.
+
+    Raises
+    ------
+    ImageError
+        When the file cannot be written (naming it); ``ValueError`` for a bad background.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "a.png"
+    >>> rgba = np.zeros((2, 3, 4), np.float32); rgba[..., 0] = rgba[..., 3] = 0.5
+    >>> px, meta = read_image(write_png(rgba, p, background=(0, 0, 0)))
+    >>> px.shape, meta["channels"]
+    ((2, 3, 3), ['R', 'G', 'B'])
     """
     rgba, _, meta = _parts(result)
     if background is None:
@@ -253,7 +272,34 @@ def write_png(result, path, *, background=None, metadata=None, overlay=None) -> 
 
 
 def write_exr(result, path, *, metadata=None) -> Path:
-    """Write a float32 EXR: R, G, B, A (linear, premultiplied) and Z (depth) if known."""
+    """Write a float32 EXR: R, G, B, A (linear, premultiplied) and Z (depth) if known.
+
+    Parameters
+    ----------
+    result : RenderResult or ndarray (H, W, 4)
+        Linear premultiplied RGBA (and the result's depth, world units along the ray).
+    path : path-like
+        The ``.exr`` file (written atomically).
+    metadata : dict, optional
+        Extra string attributes.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ImageError
+        When the file cannot be written (naming it).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "a.exr"
+    >>> px, meta = read_image(write_exr(np.full((2, 3, 4), 0.25, np.float32), p))
+    >>> float(px[0, 0, 3]), meta["channels"]
+    (0.25, ['R', 'G', 'B', 'A'])
+    """
     rgba, depth, meta = _parts(result)
     meta.update(metadata or {})
     chans = ["R", "G", "B", "A"] + (["Z"] if depth is not None else [])
@@ -267,6 +313,27 @@ def read_image(path) -> tuple[np.ndarray, dict]:
     alpha (never premultiplied on reading); EXR values are linear (premultiplied RGBA,
     then Z when present). ``metadata`` holds the file's attributes plus ``channels``
     (the channel names) and ``float`` (whether the file stores floating-point values).
+
+    Parameters
+    ----------
+    path : path-like
+        A PNG or EXR file.
+
+    Returns
+    -------
+    pixels : ndarray, shape (H, W, C), float32
+    metadata : dict
+
+    Raises
+    ------
+    FileNotFoundError
+        For a missing file.
+    ImageError
+        For a file OpenImageIO cannot read (naming it).
+
+    Examples
+    --------
+    See :func:`write_png` and :func:`write_exr`.
     """
     import OpenImageIO as oiio
     p = Path(path)
