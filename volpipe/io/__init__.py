@@ -49,7 +49,27 @@ _FORMATS = {".vti": "vti", ".fld": "fld", ".mhd": "mhd", ".mha": "mha", ".nhdr":
 
 def detect_format(path: str | os.PathLike) -> str:
     """The format :func:`read` would use: ``"vti"``, ``"fld"``, ``"mhd"``, ``"mha"``,
-    ``"nhdr"``, ``"nrrd"``, ``"raw"``, ``"dat"`` or ``"store"``; raises for others."""
+    ``"nhdr"``, ``"nrrd"``, ``"raw"``, ``"dat"`` or ``"store"``; raises for others.
+
+    Parameters
+    ----------
+    path : path-like
+        A volume file or store entry directory (only its name is looked at for files).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    FormatError
+        For a suffix no reader handles (the message lists the supported ones).
+
+    Examples
+    --------
+    >>> detect_format("run/pv_insitu_300x300x300_04566.vti"), detect_format("pig8.fld")
+    ('vti', 'fld')
+    """
     path = Path(path)
     if path.is_dir():
         return "store"

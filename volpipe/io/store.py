@@ -39,7 +39,28 @@ def _write_json(path: Path, obj) -> None:
 
 def store_entry_path(root: str | os.PathLike, run: str | None, timestep: int | None) -> Path:
     """The conventional entry directory ``<root>/<run>/<timestep:05d>``
-    (``_`` for a missing run, ``static`` for a missing timestep id)."""
+    (``_`` for a missing run, ``static`` for a missing timestep id).
+
+    Parameters
+    ----------
+    root : path-like
+        The store's root directory.
+    run : str or None
+        The run name.
+    timestep : int or None
+        The timestep id.
+
+    Returns
+    -------
+    Path
+
+    Examples
+    --------
+    >>> store_entry_path("data/store", "yA31", 4566).as_posix()
+    'data/store/yA31/04566'
+    >>> store_entry_path("data/store", None, None).as_posix()
+    'data/store/_/static'
+    """
     return Path(root) / (run or "_") / (f"{timestep:05d}" if timestep is not None else "static")
 
 
@@ -215,7 +236,25 @@ def read_store(directory: str | os.PathLike, *, fields=None, mmap: bool = True) 
 
 
 def field_stats(directory: str | os.PathLike, field: str) -> dict:
-    """The sidecar of ``field`` in a store entry (statistics, percentiles, histogram)."""
+    """The sidecar of ``field`` in a store entry (statistics, percentiles, histogram).
+
+    Parameters
+    ----------
+    directory : path-like
+        The store entry.
+    field : str
+        The field name.
+
+    Returns
+    -------
+    dict
+        The parsed ``<field>.json`` (non-finite statistics are null).
+
+    Raises
+    ------
+    KeyError
+        For a field the entry has no sidecar for (the message lists those it has).
+    """
     directory = Path(directory)
     path = directory / f"{field}.json"
     if not path.is_file():
