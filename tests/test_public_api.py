@@ -146,7 +146,8 @@ def _api_objects():
                (s.transfer_functions, True)]
     kit = [(getattr(configkit, n), n in ("validate", "set_path", "get_path", "load_schema"))
            for n in ("load_schema", "error_message", "validate", "fill_defaults", "get_path",
-                     "set_path", "read_mapping")]
+                     "set_path", "read_mapping", "resolve", "format_path", "json_default",
+                     "split_path", "apply_overrides")]
     return top + methods + kit + [(gradient_fields, False), (write_json, True)]
 
 

@@ -70,7 +70,31 @@ def load_schema(name: str) -> dict:
 
 def resolve(node: Any, root: Mapping) -> Any:
     """``node`` with its local ``$ref`` (``#/...``) replaced by the target in ``root``;
-    sibling keys of the ``$ref`` override the target's."""
+    sibling keys of the ``$ref`` override the target's.
+
+    Parameters
+    ----------
+    node : JSON value
+        A (sub-)schema.
+    root : mapping
+        The whole schema.
+
+    Returns
+    -------
+    JSON value
+        ``node`` itself when it has no ``$ref``.
+
+    Raises
+    ------
+    ValueError
+        For a ``$ref`` that is not local.
+
+    Examples
+    --------
+    >>> root = {"$defs": {"n": {"type": "number"}}}
+    >>> resolve({"$ref": "#/$defs/n", "minimum": 0}, root)
+    {'type': 'number', 'minimum': 0}
+    """
     while isinstance(node, Mapping) and "$ref" in node:
         ref = node["$ref"]
         if not ref.startswith("#/"):
@@ -86,7 +110,22 @@ def resolve(node: Any, root: Mapping) -> Any:
 def format_path(parts) -> str:
     """``['transfer', 'f', 'opacity', 1]`` → ``'transfer.f.opacity[1]'``, the form every
     volpipe message uses (``'(top level)'`` when empty; :func:`set_path` takes
-    ``transfer.f.opacity.1``)."""
+    ``transfer.f.opacity.1``).
+
+    Parameters
+    ----------
+    parts : iterable of str or int
+        Keys and list indices.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> format_path(["transfer", "f", "opacity", 1]), format_path([])
+    ('transfer.f.opacity[1]', '(top level)')
+    """
     out = ""
     for p in parts:
         out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
@@ -208,7 +247,28 @@ def error_message(err, root: Mapping | None = None, *, source: str | None = None
 
 def json_default(o):
     """JSON for NumPy values (``json.dumps(..., default=json_default)``): scalars become
-    numbers and arrays lists (anything with ``tolist``); ``TypeError`` otherwise."""
+    numbers and arrays lists (anything with ``tolist``); ``TypeError`` otherwise.
+
+    Parameters
+    ----------
+    o : object
+        A value :mod:`json` cannot encode itself.
+
+    Returns
+    -------
+    JSON value
+
+    Raises
+    ------
+    TypeError
+        For a value without ``tolist``.
+
+    Examples
+    --------
+    >>> import json, numpy as np
+    >>> json.dumps({"a": np.arange(2), "x": np.float32(0.5)}, default=json_default)
+    '{"a": [0, 1], "x": 0.5}'
+    """
     if hasattr(o, "tolist") and callable(o.tolist):
         return o.tolist()
     raise TypeError(f"{o!r} ({type(o).__name__}) is not JSON")
@@ -390,10 +450,26 @@ def read_mapping(path, *, what: str, error: type[Exception] = ValueError,
 def split_path(path: str, *, error: type[Exception] = KeyPathError) -> list[str | int]:
     """``'transfer.v02.opacity.points.1.0'`` → ``['transfer', 'v02', 'opacity', 'points', 1, 0]``.
 
+    Parameters
+    ----------
+    path : str
+        Dotted key path; parts made of digits (optionally ``-``) are list indices.
+    error : exception type
+        What to raise.
+
+    Returns
+    -------
+    list of str or int
+
     Raises
     ------
     error
         For an empty path or an empty part (``'render..step'``).
+
+    Examples
+    --------
+    >>> split_path("transfer.f.opacity.-1.1")
+    ['transfer', 'f', 'opacity', -1, 1]
     """
     if not isinstance(path, str) or not path or any(p == "" for p in path.split(".")):
         raise error(f"key path {path!r} is not valid; expected dot-separated names like "
@@ -523,7 +599,31 @@ def set_path(tree: dict, path: str, value: Any, *, error: type[Exception] = KeyP
 def apply_overrides(tree: Mapping, overrides: Mapping[str, Any], *,
                     error: type[Exception] = KeyPathError) -> dict:
     """A deep copy of ``tree`` with each dotted path of ``overrides`` set, in order
-    (:func:`set_path`)."""
+    (:func:`set_path`).
+
+    Parameters
+    ----------
+    tree : mapping
+        The config tree (not modified).
+    overrides : mapping of str to JSON value
+        Dotted key path → value.
+    error : exception type
+        What to raise.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    error
+        As :func:`set_path`.
+
+    Examples
+    --------
+    >>> apply_overrides({"camera": {"azimuth": 30}}, {"camera.position": [0, 0, 5]})
+    {'camera': {'position': [0, 0, 5]}}
+    """
     out = copy.deepcopy(dict(tree))
     for path, value in overrides.items():
         set_path(out, path, value, error=error)
