@@ -35,7 +35,30 @@ def yaml_load(text: str, *, source: str = "<yaml>"):
 
 
 def scene_yaml_dict(text: str, source: str) -> dict:
-    """The mapping of a scene's YAML text (SceneError naming ``source`` if it is not one)."""
+    """The mapping of a scene's YAML text (SceneError naming ``source`` if it is not one).
+
+    Parameters
+    ----------
+    text : str or bytes
+        YAML (volpipe's safe loader).
+    source : str
+        Where the text came from, for messages.
+
+    Returns
+    -------
+    dict
+        The unvalidated scene keys.
+
+    Raises
+    ------
+    SceneError
+        For YAML the loader refuses or a top level that is not a mapping.
+
+    Examples
+    --------
+    >>> scene_yaml_dict("fields: [f]\\ntransfer: {f: {range: [0, 1]}}", "s.yaml")["fields"]
+    ['f']
+    """
     from .safe_yaml import YAMLInputError
     try:
         d = yaml_load(text, source=source)
@@ -71,6 +94,23 @@ def absolute_file_paths(d: Mapping, base_dir=None) -> dict:
 
     A relative ``transfer.<field>.colormap.file`` or ``.opacity.file`` resolves against
     ``base_dir`` (the scene file's directory), or the working directory when None.
+
+    Parameters
+    ----------
+    d : mapping
+        Scene keys (not modified).
+    base_dir : path-like, optional
+        Directory of relative paths.
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> d = {"transfer": {"f": {"colormap": {"file": "p.json"}}}}
+    >>> absolute_file_paths(d, "/data")["transfer"]["f"]["colormap"]["file"]
+    '/data/p.json'
     """
     from .colormaps.sources import resolve_path
     out = copy.deepcopy(dict(d))
@@ -85,7 +125,23 @@ def absolute_file_paths(d: Mapping, base_dir=None) -> dict:
 
 
 def referenced_files(d: Mapping) -> list[str]:
-    """The preset / LUT files a (resolved) scene dict refers to, in order, without repeats."""
+    """The preset / LUT files a (resolved) scene dict refers to, in order, without repeats.
+
+    Parameters
+    ----------
+    d : mapping
+        Scene keys, paths already absolute (:func:`absolute_file_paths`).
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> referenced_files({"transfer": {"f": {"colormap": {"file": "/a.json"},
+    ...                                      "opacity": {"file": "/a.json"}}}})
+    ['/a.json']
+    """
     out: list[str] = []
     for tf in (d.get("transfer") or {}).values():
         for k in FILE_KEYS:
