@@ -55,10 +55,9 @@ def run(args) -> int:
     metrics = compare(args.a, args.b, background=args.background, ppd=ppd,
                       heatmap=args.heatmap, lightness_map=args.lightness_map)
     if args.save:
-        from volpipe.io._common import atomic_path
+        from volpipe.io._common import write_json
         record = dict(jsonable(metrics), a=str(args.a), b=str(args.b))
-        with atomic_path(args.save) as tmp:
-            tmp.write_text(json.dumps(record, indent=2, allow_nan=False) + "\n")
+        write_json(args.save, record, indent=2)
     if args.json:
         json.dump(jsonable(metrics), sys.stdout, allow_nan=False)
         sys.stdout.write("\n")

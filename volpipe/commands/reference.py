@@ -35,7 +35,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from volpipe.commands.render import parse_overrides
     from volpipe.io import read
-    from volpipe.io._common import atomic_path
+    from volpipe.io._common import write_json
     from volpipe.io.images import write_exr, write_png
     from volpipe.reference import reference_render
     from volpipe.scene import Scene
@@ -63,8 +63,7 @@ def run(args) -> int:
     write_png(res.rgba, out, background=scene.image["background"], metadata=attrs)
     meta["png"] = str(out)
     sidecar = out.with_suffix(".json")
-    with atomic_path(sidecar) as tmp:
-        tmp.write_text(json.dumps(meta, indent=2, allow_nan=False) + "\n")
+    write_json(sidecar, meta, indent=2)
     if args.json:
         json.dump(meta, sys.stdout, allow_nan=False)
         sys.stdout.write("\n")
