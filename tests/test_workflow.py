@@ -354,7 +354,7 @@ def test_failed_job_leaves_nothing_taken_as_done(tiny):
 
 @pytest.mark.parametrize("edit, expect", [
     (lambda c: c["scenes"]["water"].__setitem__("rnages", {}), r"scenes\.water.*'rnages'.*allowed keys"),
-    (lambda c: c["animate"].__setitem__("fps", "fast"), r"animate\.fps.*'fast'.*expected number"),
+    (lambda c: c["animate"].__setitem__("fps", "fast"), r"animate\.fps.*'fast'.*expected type number"),
     (lambda c: c["scenes"]["pressure"]["ranges"]["prs"].__setitem__("mode", "globl"),
      r"scenes\.pressure\.ranges\.prs\.mode.*'globl'.*\['fixed', 'global', 'timestep'\]"),
 ])
