@@ -158,7 +158,8 @@ def test_public_api_has_numpydoc_sections(obj, raises):
 
 @pytest.mark.parametrize("modname", ["volpipe.configkit", "volpipe.scene", "volpipe.io",
                                      "volpipe.volume", "volpipe.io._common", "volpipe.io.raw",
-                                     "volpipe.io.images", "volpipe.io.store", "volpipe.render.camera",
+                                     "volpipe.io.images", "volpipe.io.store",
+                                     "volpipe.render.gradient", "volpipe.render.transfer2d", "volpipe.render.camera",
                                      "volpipe.render.transfer"])
 def test_the_examples_run(modname):
     import doctest

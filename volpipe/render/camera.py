@@ -207,7 +207,27 @@ class Camera:
 
 
 def rotate(v: np.ndarray, axis: np.ndarray, degrees: float) -> np.ndarray:
-    """Right-handed rotation of ``v`` about unit ``axis`` (Rodrigues)."""
+    """Right-handed rotation of ``v`` about ``axis`` (Rodrigues).
+
+    Parameters
+    ----------
+    v : ndarray, shape (3,)
+        The vector (world units).
+    axis : ndarray, shape (3,)
+        The rotation axis (normalised here; must not be zero).
+    degrees : float
+        The angle, counter-clockwise looking down ``axis``.
+
+    Returns
+    -------
+    ndarray, shape (3,), float64
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> np.round(rotate(np.array([1.0, 0, 0]), np.array([0, 0, 2.0]), 90), 12).tolist()
+    [0.0, 1.0, 0.0]
+    """
     a = axis / np.linalg.norm(axis)
     th = np.radians(degrees)
     c, s = np.cos(th), np.sin(th)

@@ -88,11 +88,36 @@ def gradient(data, *, spacing=None, dtype=np.float32, out=None) -> np.ndarray:
 def gradient_magnitude(data, *, spacing=None, dtype=np.float32) -> np.ndarray:
     """|∇f| per voxel in world units, without storing the three components.
 
-    Parameters and conventions as :func:`gradient`; returns shape (nz, ny, nx).
     This is the value a 2-D transfer function's gradient axis and
     ``volpipe tf2d-histogram`` use at the grid points. Note that the renderer
     samples the gradient *vector* trilinearly and takes the norm, which between
     grid points is ≤ the interpolated norm (the norm is convex).
+
+    Parameters
+    ----------
+    data : Volume or array_like, shape (nz, ny, nx)
+        As :func:`gradient`.
+    spacing : tuple of float (dx, dy, dz), optional
+        As :func:`gradient`.
+    dtype : {numpy.float32, numpy.float64}
+        Output type.
+
+    Returns
+    -------
+    ndarray, shape (nz, ny, nx)
+        Field units per world unit.
+
+    Raises
+    ------
+    ValueError
+        For another dtype or data that is not 3-D.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> z, y, x = np.mgrid[0:4, 0:4, 0:4].astype(np.float32)
+    >>> float(gradient_magnitude(3 * x + 4 * y, spacing=(1, 1, 1))[1, 1, 1])
+    5.0
     """
     from ._gradient_kernels import gradient_magnitude_kernel
     arr, (dx, dy, dz), _ = _prepare(data, spacing)
@@ -105,7 +130,29 @@ def gradient_magnitude(data, *, spacing=None, dtype=np.float32) -> np.ndarray:
 
 
 def magnitude(g: np.ndarray) -> np.ndarray:
-    """Per-voxel norm of a (3, nz, ny, nx) gradient array (float32 out, float64 inside)."""
+    """Per-voxel norm of a (3, nz, ny, nx) gradient array (float32 out, float64 inside).
+
+    Parameters
+    ----------
+    g : ndarray, shape (3, nz, ny, nx)
+        A :func:`gradient` result.
+
+    Returns
+    -------
+    ndarray, shape (nz, ny, nx), float32
+
+    Raises
+    ------
+    ValueError
+        For another shape.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = np.zeros((3, 1, 1, 2), np.float32); g[0], g[1] = 3.0, 4.0
+    >>> magnitude(g).tolist()
+    [[[5.0, 5.0]]]
+    """
     from ._gradient_kernels import magnitude_of_kernel
     g = np.asarray(g)
     if g.ndim != 4 or g.shape[0] != 3:

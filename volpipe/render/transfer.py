@@ -49,7 +49,30 @@ PRIMITIVES = ("gaussian", "tent", "step", "ramp")
 
 def colormap_lut(name: str, n: int = LUT_SIZE) -> np.ndarray:
     """``(n, 3)`` float64 linear RGB table of a colormap (volpipe's, matplotlib's, colorcet's
-    or cmocean's; see :func:`volpipe.colormaps.lut`)."""
+    or cmocean's; see :func:`volpipe.colormaps.lut`).
+
+    Parameters
+    ----------
+    name : str
+        The colormap's name (``'viridis'``, ``'volpipe:water'``, ...).
+    n : int
+        Entries, evenly spaced over [0, 1].
+
+    Returns
+    -------
+    ndarray, shape (n, 3), float64
+        Linear RGB in [0, 1].
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (the message lists close matches).
+
+    Examples
+    --------
+    >>> colormap_lut("viridis", 4).shape
+    (4, 3)
+    """
     from volpipe.colormaps import lut  # colour-science loads only when a map is designed
 
     return np.asarray(lut(name, n), dtype=np.float64)

@@ -261,7 +261,26 @@ class Triangle:
 
 @dataclass(frozen=True)
 class TransferFunction2D:
-    """The 2-D part of one field's transfer function: Levoy surfaces and triangles."""
+    """The 2-D part of one field's transfer function: Levoy surfaces and triangles.
+
+    Parameters
+    ----------
+    levoy : sequence of LevoySurface
+        Isovalue contour surfaces (radius in world units).
+    triangles : sequence of Triangle
+        Triangle widgets on the (value, |grad f|) plane.
+
+    Raises
+    ------
+    ValueError
+        For items of another type.
+
+    Examples
+    --------
+    >>> tf = TransferFunction2D(levoy=[LevoySurface(value=0.5, radius=1.0)])
+    >>> bool(tf), evaluate(tf, [0.5, 1.0, 1.9], 1.0)[:, 3].tolist()
+    (True, [1.0, 0.5, 0.0])
+    """
 
     levoy: tuple = ()
     triangles: tuple = ()
@@ -413,7 +432,27 @@ def pack(tfs) -> tuple:
 
 
 def evaluate(tf: TransferFunction2D, values, gradients) -> np.ndarray:
-    """Exact TF at arrays of (value, |∇f|): float64 (..., 4) straight RGB + opacity."""
+    """Exact TF at arrays of (value, |∇f|): float64 (..., 4) straight RGB + opacity.
+
+    Parameters
+    ----------
+    tf : TransferFunction2D
+        The 2-D transfer function.
+    values : array_like, any shape
+        Field values.
+    gradients : array_like, broadcastable to ``values``
+        |grad f|, field units per world unit.
+
+    Returns
+    -------
+    ndarray, shape values.shape + (4,), float64
+        Straight linear RGB and opacity per opacity unit (the primitives combined as
+        separate media).
+
+    Examples
+    --------
+    See :class:`TransferFunction2D`.
+    """
     f = np.asarray(values, dtype=np.float64)
     g = np.broadcast_to(np.asarray(gradients, dtype=np.float64), f.shape)
     out = np.empty((f.size, 4))
