@@ -379,31 +379,27 @@ def read_nrrd(path: str | os.PathLike, *, fields=None) -> Timestep:
     path : path-like
         The ``.nrrd`` or ``.nhdr`` file.
     fields : sequence of str or comma-separated str, optional
-        Only these fields (components are named ``scalar`` or ``c0``, ``c1``, ...).
+        As :func:`read_mhd`.
 
     Returns
     -------
     Timestep
-        Arrays of shape ``(nz, ny, nx)``, float32; grid in the file's world units.
+        As :func:`read_mhd`.
 
     Raises
     ------
-    FileNotFoundError
-        For a missing file (or data file).
-    FormatError
-        Naming the file, the header key or size found and what was expected.
-    KeyError
-        For a field not in the file (the message lists those present).
+    FileNotFoundError, FormatError, KeyError
+        As :func:`read_mhd` (the messages name the NRRD field, e.g. ``sizes``).
 
     Examples
     --------
     >>> import tempfile, pathlib, numpy as np
     >>> from volpipe import Grid, Timestep, Volume
-    >>> g = Grid((4, 3, 2), spacing=(0.5, 0.5, 1.0))
-    >>> d = pathlib.Path(tempfile.mkdtemp())
-    >>> p = write_nrrd(Timestep({"f": Volume(np.arange(24.0).reshape(g.shape), g, name="f")}), d / "t.nrrd")
-    >>> read_nrrd(p)["scalar"].grid.dims
-    (4, 3, 2)
+    >>> g = Grid((2, 2, 2), spacing=(1.0, 2.0, 3.0))
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "t.nhdr"
+    >>> _ = write_nrrd(Timestep({"f": Volume(np.ones(g.shape), g, name="f")}), p, encoding="gzip")
+    >>> read_nrrd(p).grid.spacing
+    (1.0, 2.0, 3.0)
     """
     path = Path(path)
     require_file(path)
