@@ -668,9 +668,11 @@ def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     Raises
     ------
     SceneError
-        For a field the timestep lacks, non-finite voxels with ``strict: true``, or a
-        render above ``render.max_samples``; ``MemoryError`` before any allocation when
-        the buffers do not fit; :class:`RenderCancelled` when ``cancel`` returns true.
+        For a field the timestep lacks, non-finite voxels with ``strict: true``, a render
+        above ``render.max_samples``, or buffers that do not fit in memory (before any
+        allocation).
+    RenderCancelled
+        When ``cancel`` returns true.
 
     Examples
     --------
