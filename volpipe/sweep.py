@@ -337,11 +337,6 @@ def collect(cfg: Mapping, records, out_dir) -> dict:
     ``error_vs_size.png`` (when the sweep varies the image size) and ``summary.json``
     (recommendation, fitted orders, Pareto ids) into ``out_dir``.
     """
-    import matplotlib
-    import matplotlib.ticker
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = [json.loads(Path(p).read_text()) if not isinstance(p, dict) else p for p in records]
@@ -370,66 +365,14 @@ def collect(cfg: Mapping, records, out_dir) -> dict:
         local[prec] = [{"steps": [a["step"], b["step"]],
                         "order": math.log(a[metric] / b[metric]) / math.log(a["step"] / b["step"])}
                        for a, b in zip(rr, rr[1:]) if a[metric] > 0 and b[metric] > 0]
-    # pareto plot
-    fig, ax = plt.subplots(figsize=(7, 5))
-    ax.scatter([r["time_ms"] for r in full], [r[metric] for r in full], s=18, c="0.6",
-               label="volpipe points")
-    ax.plot([r["time_ms"] for r in front], [r[metric] for r in front], "-o", c="tab:blue",
-            ms=5, label="volpipe Pareto front")
-    markers = {"VTK fixed_point": ("s", "tab:red"), "VTK gpu": ("^", "tab:orange"),
-               "VTK smart": ("v", "tab:brown"), "yt": ("D", "tab:green")}
-    for label in sorted({r["label"] for r in rows if r["kind"] != "volpipe"}):
-        rr = sorted([r for r in rows if r["label"] == label], key=lambda r: r["time_ms"])
-        mk, col = markers.get(label, ("x", "k"))
-        ax.plot([r["time_ms"] for r in rr], [r[metric] for r in rr], mk + "--", c=col, ms=6,
-                label=label + (" (not matched, see notes)" if label == "yt" else ""))
-    if rec:
-        ax.scatter([rec["time_ms"]], [rec[metric]], s=120, facecolors="none", edgecolors="k",
-                   label=f"recommended ({metric} ≤ {thr:g})")
-    ax.axhline(thr, c="k", lw=0.5, ls=":")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    ax.set_xlabel("time per frame, ms (median)")
-    ax.set_ylabel(metric.replace("_", " ") + " vs converged reference")
-    ax.set_title(f"sweep {cfg['name']}: time against error")
-    ax.legend(fontsize=7)
-    ax.grid(True, which="both", lw=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "pareto.png", dpi=110)
-    plt.close(fig)
-    # error vs step
-    fig, ax = plt.subplots(figsize=(6, 4.5))
-    for prec in sorted(orders):
-        rr = sorted([r for r in step_rows if r.get("precision_used") == prec], key=lambda r: r["step"])
-        ax.plot([r["step"] for r in rr], [r[metric] for r in rr], "-o",
-                label=f"volpipe {prec} (order {orders[prec].get(metric, math.nan):.2f})")
-    for label in sorted({r["label"] for r in rows if r["kind"] == "vtk"}):
-        rr = sorted([r for r in rows if r["label"] == label], key=lambda r: r["step"])
-        p_, _ = fit_order([r["step"] for r in rr], [r[metric] for r in rr])
-        ax.plot([r["step"] for r in rr], [r[metric] for r in rr], "--s", label=f"{label} (order {p_:.2f})")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    ax.set_xlabel("step, voxels")
-    ax.set_ylabel(metric.replace("_", " "))
-    ax.legend(fontsize=7)
-    ax.grid(True, which="both", lw=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "error_vs_step.png", dpi=110)
-    plt.close(fig)
+    # plots (volpipe/report/sweep_plots.py)
+    from .report.sweep_plots import plot_error_vs_size, plot_error_vs_step, plot_pareto
+    plot_pareto(out / "pareto.png", rows, full, front, rec, metric=metric, threshold=thr,
+                title=f"sweep {cfg['name']}: time against error")
+    plot_error_vs_step(out / "error_vs_step.png", rows, step_rows, orders, metric=metric)
     size_rows = sorted(_one_at_a_time(rows, "image_size"), key=lambda r: r["image_size"])
     if size_rows:
-        fig, ax = plt.subplots(figsize=(6, 4.5))
-        ax.plot([r["image_size"] for r in size_rows], [r[metric] for r in size_rows], "-o")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel("image edge, pixels")
-        ax.set_ylabel(metric.replace("_", " ") + " (reference box-filtered to the size)")
-        ax.grid(True, which="both", lw=0.3)
-        fig.tight_layout()
-        fig.savefig(out / "error_vs_size.png", dpi=110)
-        plt.close(fig)
+        plot_error_vs_size(out / "error_vs_size.png", size_rows, metric=metric)
     # table
     lines = ["| renderer | settings | time ms | samples | ΔE00 mean | ΔE00 p95 | RMSE | FLIP |",
              "|---|---|---:|---:|---:|---:|---:|---:|"]
