@@ -21,9 +21,10 @@ column, what was found and what is expected. See ``docs/hostile.md``.
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import yaml
+
+from .errors import YAMLInputError
 
 __all__ = ["load_yaml", "read_yaml", "YAMLInputError", "MAX_NODES", "ALLOWED_TAGS"]
 
@@ -36,11 +37,6 @@ _FLOAT = re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
                     |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
                     |[-+]?\.(?:inf|Inf|INF)
                     |\.(?:nan|NaN|NAN))$""", re.X)
-
-
-class YAMLInputError(ValueError):
-    """YAML that volpipe refuses (syntax, duplicate key, alias bomb, binary or unknown tag);
-    the message names the source, line, the value and what is expected."""
 
 
 class _Loader(yaml.SafeLoader):

@@ -9,24 +9,23 @@ stable digest of it. Errors are :class:`SceneError` naming the key path
 from __future__ import annotations
 
 import copy
-import functools
 import hashlib
 import json
-from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
+from . import configkit
+from .configkit import EXPLICIT_KEYS, ORBIT_KEYS  # noqa: F401 (re-exported)
 from .render.camera import Camera, CameraError, orbit_camera
 from .render.transfer import TransferError, TransferFunction
+from .errors import SceneError
 from .volume import Grid
 
 __all__ = ["Scene", "SceneError", "load_schema", "absolute_file_paths", "referenced_files",
-           "scene_yaml_dict"]
+           "scene_yaml_dict", "gradient_fields"]
 
-ORBIT_KEYS = ("azimuth", "elevation", "distance")
-EXPLICIT_KEYS = ("position", "focal_point")
 
 
 def yaml_load(text: str, *, source: str = "<yaml>"):
@@ -35,12 +34,31 @@ def yaml_load(text: str, *, source: str = "<yaml>"):
     return load_yaml(text, source=source)
 
 
-class SceneError(ValueError):
-    """A scene value outside what the schema allows; the message names the key path."""
-
-
 def scene_yaml_dict(text: str, source: str) -> dict:
-    """The mapping of a scene's YAML text (SceneError naming ``source`` if it is not one)."""
+    """The mapping of a scene's YAML text (SceneError naming ``source`` if it is not one).
+
+    Parameters
+    ----------
+    text : str or bytes
+        YAML (volpipe's safe loader).
+    source : str
+        Where the text came from, for messages.
+
+    Returns
+    -------
+    dict
+        The unvalidated scene keys.
+
+    Raises
+    ------
+    SceneError
+        For YAML the loader refuses or a top level that is not a mapping.
+
+    Examples
+    --------
+    >>> scene_yaml_dict("fields: [f]\\ntransfer: {f: {range: [0, 1]}}", "s.yaml")["fields"]
+    ['f']
+    """
     from .safe_yaml import YAMLInputError
     try:
         d = yaml_load(text, source=source)
@@ -51,92 +69,20 @@ def scene_yaml_dict(text: str, source: str) -> dict:
     return d
 
 
-@functools.lru_cache(maxsize=1)
 def load_schema() -> dict:
-    """The scene JSON schema (a dict)."""
-    text = resources.files("volpipe").joinpath("schemas/scene.schema.json").read_text()
-    return json.loads(text)
+    """The scene JSON schema (``volpipe/schemas/scene.schema.json``, a shared dict).
 
+    Returns
+    -------
+    dict
+        The parsed schema; do not modify it.
 
-def _path(parts) -> str:
-    out = ""
-    for p in parts:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
-    return out or "(scene)"
-
-
-def _message(err, source: str | None) -> str:
-    """One line from a jsonschema error: key path, value found, what is allowed."""
-    key = _path(err.absolute_path)
-    where = f"{source}: " if source else ""
-    v, sch = err.validator, err.schema
-    inst = err.instance
-    if v == "enum":
-        exp = f"one of {sch['enum']}"
-    elif v in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"):
-        parts = []
-        if "minimum" in sch:
-            parts.append(f">= {sch['minimum']}")
-        if "exclusiveMinimum" in sch:
-            parts.append(f"> {sch['exclusiveMinimum']}")
-        if "maximum" in sch:
-            parts.append(f"<= {sch['maximum']}")
-        if "exclusiveMaximum" in sch:
-            parts.append(f"< {sch['exclusiveMaximum']}")
-        exp = "a number " + " and ".join(parts)
-    elif v == "type":
-        t = sch["type"]
-        exp = f"type {' or '.join(t) if isinstance(t, list) else t}"
-    elif v == "additionalProperties":
-        allowed = sorted(sch.get("properties", {}))
-        extra = sorted(set(inst) - set(allowed)) if isinstance(inst, dict) else []
-        return (f"{where}{key}: unknown key(s) {extra}; allowed keys are {allowed}")
-    elif v == "required":
-        missing = [r for r in sch["required"] if not isinstance(inst, dict) or r not in inst]
-        return f"{where}{key}: missing required key(s) {missing}"
-    elif v in ("minItems", "maxItems"):
-        n = sch.get("minItems"), sch.get("maxItems")
-        exp = (f"{n[0]} items" if n[0] == n[1] else f"at least {n[0]} item(s)" if n[1] is None
-               else f"at most {n[1]} item(s)" if n[0] is None
-               else f"between {n[0]} and {n[1]} items")
-    elif v == "minProperties":
-        exp = f"at least {sch['minProperties']} entry"
-    elif v == "uniqueItems":
-        exp = "no repeated items"
-    elif v == "minLength":
-        exp = "a non-empty string"
-    else:
-        exp = err.message
-    return f"{where}{key}: got {inst!r}, expected {exp}"
-
-
-def _first_nonfinite(obj, parts=()):
-    """The key path and value of the first NaN or infinite number in ``obj``, else None."""
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return _path(parts), obj
-    items = obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, list) else ()
-    for k, v in items:
-        hit = _first_nonfinite(v, parts + (k,))
-        if hit:
-            return hit
-    return None
-
-
-def _fill_defaults(d: dict, schema: dict) -> dict:
-    """Defaults of missing keys, recursively (objects with a ``default`` are created)."""
-    out = dict(d)
-    props = schema.get("properties", {})
-    for k, sub in props.items():
-        if k not in out and "default" in sub:
-            out[k] = copy.deepcopy(sub["default"])
-        if isinstance(out.get(k), dict) and sub.get("type") == "object":
-            out[k] = _fill_defaults(out[k], sub)
-    add = schema.get("additionalProperties")
-    if isinstance(add, dict) and add.get("type") == "object":
-        for k, v in list(out.items()):
-            if k not in props and isinstance(v, dict):
-                out[k] = _fill_defaults(v, add)
-    return out
+    Examples
+    --------
+    >>> load_schema()["properties"]["render"]["properties"]["step"]["default"]
+    0.5
+    """
+    return configkit.load_schema("scene")
 
 
 #: Keys of a transfer entry whose mapping form may name a file (preset, LUT).
@@ -148,6 +94,23 @@ def absolute_file_paths(d: Mapping, base_dir=None) -> dict:
 
     A relative ``transfer.<field>.colormap.file`` or ``.opacity.file`` resolves against
     ``base_dir`` (the scene file's directory), or the working directory when None.
+
+    Parameters
+    ----------
+    d : mapping
+        Scene keys (not modified).
+    base_dir : path-like, optional
+        Directory of relative paths.
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> d = {"transfer": {"f": {"colormap": {"file": "p.json"}}}}
+    >>> absolute_file_paths(d, "/data")["transfer"]["f"]["colormap"]["file"]
+    '/data/p.json'
     """
     from .colormaps.sources import resolve_path
     out = copy.deepcopy(dict(d))
@@ -162,7 +125,23 @@ def absolute_file_paths(d: Mapping, base_dir=None) -> dict:
 
 
 def referenced_files(d: Mapping) -> list[str]:
-    """The preset / LUT files a (resolved) scene dict refers to, in order, without repeats."""
+    """The preset / LUT files a (resolved) scene dict refers to, in order, without repeats.
+
+    Parameters
+    ----------
+    d : mapping
+        Scene keys, paths already absolute (:func:`absolute_file_paths`).
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> referenced_files({"transfer": {"f": {"colormap": {"file": "/a.json"},
+    ...                                      "opacity": {"file": "/a.json"}}}})
+    ['/a.json']
+    """
     out: list[str] = []
     for tf in (d.get("transfer") or {}).values():
         for k in FILE_KEYS:
@@ -172,30 +151,47 @@ def referenced_files(d: Mapping) -> list[str]:
     return out
 
 
-def _set_path(d: dict, key: str, value) -> None:
-    parts = key.split(".")
-    if not all(parts):
-        raise SceneError(f"override key {key!r}: expected dotted names like render.step")
-    cur = d
-    for p in parts[:-1]:
-        nxt = cur.get(p)
-        if nxt is None:
-            nxt = cur[p] = {}
-        if not isinstance(nxt, dict):
-            raise SceneError(f"override key {key!r}: {p!r} holds {nxt!r}, not a mapping")
-        cur = nxt
-    cur[parts[-1]] = value
+def _section(name: str, doc: str) -> property:
+    """A read-only property returning the filled-in section ``name`` of a scene."""
+    return property(lambda self: self._d[name], doc=doc)
 
 
 class Scene:
-    """A validated scene. Build with :meth:`from_yaml` or :meth:`from_dict`.
+    """A validated scene: everything one render needs. Build with :meth:`from_yaml` or
+    :meth:`from_dict`.
+
+    Parameters
+    ----------
+    d : mapping
+        The scene's keys (``volpipe/schemas/scene.schema.json``); missing keys get their
+        defaults. Lengths in voxels of the smallest grid spacing, angles in degrees,
+        colours linear RGB in [0, 1].
+    source : str, optional
+        The file the scene came from (starts every error message).
+    base_dir : path-like, optional
+        Directory against which relative preset / LUT paths resolve (default: the
+        working directory); they are stored absolute.
 
     Attributes
     ----------
     fields : list of str
         The fields read from the input.
-    camera, image, render, transfer : dict
-        The filled-in sections (read-only views of the canonical dict).
+    camera, image, render, transfer, shading, annotations : dict
+        The filled-in sections (views of the canonical dict; do not modify).
+
+    Raises
+    ------
+    SceneError
+        For any value the schema or the cross-checks refuse; the message names the
+        file, the key path, the value found and what is allowed.
+
+    Examples
+    --------
+    >>> s = Scene.from_dict({"fields": ["v02"], "transfer": {"v02": {"range": [0, 1]}}})
+    >>> s.render["step"], s.image["width"]
+    (0.5, 512)
+    >>> s.with_overrides({"render.step": "0.25"}).render["step"]
+    0.25
     """
 
     def __init__(self, d: Mapping[str, Any], *, source: str | None = None, base_dir=None) -> None:
@@ -207,26 +203,94 @@ class Scene:
     def from_dict(cls, d: Mapping[str, Any], *, source: str | None = None,
                   base_dir=None) -> "Scene":
         """A scene from a dict; relative preset / LUT paths resolve against ``base_dir``
-        (default: the working directory) and are stored absolute."""
+        (default: the working directory) and are stored absolute.
+
+        Parameters
+        ----------
+        d : mapping
+            The scene's keys; missing keys get their schema defaults.
+        source : str, optional
+            Where the dict came from, for error messages.
+        base_dir : path-like, optional
+            Directory of relative preset / LUT paths.
+
+        Returns
+        -------
+        Scene
+
+        Raises
+        ------
+        SceneError
+            Naming the key path, the value and what is allowed.
+
+        Examples
+        --------
+        >>> Scene.from_dict({"fields": ["f"], "transfer": {"f": {"range": [0, 1]}}}).fields
+        ['f']
+        """
         return cls(d, source=source, base_dir=base_dir)
 
     @classmethod
     def from_yaml(cls, path) -> "Scene":
-        from .safe_yaml import YAMLInputError, read_yaml
+        """A scene from a YAML file (volpipe's safe loader); relative preset / LUT paths
+        resolve against the file's directory.
+
+        Parameters
+        ----------
+        path : path-like
+            The scene file.
+
+        Returns
+        -------
+        Scene
+
+        Raises
+        ------
+        SceneError
+            For YAML the safe loader refuses, a top level that is not a mapping, or a bad
+            value (naming the file and key).
+        FileNotFoundError
+            When the file is missing.
+
+        Examples
+        --------
+        >>> Scene.from_yaml("configs/scenes/temperature_mip.yaml").render["mode"]  # doctest: +SKIP
+        'mip'
+        """
         p = Path(path)
-        try:
-            d = read_yaml(p, what="scene file")
-        except YAMLInputError as exc:
-            raise SceneError(str(exc)) from None
-        if not isinstance(d, dict):
-            raise SceneError(f"{p}: expected a mapping of scene keys at the top, got {type(d).__name__}")
+        d = configkit.read_mapping(p, what="scene file", error=SceneError)
         return cls(d, source=str(p), base_dir=p.resolve().parent)
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> "Scene":
         """A new scene with dotted keys replaced (``{"render.step": 0.25}``).
 
         String values are parsed as YAML (``"0.25"`` → 0.25, ``"[1, 0, 0]"`` → a list),
-        the ``--set key=value`` semantics.
+        the ``--set key=value`` semantics. Keys are set by :func:`volpipe.configkit.set_path`
+        (the workflow's and the keyframes' setter too): integer parts index lists
+        (``transfer.f.opacity.1.1``), and ``camera.position`` / ``camera.azimuth`` switch
+        the camera between its explicit and orbit forms.
+
+        Parameters
+        ----------
+        overrides : mapping of str to value
+            Dotted key path → new value (a string is parsed as YAML).
+
+        Returns
+        -------
+        Scene
+            A new, validated scene; this one is unchanged.
+
+        Raises
+        ------
+        SceneError
+            For an invalid key path or a value the scene refuses.
+
+        Examples
+        --------
+        >>> s = Scene.from_dict({"fields": ["f"], "transfer": {"f": {"range": [0, 1]}}})
+        >>> e = s.with_overrides({"camera.position": "[0, 0, 10]"})
+        >>> e.camera["position"], "azimuth" in e.camera
+        ([0, 0, 10], False)
         """
         from .safe_yaml import YAMLInputError
         d = copy.deepcopy(self._d)
@@ -236,36 +300,24 @@ class Scene:
                     value = yaml_load(value, source=f"override {key}={value!r}")
                 except YAMLInputError as exc:
                     raise SceneError(str(exc)) from None
-            cam = d.get("camera", {})
-            if key in ("camera.position", "camera.focal_point"):  # switch to the explicit form
-                for k in ORBIT_KEYS:
-                    cam.pop(k, None)
-            elif key in tuple(f"camera.{k}" for k in ORBIT_KEYS):  # switch to an orbit
-                cam.pop("position", None)
-                cam.pop("focal_point", None)
-            _set_path(d, key, value)
+            # one setter for --set, workflow overrides and keyframes: list indices, and
+            # camera.position / camera.azimuth switch the camera's form
+            configkit.set_path(d, key, value, error=SceneError)
         return Scene(d, source=self.source)
 
     @staticmethod
     def _validate(d: Mapping, source: str | None) -> dict:
-        import jsonschema
         schema = load_schema()
-        d = json.loads(json.dumps(d, default=_json_default))  # plain JSON types (tuples → lists)
+        d = json.loads(json.dumps(d, default=configkit.json_default))  # plain JSON types (tuples → lists)
         where = f"{source}: " if source else ""
-        bad = _first_nonfinite(d)  # NaN passes "type: number"; name it before it spreads
-        if bad:
-            raise SceneError(f"{where}{bad[0]}: got {bad[1]!r}, expected a finite number")
-        validator = jsonschema.Draft202012Validator(schema)
-        err = jsonschema.exceptions.best_match(validator.iter_errors(d))
-        if err is not None:
-            raise SceneError(_message(err, source))
+        configkit.validate(d, schema, source=source, error=SceneError, finite=True)
         raw_cam = d.get("camera", {})
         orbit_given = [k for k in ORBIT_KEYS if k in raw_cam]
         if raw_cam.get("position") is not None and orbit_given:
             raise SceneError(f"{where}camera: got position {raw_cam['position']} and orbit key(s) "
                              f"{orbit_given}; expected either the explicit form "
                              "(position, focal_point, view_up) or an orbit (azimuth, elevation, distance)")
-        d = _fill_defaults(d, schema)
+        d = configkit.fill_defaults(d, schema)
         if d["camera"].get("position") is not None:  # explicit: orbit keys do not apply
             for k in ORBIT_KEYS:
                 d["camera"].pop(k, None)
@@ -351,30 +403,13 @@ class Scene:
     def fields(self) -> list[str]:
         return list(self._d["fields"])
 
-    @property
-    def camera(self) -> dict:
-        return self._d["camera"]
-
-    @property
-    def image(self) -> dict:
-        return self._d["image"]
-
-    @property
-    def render(self) -> dict:
-        return self._d["render"]
-
-    @property
-    def transfer(self) -> dict:
-        return self._d["transfer"]
-
-    @property
-    def shading(self) -> dict:
-        return self._d["shading"]
-
-    @property
-    def annotations(self) -> dict:
-        """The ``annotations`` section (all off by default: a bare render)."""
-        return self._d["annotations"]
+    camera = _section("camera", "The ``camera`` section (orbit or explicit form).")
+    image = _section("image", "The ``image`` section (size in pixels, background, supersampling).")
+    render = _section("render", "The ``render`` section (mode, step in voxels, precision, ...).")
+    transfer = _section("transfer", "The ``transfer`` section: one entry per field.")
+    shading = _section("shading", "The ``shading`` section (``model: none`` when unshaded).")
+    annotations = _section("annotations",
+                           "The ``annotations`` section (all off by default: a bare render).")
 
     @property
     def strict(self) -> bool:
@@ -386,12 +421,36 @@ class Scene:
         return self._d.get("name", "")
 
     def to_dict(self) -> dict:
-        """The canonical filled-in dict (JSON-ready)."""
+        """The canonical filled-in dict (JSON-ready; a copy).
+
+        Returns
+        -------
+        dict
+            Every key of the schema, defaults filled in.
+
+        Examples
+        --------
+        >>> d = Scene.from_dict({"fields": ["f"], "transfer": {"f": {"range": [0, 1]}}}).to_dict()
+        >>> Scene.from_dict(d).to_dict() == d
+        True
+        """
         return copy.deepcopy(self._d)
 
     def hash(self) -> str:
         """Stable 16-hex-digit digest of the canonical dict (key order independent) and of
-        the contents of the preset / LUT files it refers to (an edited preset changes it)."""
+        the contents of the preset / LUT files it refers to (an edited preset changes it).
+
+        Returns
+        -------
+        str
+            16 hexadecimal digits (a SHA-256 prefix).
+
+        Examples
+        --------
+        >>> a = Scene.from_dict({"fields": ["f"], "transfer": {"f": {"range": [0, 1]}}})
+        >>> len(a.hash()), a.hash() == a.with_overrides({"render.step": 0.5}).hash()
+        (16, True)
+        """
         d = self.to_dict()
         files = referenced_files(d)
         if files:
@@ -410,7 +469,31 @@ class Scene:
 
     # -- things that need the grid ----------------------------------------------------------
     def camera_for(self, grid: Grid) -> Camera:
-        """The explicit :class:`Camera` for a grid (orbits are relative to its bounding sphere)."""
+        """The explicit :class:`Camera` for a grid (orbits are relative to its bounding sphere).
+
+        Parameters
+        ----------
+        grid : Grid
+            The grid rendered: an orbit's centre is its centre, its distance in units of
+            the bounding sphere's radius (half the diagonal, world units).
+
+        Returns
+        -------
+        Camera
+
+        Raises
+        ------
+        SceneError
+            When the camera is degenerate for this grid (naming the scene file).
+
+        Examples
+        --------
+        >>> from volpipe import Grid
+        >>> s = Scene.from_dict({"fields": ["f"], "transfer": {"f": {"range": [0, 1]}},
+        ...                      "camera": {"azimuth": 0, "elevation": 0, "distance": 2}})
+        >>> s.camera_for(Grid((3, 3, 3), (0, 0, 0), (1, 1, 1))).focal_point
+        (1.0, 1.0, 1.0)
+        """
         cam = self.camera
         center = np.asarray(grid.center)
         radius = 0.5 * float(np.linalg.norm(grid.extent))
@@ -432,7 +515,29 @@ class Scene:
             raise SceneError(f"{where}{exc}") from None
 
     def transfer_functions(self, grid: Grid) -> dict[str, TransferFunction]:
-        """Opacity-and-colour transfer function per entry of ``transfer`` (in order)."""
+        """Opacity-and-colour transfer function per entry of ``transfer`` (in order).
+
+        Parameters
+        ----------
+        grid : Grid
+            Its smallest spacing is the default opacity unit (world units).
+
+        Returns
+        -------
+        dict of str to TransferFunction
+
+        Raises
+        ------
+        SceneError
+            For a transfer value the transfer function refuses.
+
+        Examples
+        --------
+        >>> from volpipe import Grid
+        >>> s = Scene.from_dict({"fields": ["f"], "transfer": {"f": {"range": [0, 1]}}})
+        >>> s.transfer_functions(Grid((3, 3, 3), (0, 0, 0), (0.5, 1, 1)))["f"].opacity_unit
+        0.5
+        """
         out = {}
         for name, tf in self.transfer.items():
             d = dict(tf)
@@ -447,9 +552,44 @@ class Scene:
         return out
 
 
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"{o!r} is not a scene value")
+def gradient_fields(scene: "Scene | Mapping") -> list[str]:
+    """The transfer entries whose field gradient a render of ``scene`` reads.
+
+    The one rule for the renderer (which computes only these) and the workflow (which
+    caches only these): in ``composite`` mode, every entry when the scene is shaded, else
+    the entries with 2-D (``levoy`` / ``triangles``) opacity; in ``isosurface`` mode, the
+    first entry's field when shaded (its normal); in ``mip``, ``minip`` and ``average``
+    mode, none (they neither shade nor use 2-D transfer functions).
+
+    Parameters
+    ----------
+    scene : Scene or mapping
+        A scene, or a scene dict (its defaults are filled in; it is not validated).
+
+    Returns
+    -------
+    list of str
+        Transfer entry names (= field names), in the scene's order.
+
+    Examples
+    --------
+    >>> d = {"fields": ["a", "b"], "transfer": {"a": {"range": [0, 1]},
+    ...      "b": {"range": [0, 1], "levoy": [{"value": 0.5, "radius": 1}]}}}
+    >>> gradient_fields(d)
+    ['b']
+    >>> gradient_fields({**d, "shading": {"model": "phong"}})
+    ['a', 'b']
+    >>> gradient_fields({**d, "shading": {"model": "phong"}, "render": {"mode": "mip"}})
+    []
+    """
+    d = scene.to_dict() if isinstance(scene, Scene) else configkit.fill_defaults(
+        dict(scene), load_schema())
+    entries = list(d.get("transfer") or {})
+    shaded = (d.get("shading") or {}).get("model", "phong") != "none"
+    mode = d["render"]["mode"]
+    if mode == "composite":
+        return [n for n in entries
+                if shaded or (d["transfer"][n] or {}).get("levoy") or (d["transfer"][n] or {}).get("triangles")]
+    if mode == "isosurface" and shaded and entries:
+        return entries[:1]
+    return []

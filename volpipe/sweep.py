@@ -17,18 +17,19 @@ that size (the stratified sub-pixel centres nest).
 """
 from __future__ import annotations
 
-import copy
 import csv
 import itertools
 import json
 import math
 import os
 import time
-from functools import lru_cache
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
+
+from . import configkit
+from .errors import SweepError
 
 __all__ = ["SweepError", "load_sweep", "points", "peers", "base_scene", "point_scene",
            "load_timestep", "run_reference", "run_point", "run_peer", "collect", "recommend",
@@ -39,40 +40,16 @@ SCHEMA_PATH = Path(__file__).resolve().parent / "schemas" / "sweep.schema.json"
 SETTINGS = {"step": "render.step", "image_size": "image.width", "supersample": "image.supersample",
             "interpolation": "render.interpolation", "precision": "render.precision",
             "early_termination": "render.early_termination", "jitter": "render.jitter",
-            "empty_space_skipping": None}
+            "empty_space_skipping": "render.empty_space_skipping"}
 _ABBR = {"step": "s", "image_size": "px", "supersample": "ss", "interpolation": "i",
          "precision": "f", "early_termination": "et", "jitter": "j", "empty_space_skipping": "ess"}
 METRICS = ("delta_e2000_mean", "delta_e2000_p95", "delta_e2000_max", "rmse", "psnr_db", "ssim",
            "flip_mean")
 
 
-class SweepError(ValueError):
-    """A sweep config value that is missing, of the wrong type or not allowed."""
-
-
-@lru_cache(maxsize=1)
 def schema() -> dict:
-    return json.loads(SCHEMA_PATH.read_text())
-
-
-def _fill(node, sch, root):
-    from .workflow.config import _resolve
-    sch = _resolve(sch, root)
-    if not isinstance(node, dict):
-        return node
-    for k, sub in sch.get("properties", {}).items():
-        sub = _resolve(sub, root)
-        if k not in node and "default" in sub:
-            node[k] = copy.deepcopy(sub["default"])
-        if k in node and isinstance(node[k], dict) and sub.get("type") == "object":
-            _fill(node[k], sub, root)
-    return node
-
-
-def _skip_key() -> str | None:
-    from .scene import load_schema
-    props = load_schema()["properties"]["render"]["properties"]
-    return next((f"render.{k}" for k in props if "skip" in k), None)
+    """The sweep JSON schema (``volpipe/schemas/sweep.schema.json``, parsed once)."""
+    return configkit.load_schema("sweep")
 
 
 def load_sweep(config, *, source: str | None = None) -> dict:
@@ -83,41 +60,25 @@ def load_sweep(config, *, source: str | None = None) -> dict:
     SweepError
         Naming the key path, the value and what is allowed (the workflow config's style).
     """
-    import jsonschema
-    from .workflow.config import _message
     if isinstance(config, (str, os.PathLike)):
-        from .safe_yaml import YAMLInputError, read_yaml
         source = str(config)
-        try:
-            config = read_yaml(config, what="sweep config")
-        except (FileNotFoundError, YAMLInputError) as exc:
-            raise SweepError(str(exc)) from None
-        if not isinstance(config, dict):
-            raise SweepError(f"{source}: expected a mapping of sweep keys, got "
-                             f"{type(config).__name__}")
+        config = configkit.read_mapping(config, what="sweep config", error=SweepError,
+                                        missing_is_error=True)
     where = f"{source}: " if source else ""
-    root = schema()
-    errors = list(jsonschema.Draft202012Validator(root).iter_errors(dict(config)))
-    if errors:
-        err = max(errors, key=lambda e: len(list(e.absolute_path)))
-        msg = _message(err, root).replace("config key", "sweep key")
-        raise SweepError(where + msg)
-    cfg = _fill(copy.deepcopy(dict(config)), root, root)
+    configkit.validate(dict(config), schema(), source=source, error=SweepError)
+    cfg = configkit.fill_defaults(dict(config), schema())
     cfg["_source"] = source
     scene = base_scene(cfg)  # the scene and the overrides must make a valid scene
     ref_w = scene.image["width"]
     for b, block in enumerate(cfg["grid"]):
         for size in block.get("image_size", []):
             if ref_w % size or scene.image["height"] != ref_w:
-                raise SweepError(f"{where}sweep key 'grid.{b}.image_size': value {size} does not "
-                                 f"divide the reference's square image edge {ref_w} (scene "
-                                 f"image {ref_w}x{scene.image['height']}); expected a divisor")
-        if "empty_space_skipping" in block and _skip_key() is None:
-            raise SweepError(f"{where}sweep key 'grid.{b}.empty_space_skipping': the renderer's "
-                             "scene schema has no empty-space skipping key (render.*skip*) yet")
+                raise SweepError(f"{where}grid[{b}].image_size: got {size}, expected a divisor "
+                                 f"of the reference's square image edge {ref_w} (scene "
+                                 f"image {ref_w}x{scene.image['height']})")
     if cfg["input"]["kind"] == "file" and not cfg["input"]["path"]:
-        raise SweepError(f"{where}sweep key 'input.path': missing; expected a path template "
-                         "with {tid} for input.kind file")
+        raise SweepError(f"{where}input.path: missing, expected a path template with {{tid}} "
+                         "for input.kind file")
     return cfg
 
 
@@ -130,7 +91,7 @@ def base_scene(cfg: Mapping):
             else Scene.from_dict(cfg["scene"], source=f"{cfg.get('_source')}:scene")
         return sc.with_overrides(dict(cfg.get("overrides", {}))) if cfg.get("overrides") else sc
     except (SceneError, FileNotFoundError) as exc:
-        raise SweepError(f"{where}sweep key 'scene': {exc}") from None
+        raise SweepError(f"{where}scene: {exc}") from None
 
 
 def _fmt(v) -> str:
@@ -177,7 +138,7 @@ def _overrides(settings: Mapping) -> dict:
         if n == "image_size":
             ov["image.width"] = ov["image.height"] = int(v)
         elif n == "empty_space_skipping":
-            ov[_skip_key()] = bool(v)
+            ov[SETTINGS[n]] = bool(v)
         else:
             ov[SETTINGS[n]] = v
     return ov
@@ -199,20 +160,10 @@ def load_timestep(cfg: Mapping, tid: int, fields):
     return read(inp["path"].format(tid=int(tid)), fields=list(fields))
 
 
-def _write_json(path, obj) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=1, default=_json_default, allow_nan=True))
-    os.replace(tmp, path)
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"{o!r} is not JSON")
+def write_record(path, obj) -> None:
+    """Write a sweep record atomically; NaN metrics stay NaN (read back by json.loads)."""
+    from .io._common import write_json
+    write_json(path, obj, nonfinite="allow")
 
 
 def run_reference(cfg: Mapping, tid: int, out_exr, out_json, *, progress=print) -> dict:
@@ -230,7 +181,7 @@ def run_reference(cfg: Mapping, tid: int, out_exr, out_json, *, progress=print) 
     write_exr(ref, out_exr,
               metadata={"volpipe:reference": "converged", "volpipe:converged": str(ref.converged)})
     rec = {"timestep": int(tid), "wall_s": time.perf_counter() - t, **ref.summary()}
-    _write_json(out_json, rec)
+    write_record(out_json, rec)
     return rec
 
 
@@ -288,7 +239,7 @@ def run_point(cfg: Mapping, point_id: str, tid: int, ref_exr, out_json) -> dict:
            "samples": int(res.stats["samples"]), "rays": int(res.stats["rays"]),
            "wall_s": wall, "scene_hash": scene.hash(), "notes": []}
     rec.update(_score(_read_reference(ref_exr), res.rgba, scene.image["background"][:3]))
-    _write_json(out_json, rec)
+    write_record(out_json, rec)
     return rec
 
 
@@ -331,7 +282,7 @@ def run_peer(cfg: Mapping, peer_id: str, tid: int, ref_exr, out_json) -> dict:
                     "setup_s": r["setup_s"], "notes": r["notes"], "yt_version": r["yt_version"]})
     rec["wall_s"] = time.perf_counter() - t
     rec.update(_score(_read_reference(ref_exr), rgba, scene.image["background"]))
-    _write_json(out_json, rec)
+    write_record(out_json, rec)
     return rec
 
 
@@ -386,23 +337,17 @@ def collect(cfg: Mapping, records, out_dir) -> dict:
     ``error_vs_size.png`` (when the sweep varies the image size) and ``summary.json``
     (recommendation, fitted orders, Pareto ids) into ``out_dir``.
     """
-    import matplotlib
-    import matplotlib.ticker
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = [json.loads(Path(p).read_text()) if not isinstance(p, dict) else p for p in records]
     metric, thr = cfg["metric"], cfg["threshold"]
     # CSV
-    tmp = out / "results.csv.tmp"
-    with open(tmp, "w", newline="") as fh:
+    from .io._common import atomic_path, atomic_write_text
+    with atomic_path(out / "results.csv") as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=_COLUMNS, extrasaction="ignore")
         w.writeheader()
         for r in rows:
             w.writerow({**r, "notes": "; ".join(r.get("notes") or [])})
-    os.replace(tmp, out / "results.csv")
 
     vp = [r for r in rows if r["kind"] == "volpipe"]
     full = [r for r in vp if r.get("image_size") is None]  # at the reference's image size
@@ -420,66 +365,14 @@ def collect(cfg: Mapping, records, out_dir) -> dict:
         local[prec] = [{"steps": [a["step"], b["step"]],
                         "order": math.log(a[metric] / b[metric]) / math.log(a["step"] / b["step"])}
                        for a, b in zip(rr, rr[1:]) if a[metric] > 0 and b[metric] > 0]
-    # pareto plot
-    fig, ax = plt.subplots(figsize=(7, 5))
-    ax.scatter([r["time_ms"] for r in full], [r[metric] for r in full], s=18, c="0.6",
-               label="volpipe points")
-    ax.plot([r["time_ms"] for r in front], [r[metric] for r in front], "-o", c="tab:blue",
-            ms=5, label="volpipe Pareto front")
-    markers = {"VTK fixed_point": ("s", "tab:red"), "VTK gpu": ("^", "tab:orange"),
-               "VTK smart": ("v", "tab:brown"), "yt": ("D", "tab:green")}
-    for label in sorted({r["label"] for r in rows if r["kind"] != "volpipe"}):
-        rr = sorted([r for r in rows if r["label"] == label], key=lambda r: r["time_ms"])
-        mk, col = markers.get(label, ("x", "k"))
-        ax.plot([r["time_ms"] for r in rr], [r[metric] for r in rr], mk + "--", c=col, ms=6,
-                label=label + (" (not matched, see notes)" if label == "yt" else ""))
-    if rec:
-        ax.scatter([rec["time_ms"]], [rec[metric]], s=120, facecolors="none", edgecolors="k",
-                   label=f"recommended ({metric} ≤ {thr:g})")
-    ax.axhline(thr, c="k", lw=0.5, ls=":")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    ax.set_xlabel("time per frame, ms (median)")
-    ax.set_ylabel(metric.replace("_", " ") + " vs converged reference")
-    ax.set_title(f"sweep {cfg['name']}: time against error")
-    ax.legend(fontsize=7)
-    ax.grid(True, which="both", lw=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "pareto.png", dpi=110)
-    plt.close(fig)
-    # error vs step
-    fig, ax = plt.subplots(figsize=(6, 4.5))
-    for prec in sorted(orders):
-        rr = sorted([r for r in step_rows if r.get("precision_used") == prec], key=lambda r: r["step"])
-        ax.plot([r["step"] for r in rr], [r[metric] for r in rr], "-o",
-                label=f"volpipe {prec} (order {orders[prec].get(metric, math.nan):.2f})")
-    for label in sorted({r["label"] for r in rows if r["kind"] == "vtk"}):
-        rr = sorted([r for r in rows if r["label"] == label], key=lambda r: r["step"])
-        p_, _ = fit_order([r["step"] for r in rr], [r[metric] for r in rr])
-        ax.plot([r["step"] for r in rr], [r[metric] for r in rr], "--s", label=f"{label} (order {p_:.2f})")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    ax.set_xlabel("step, voxels")
-    ax.set_ylabel(metric.replace("_", " "))
-    ax.legend(fontsize=7)
-    ax.grid(True, which="both", lw=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "error_vs_step.png", dpi=110)
-    plt.close(fig)
+    # plots (volpipe/report/sweep_plots.py)
+    from .report.sweep_plots import plot_error_vs_size, plot_error_vs_step, plot_pareto
+    plot_pareto(out / "pareto.png", rows, full, front, rec, metric=metric, threshold=thr,
+                title=f"sweep {cfg['name']}: time against error")
+    plot_error_vs_step(out / "error_vs_step.png", rows, step_rows, orders, metric=metric)
     size_rows = sorted(_one_at_a_time(rows, "image_size"), key=lambda r: r["image_size"])
     if size_rows:
-        fig, ax = plt.subplots(figsize=(6, 4.5))
-        ax.plot([r["image_size"] for r in size_rows], [r[metric] for r in size_rows], "-o")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel("image edge, pixels")
-        ax.set_ylabel(metric.replace("_", " ") + " (reference box-filtered to the size)")
-        ax.grid(True, which="both", lw=0.3)
-        fig.tight_layout()
-        fig.savefig(out / "error_vs_size.png", dpi=110)
-        plt.close(fig)
+        plot_error_vs_size(out / "error_vs_size.png", size_rows, metric=metric)
     # table
     lines = ["| renderer | settings | time ms | samples | ΔE00 mean | ΔE00 p95 | RMSE | FLIP |",
              "|---|---|---:|---:|---:|---:|---:|---:|"]
@@ -489,7 +382,7 @@ def collect(cfg: Mapping, records, out_dir) -> dict:
                      f"{r['samples'] if r.get('samples') is not None else '–'} | "
                      f"{r['delta_e2000_mean']:.3f} | {r['delta_e2000_p95']:.3f} | "
                      f"{r['rmse']:.2e} | {r['flip_mean']:.4f} |")
-    (out / "table.md").write_text("\n".join(lines) + "\n")
+    atomic_write_text(out / "table.md", "\n".join(lines))
     summary = {"name": cfg["name"], "metric": metric, "threshold": thr,
                "recommended": None if rec is None else {
                    "id": rec["id"], "time_ms": rec["time_ms"], metric: rec[metric],
@@ -498,5 +391,5 @@ def collect(cfg: Mapping, records, out_dir) -> dict:
                "pareto": [r["id"] for r in front], "convergence_order": orders,
                "local_order": local,
                "points": len(vp), "peers": len(rows) - len(vp)}
-    _write_json(out / "summary.json", summary)
+    write_record(out / "summary.json", summary)
     return summary

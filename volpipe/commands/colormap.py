@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cli import UserError
+from ..errors import UserError
 
 _DESIGN_KEYS = {"points", "space", "lightness", "hue", "chroma", "positions", "n", "name"}
 _FORMATS = ("vtk-json", "paraview", "csv")
@@ -114,11 +114,8 @@ def _write_text(path: str | None, text: str) -> None:
     if path is None:
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
         return
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
-    tmp.write_text(text if text.endswith("\n") else text + "\n")
-    os.replace(tmp, out)
+    from ..io._common import atomic_write_text
+    atomic_write_text(path, text)
 
 
 def _list(args) -> int:
@@ -165,15 +162,9 @@ def _parse_point(text: str, where: str):
 
 
 def _load_config(path: str) -> dict:
-    from ..safe_yaml import YAMLInputError, read_yaml
+    from ..configkit import read_mapping
     p = Path(path)
-    try:
-        data = read_yaml(p, what="design config")
-    except YAMLInputError as exc:
-        raise UserError(str(exc)) from None
-    if not isinstance(data, dict):
-        raise UserError(f"{path}: expected a mapping with keys {sorted(_DESIGN_KEYS)}, got "
-                        f"{type(data).__name__}")
+    data = read_mapping(p, what="design config", error=UserError)
     unknown = set(data) - _DESIGN_KEYS
     if unknown:
         raise UserError(f"{path}: unknown key(s) {sorted(unknown)}; expected {sorted(_DESIGN_KEYS)}")
@@ -233,9 +224,9 @@ def _design(args) -> int:
     suffix = out.suffix.lower()
     out.parent.mkdir(parents=True, exist_ok=True)
     if suffix == ".npy":
-        tmp = out.with_name(f".{out.name}.tmp{os.getpid()}.npy")
-        np.save(tmp, result.linear)
-        os.replace(tmp, out)
+        from ..io._common import atomic_path
+        with atomic_path(out) as tmp, open(tmp, "wb") as fh:
+            np.save(fh, result.linear)
     elif suffix == ".json":
         _write_text(str(out), json.dumps({
             "name": name, "design": result.params, "n": len(result.linear),

@@ -49,7 +49,27 @@ _FORMATS = {".vti": "vti", ".fld": "fld", ".mhd": "mhd", ".mha": "mha", ".nhdr":
 
 def detect_format(path: str | os.PathLike) -> str:
     """The format :func:`read` would use: ``"vti"``, ``"fld"``, ``"mhd"``, ``"mha"``,
-    ``"nhdr"``, ``"nrrd"``, ``"raw"``, ``"dat"`` or ``"store"``; raises for others."""
+    ``"nhdr"``, ``"nrrd"``, ``"raw"``, ``"dat"`` or ``"store"``; raises for others.
+
+    Parameters
+    ----------
+    path : path-like
+        A volume file or store entry directory (only its name is looked at for files).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    FormatError
+        For a suffix no reader handles (the message lists the supported ones).
+
+    Examples
+    --------
+    >>> detect_format("run/pv_insitu_300x300x300_04566.vti"), detect_format("pig8.fld")
+    ('vti', 'fld')
+    """
     path = Path(path)
     if path.is_dir():
         return "store"
@@ -67,8 +87,8 @@ def field_names(path: str | os.PathLike) -> list[str] | None:
     ``None`` for the other formats (read them to find out)."""
     path = Path(path)
     if path.is_dir():
-        from .store import _load_index
-        return _load_index(path)["fields"]
+        from .store import load_index
+        return load_index(path)["fields"]
     if path.suffix.lower() == ".vti":
         return scan_vti(path).field_names
     return None
@@ -85,11 +105,27 @@ def read(path: str | os.PathLike, *, fields=None) -> Timestep:
         Only these fields are read (for ``.vti`` and the store the others are
         never decoded). Single-field formats name their field ``"scalar"``.
 
+    Returns
+    -------
+    Timestep
+        The fields as :class:`~volpipe.volume.Volume` arrays of shape ``(nz, ny, nx)`` on
+        one :class:`~volpipe.volume.Grid` (origin and spacing in the file's world units).
+
     Raises
     ------
     FileNotFoundError, FormatError, KeyError
         Missing file, malformed file or unknown format (the message lists the
         supported ones), missing field (the message lists those present).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> from volpipe import Grid, Timestep, Volume, read, write
+    >>> g = Grid((4, 3, 2), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "t.vti"
+    >>> _ = write(Timestep({"f": Volume(np.zeros(g.shape, np.float32), g, name="f")}), p)
+    >>> read(p)["f"].data.shape
+    (2, 3, 4)
     """
     path = Path(path)
     if path.is_dir():
@@ -112,11 +148,39 @@ def read(path: str | os.PathLike, *, fields=None) -> Timestep:
 
 
 def write(timestep: Timestep, path: str | os.PathLike, **options) -> Path:
-    """Write a timestep, choosing the writer by the path's suffix.
+    """Write a timestep, choosing the writer by the path's suffix; atomically (a reader
+    never sees a half-written file).
 
-    ``.vti``, ``.fld``, ``.mhd``/``.mha``, ``.nhdr``/``.nrrd``, ``.dat``,
-    ``name_WxHxD_dtype.raw`` (dims must match), or a path without a suffix for
-    a store entry. ``options`` go to the writer (e.g. ``compress=False``).
+    Parameters
+    ----------
+    timestep : Timestep
+        The fields to write (arrays of shape ``(nz, ny, nx)`` on one grid).
+    path : path-like
+        ``.vti``, ``.fld``, ``.mhd``/``.mha``, ``.nhdr``/``.nrrd``, ``.dat``,
+        ``name_WxHxD_dtype.raw`` (dims must match), or a path without a suffix for a
+        store entry.
+    **options
+        Passed to the writer (e.g. ``compress=False``).
+
+    Returns
+    -------
+    Path
+        The file (or store directory) written.
+
+    Raises
+    ------
+    FormatError
+        For a suffix no writer handles (the message lists the supported ones), a raw
+        name that does not match the grid, or data the format cannot hold.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> from volpipe import Grid, Timestep, Volume, write
+    >>> g = Grid((2, 2, 2), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    >>> ts = Timestep({"f": Volume(np.ones(g.shape, np.float32), g, name="f")})
+    >>> write(ts, pathlib.Path(tempfile.mkdtemp()) / "t.nrrd").suffix
+    '.nrrd'
     """
     path = Path(path)
     suffix = path.suffix.lower()

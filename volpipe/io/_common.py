@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import json
 import os
 import re
 import stat
@@ -13,14 +14,13 @@ from typing import Iterator
 
 import numpy as np
 
-__all__ = ["FormatError", "atomic_path", "atomic_paths", "atomic_write_bytes",
+from ..configkit import json_default
+from ..errors import FormatError
+
+__all__ = ["FormatError", "atomic_path", "atomic_paths", "atomic_write_bytes", "atomic_write_text",
+           "write_json",
            "timestep_from_name", "run_from_path", "CONTEST_UNITS", "NON_FIELD_ARRAYS",
-           "select_names", "require_file", "clean_stale_temporaries"]
-
-
-class FormatError(ValueError):
-    """A file that does not follow its format (the message names the file,
-    what was found and what was expected)."""
+           "select_names", "require_file"]
 
 
 # Units of the SciVis 2018 contest arrays (docs/formats.md); fields not listed get "".
@@ -38,7 +38,13 @@ _RUN_RE = re.compile(r"^y[A-Z]\d\d")
 
 
 def timestep_from_name(path: str | os.PathLike) -> int | None:
-    """Timestep id from a name like ``pv_insitu_300x300x300_04566.vti`` (-> 4566)."""
+    """Timestep id from a name like ``pv_insitu_300x300x300_04566.vti`` (-> 4566).
+
+    Examples
+    --------
+    >>> timestep_from_name("data/pv_insitu_300x300x300_04566.vti"), timestep_from_name("a.vti")
+    (4566, None)
+    """
     m = _TIMESTEP_RE.search(Path(path).stem)
     return int(m.group(1)) if m else None
 
@@ -108,7 +114,7 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-def clean_stale_temporaries(path: str | os.PathLike) -> list[Path]:
+def _clean_stale_temporaries(path: str | os.PathLike) -> list[Path]:
     """Remove the temporaries a killed writer of ``path`` left (``.<name>.<pid>.*.tmp*``
     whose process no longer runs); returns what was removed. Live writers' files stay."""
     path = Path(path)
@@ -133,7 +139,7 @@ def _temporary(path: Path, keep_suffix: bool) -> Path:
     """A new empty temporary beside ``path``, named ``.<name>.<pid>.<random>.tmp`` (with
     ``keep_suffix``, ``...tmp<suffix>``: writers that choose the format by extension)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    clean_stale_temporaries(path)
+    _clean_stale_temporaries(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.",
                                suffix=".tmp" + (path.suffix if keep_suffix else ""),
                                dir=path.parent)
@@ -150,6 +156,27 @@ def atomic_paths(*paths: str | os.PathLike, keep_suffix: bool = False) -> Iterat
     (put the sidecar last), so a process killed in between leaves no mix of old and
     new files: at worst some new ones without the last (the sidecar), which marks the
     set as incomplete. Temporaries a killed writer left are removed on the next run.
+
+    Parameters
+    ----------
+    *paths : path-like
+        The final files, in renaming order (the sidecar last).
+    keep_suffix : bool
+        As in :func:`atomic_path`.
+
+    Yields
+    ------
+    list of Path
+        One temporary per final path.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> with atomic_paths(d / "a.png", d / "a.json") as (png, side):
+    ...     _ = png.write_bytes(b"x"), side.write_text("{}")
+    >>> sorted(p.name for p in d.iterdir())
+    ['a.json', 'a.png']
     """
     finals = [Path(p) for p in paths]
     tmps: list[Path] = []
@@ -180,6 +207,28 @@ def atomic_path(path: str | os.PathLike, *, keep_suffix: bool = False) -> Iterat
     was, so nothing half-written ever carries the final name. The temporary keeps
     ``path``'s suffix with ``keep_suffix``; leftovers of a killed earlier writer are
     removed first.
+
+    Parameters
+    ----------
+    path : path-like
+        The final file; its directory is created.
+    keep_suffix : bool
+        End the temporary's name with ``path``'s suffix (for writers that choose the format
+        by extension).
+
+    Yields
+    ------
+    Path
+        The temporary to write (it exists, empty; the result gets the umask's mode).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "out.txt"
+    >>> with atomic_path(p) as tmp:
+    ...     _ = tmp.write_text("whole")
+    >>> p.read_text()
+    'whole'
     """
     path = Path(path)
     tmp = _temporary(path, keep_suffix)
@@ -195,10 +244,103 @@ def atomic_path(path: str | os.PathLike, *, keep_suffix: bool = False) -> Iterat
 
 
 def atomic_write_bytes(path: str | os.PathLike, *chunks) -> None:
-    """Write the byte chunks (bytes or arrays) to ``path`` atomically."""
+    """Write the byte chunks (bytes or arrays) to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    *chunks : bytes or ndarray
+        Written in order (arrays as their C-order bytes).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "b.bin"
+    >>> atomic_write_bytes(p, b"hd", np.arange(2, dtype="<u2"))
+    >>> p.read_bytes()
+    b'hd\\x00\\x00\\x01\\x00'
+    """
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         for chunk in chunks:
             if isinstance(chunk, np.ndarray):
                 np.ascontiguousarray(chunk).tofile(fh)
             else:
                 fh.write(chunk)
+
+
+def atomic_write_text(path: str | os.PathLike, text: str, *, newline: bool = True) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically (:func:`atomic_path`).
+
+    Parameters
+    ----------
+    path : path-like
+        The file; its directory is created.
+    text : str
+        The contents.
+    newline : bool
+        End the file with a newline when ``text`` does not.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "t.md"
+    >>> atomic_write_text(p, "# title")
+    >>> p.read_text()
+    '# title\\n'
+    """
+    if newline and not text.endswith("\n"):
+        text += "\n"
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def _nan_to_null(x):
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    if isinstance(x, np.floating) and not np.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _nan_to_null(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_nan_to_null(v) for v in x]
+    return x
+
+
+def write_json(path: str | os.PathLike, obj, *, nonfinite: str = "error", indent: int = 1) -> None:
+    """Write ``obj`` as JSON to ``path`` atomically: volpipe's one JSON writer.
+
+    Parameters
+    ----------
+    path : path-like
+        The file; its directory is created.
+    obj : JSON value
+        Mappings, lists, numbers, strings; NumPy scalars and arrays are converted.
+    nonfinite : {'error', 'null', 'allow'}
+        NaN and infinite floats: refused (``ValueError``; strict JSON has no NaN), written
+        as ``null``, or written as Python's ``NaN`` / ``Infinity`` tokens (read back by
+        :func:`json.loads`, not by strict parsers).
+    indent : int
+        Indentation of the output.
+
+    Raises
+    ------
+    ValueError
+        With ``nonfinite='error'``, for a NaN or infinite number; for an unknown choice.
+    TypeError
+        For a value JSON cannot hold.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "a.json"
+    >>> write_json(p, {"x": float("nan")}, nonfinite="null")
+    >>> p.read_text()
+    '{\\n "x": null\\n}\\n'
+    """
+    if nonfinite not in ("error", "null", "allow"):
+        raise ValueError(f"nonfinite: got {nonfinite!r}, expected one of ['error', 'null', 'allow']")
+    if nonfinite == "null":
+        obj = _nan_to_null(json.loads(json.dumps(obj, default=json_default)))
+    text = json.dumps(obj, indent=indent, default=json_default, allow_nan=nonfinite != "error")
+    atomic_write_text(path, text)

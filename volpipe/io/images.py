@@ -30,13 +30,11 @@ import numpy as np
 
 from volpipe.colormaps._srgb import linear_to_srgb
 
+from ..errors import ImageError
+
 __all__ = ["write_png", "write_exr", "read_image", "to_srgb8", "png_pixels", "image_stream",
-           "composite", "split_background",
+           "composite",
            "ImageError"]
-
-
-class ImageError(OSError, ValueError):
-    """An image that cannot be written or read (the message names the file)."""
 
 
 def _linear_to_srgb(v: np.ndarray) -> np.ndarray:
@@ -65,7 +63,7 @@ def _strips(height: int, width: int):
     return ((y, min(height, y + rows)) for y in range(0, height, rows))
 
 
-def split_background(background) -> tuple[np.ndarray, float]:
+def _split_background(background) -> tuple[np.ndarray, float]:
     """``(rgb (3,), alpha)`` of a linear ``[r, g, b]`` or ``[r, g, b, a]`` in [0, 1]."""
     bg = np.asarray(background, dtype=np.float64)
     if bg.shape not in ((3,), (4,)) or not np.all((bg >= 0) & (bg <= 1)):
@@ -92,7 +90,7 @@ def composite(rgba: np.ndarray, background=(0.0, 0.0, 0.0)) -> tuple[np.ndarray,
         Coverage ``A + (1 − A)·a`` of the image over the background; ``None`` when the
         background is opaque (``a == 1``).
     """
-    bg, a_bg = split_background(background)
+    bg, a_bg = _split_background(background)
     rgba = np.nan_to_num(np.asarray(rgba, dtype=np.float64), nan=0.0)
     col, cov = rgba[..., :3], np.clip(rgba[..., 3:4], 0.0, 1.0)
     if a_bg >= 1.0:
@@ -115,7 +113,7 @@ def to_srgb8(rgba: np.ndarray, background=(0.0, 0.0, 0.0)) -> np.ndarray:
     ``[r, g, b, a]`` with ``a < 1`` (see :func:`composite`). Computed in strips of rows:
     float64 temporaries of one strip only.
     """
-    _, a_bg = split_background(background)  # a bad background is an error before any work
+    _, a_bg = _split_background(background)  # a bad background is an error before any work
     rgba = np.asarray(rgba)
     out = np.empty(rgba.shape[:2] + (3 if a_bg >= 1.0 else 4,), dtype=np.uint8)
     for y0, y1 in _strips(*rgba.shape[:2]):
@@ -208,7 +206,7 @@ def png_pixels(rgba: np.ndarray, background) -> tuple[np.ndarray, tuple, str]:
     """The PNG pixels of linear premultiplied RGBA over ``background``: (uint8 RGB, ("R",
     "G", "B"), "uint8") for an opaque background, (uint16 straight-alpha RGBA, ("R", "G",
     "B", "A"), "uint16") for a background with alpha < 1; computed in strips."""
-    _, a_bg = split_background(background)
+    _, a_bg = _split_background(background)
     if a_bg >= 1.0:
         return to_srgb8(rgba, background), ("R", "G", "B"), "uint8"
     h, w = rgba.shape[:2]
@@ -236,6 +234,25 @@ def write_png(result, path, *, background=None, metadata=None, overlay=None) -> 
         Extra string attributes (added to the result's own).
     overlay : callable, optional
         ``overlay(srgb_uint8) -> srgb_uint8`` applied before writing (bounding box).
+
+    Returns
+    -------
+    Path
+        The file, written atomically in strips of rows.
+
+    Raises
+    ------
+    ImageError
+        When the file cannot be written (naming it); ``ValueError`` for a bad background.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "a.png"
+    >>> rgba = np.zeros((2, 3, 4), np.float32); rgba[..., 0] = rgba[..., 3] = 0.5
+    >>> px, meta = read_image(write_png(rgba, p, background=(0, 0, 0)))
+    >>> px.shape, meta["channels"]
+    ((2, 3, 3), ['R', 'G', 'B'])
     """
     rgba, _, meta = _parts(result)
     if background is None:
@@ -255,7 +272,34 @@ def write_png(result, path, *, background=None, metadata=None, overlay=None) -> 
 
 
 def write_exr(result, path, *, metadata=None) -> Path:
-    """Write a float32 EXR: R, G, B, A (linear, premultiplied) and Z (depth) if known."""
+    """Write a float32 EXR: R, G, B, A (linear, premultiplied) and Z (depth) if known.
+
+    Parameters
+    ----------
+    result : RenderResult or ndarray (H, W, 4)
+        Linear premultiplied RGBA (and the result's depth, world units along the ray).
+    path : path-like
+        The ``.exr`` file (written atomically).
+    metadata : dict, optional
+        Extra string attributes.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ImageError
+        When the file cannot be written (naming it).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, numpy as np
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "a.exr"
+    >>> px, meta = read_image(write_exr(np.full((2, 3, 4), 0.25, np.float32), p))
+    >>> float(px[0, 0, 3]), meta["channels"]
+    (0.25, ['R', 'G', 'B', 'A'])
+    """
     rgba, depth, meta = _parts(result)
     meta.update(metadata or {})
     chans = ["R", "G", "B", "A"] + (["Z"] if depth is not None else [])
@@ -269,6 +313,27 @@ def read_image(path) -> tuple[np.ndarray, dict]:
     alpha (never premultiplied on reading); EXR values are linear (premultiplied RGBA,
     then Z when present). ``metadata`` holds the file's attributes plus ``channels``
     (the channel names) and ``float`` (whether the file stores floating-point values).
+
+    Parameters
+    ----------
+    path : path-like
+        A PNG or EXR file.
+
+    Returns
+    -------
+    pixels : ndarray, shape (H, W, C), float32
+    metadata : dict
+
+    Raises
+    ------
+    FileNotFoundError
+        For a missing file.
+    ImageError
+        For a file OpenImageIO cannot read (naming it).
+
+    Examples
+    --------
+    See :func:`write_png` and :func:`write_exr`.
     """
     import OpenImageIO as oiio
     p = Path(path)

@@ -14,7 +14,6 @@ incomplete (an interrupted write) and :func:`read_store` rejects it.
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 from pathlib import Path
@@ -22,10 +21,10 @@ from pathlib import Path
 import numpy as np
 
 from ..volume import FieldStats, Grid, Timestep, Volume
-from ._common import FormatError, atomic_path, select_names
+from ._common import FormatError, atomic_path, select_names, write_json
 
 __all__ = ["write_store", "read_store", "field_stats", "compute_field_stats", "is_store_entry",
-           "store_entry_path", "PERCENTILES", "HIST_BINS", "STORE_VERSION"]
+           "store_entry_path", "load_index", "PERCENTILES", "HIST_BINS", "STORE_VERSION"]
 
 STORE_VERSION = 1
 PERCENTILES = (0.1, 1, 5, 25, 50, 75, 95, 99, 99.9)
@@ -34,25 +33,34 @@ _INDEX = "timestep.json"
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.+-]+$")
 
 
-def _clean(x):
-    """JSON-safe: non-finite floats become null (strict JSON has no NaN)."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    return x
-
-
 def _write_json(path: Path, obj) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(_clean(obj), indent=1, allow_nan=False) + "\n")
+    write_json(path, obj, nonfinite="null")  # strict JSON has no NaN
 
 
 def store_entry_path(root: str | os.PathLike, run: str | None, timestep: int | None) -> Path:
     """The conventional entry directory ``<root>/<run>/<timestep:05d>``
-    (``_`` for a missing run, ``static`` for a missing timestep id)."""
+    (``_`` for a missing run, ``static`` for a missing timestep id).
+
+    Parameters
+    ----------
+    root : path-like
+        The store's root directory.
+    run : str or None
+        The run name.
+    timestep : int or None
+        The timestep id.
+
+    Returns
+    -------
+    Path
+
+    Examples
+    --------
+    >>> store_entry_path("data/store", "yA31", 4566).as_posix()
+    'data/store/yA31/04566'
+    >>> store_entry_path("data/store", None, None).as_posix()
+    'data/store/_/static'
+    """
     return Path(root) / (run or "_") / (f"{timestep:05d}" if timestep is not None else "static")
 
 
@@ -158,7 +166,10 @@ def write_store(timestep: Timestep, directory: str | os.PathLike, *, source: str
     return directory
 
 
-def _load_index(directory: Path) -> dict:
+def load_index(directory: Path) -> dict:
+    """The parsed ``timestep.json`` of a store entry directory, its grid as a :class:`Grid`
+    (FileNotFoundError when the directory is missing, FormatError naming the file when the
+    index is missing or invalid)."""
     if not directory.is_dir():
         raise FileNotFoundError(f"{directory}: no such store entry directory")
     index = directory / _INDEX
@@ -198,7 +209,7 @@ def read_store(directory: str | os.PathLike, *, fields=None, mmap: bool = True) 
         Fields whose ``stats`` come from the sidecars (no pass over the data).
     """
     directory = Path(directory)
-    meta = _load_index(directory)
+    meta = load_index(directory)
     grid = meta["grid"]
     names = select_names(meta["fields"], fields, path=directory)
     vols = {}
@@ -225,7 +236,25 @@ def read_store(directory: str | os.PathLike, *, fields=None, mmap: bool = True) 
 
 
 def field_stats(directory: str | os.PathLike, field: str) -> dict:
-    """The sidecar of ``field`` in a store entry (statistics, percentiles, histogram)."""
+    """The sidecar of ``field`` in a store entry (statistics, percentiles, histogram).
+
+    Parameters
+    ----------
+    directory : path-like
+        The store entry.
+    field : str
+        The field name.
+
+    Returns
+    -------
+    dict
+        The parsed ``<field>.json`` (non-finite statistics are null).
+
+    Raises
+    ------
+    KeyError
+        For a field the entry has no sidecar for (the message lists those it has).
+    """
     directory = Path(directory)
     path = directory / f"{field}.json"
     if not path.is_file():

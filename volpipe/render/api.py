@@ -61,6 +61,16 @@ class RenderResult:
     scene : Scene
     camera : Camera
     grid : Grid
+    metadata : dict
+        Free-form provenance the writers store with the image.
+
+    Examples
+    --------
+    With ``s`` and ``ts`` as in :func:`render`'s example:
+
+    >>> r = volpipe.render(s, ts)  # doctest: +SKIP
+    >>> r.rgba.shape, r.stats["rays"]  # doctest: +SKIP
+    ((4, 4, 4), 16)
     """
 
     rgba: np.ndarray
@@ -235,7 +245,7 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     shading = Shading.from_config(sh if sh["model"] != "none" else None)
     t2 = scene_tf2d(scene, grid)
     nonfinite = _check_nonfinite(scene, timestep, used)
-    gnames = gradient_fields(scene, tfs, shading.enabled, t2)
+    gnames = gradient_fields(scene)
     from .budget import check_budget
     check_budget(scene, grid)  # samples bound against render.max_samples, before any work
     check_memory(scene, grid, dtype, len(gnames), n_fields=len(used),
@@ -291,19 +301,11 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
                     shading.model, gnames, gradient_s, nonfinite, uniform_fraction, seg_stats)
 
 
-def gradient_fields(scene: Scene, tfs: dict, shaded: bool, t2: dict) -> list[str]:
-    """The transfer entries whose field gradient the kernel reads (nothing else is computed).
-
-    composite: entries that are shaded or carry 2-D primitives; isosurface: the first
-    entry's field when shaded (its normal); mip / minip / average: none (they neither
-    shade nor use 2-D transfer functions).
-    """
-    mode = scene.render["mode"]
-    if mode == "composite":
-        return [n for n in tfs if shaded or t2[n]]
-    if mode == "isosurface" and shaded:
-        return [next(iter(tfs))]
-    return []
+def gradient_fields(scene: Scene) -> list[str]:
+    """The transfer entries whose field gradient the kernel reads (nothing else is computed):
+    :func:`volpipe.scene.gradient_fields`, the rule the workflow caches by too."""
+    from ..scene import gradient_fields as rule
+    return rule(scene)
 
 
 def _check_nonfinite(scene: Scene, timestep: Timestep, used: list[str]) -> dict:
@@ -720,6 +722,25 @@ def render(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     RenderResult
         ``rgba`` (height, width, 4) linear premultiplied, ``depth`` (height, width), in
         the working precision; ``stats``.
+
+    Raises
+    ------
+    SceneError
+        For a field the timestep lacks, non-finite voxels with ``strict: true``, a render
+        above ``render.max_samples``, or buffers that do not fit in memory (before any
+        allocation).
+    RenderCancelled
+        When ``cancel`` returns true.
+
+    Examples
+    --------
+    >>> import numpy as np, volpipe
+    >>> g = volpipe.Grid((8, 8, 8), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    >>> ts = volpipe.Timestep({"f": volpipe.Volume(np.full(g.shape, 0.5, np.float32), g, name="f")})
+    >>> s = volpipe.Scene.from_dict({"fields": ["f"], "image": {"width": 4, "height": 4},
+    ...                              "transfer": {"f": {"range": [0, 1]}}})
+    >>> volpipe.render(s, ts).rgba.shape  # doctest: +SKIP
+    (4, 4, 4)
     """
     prep = prepare(scene, timestep, camera=camera, gradients=gradients)
     run = (run_kernel(prep, window=window) if cancel is None

@@ -32,14 +32,12 @@ from typing import Literal
 
 import numpy as np
 
-__all__ = ["Camera", "CameraError", "orbit_camera", "look_basis"]
+from ..errors import CameraError
+
+__all__ = ["Camera", "CameraError", "orbit_camera", "rotate"]
 
 Projection = Literal["perspective", "orthographic"]
 PROJECTIONS = ("perspective", "orthographic")
-
-
-class CameraError(ValueError):
-    """A camera that cannot form an image (degenerate directions, bad angles)."""
 
 
 def _vec3(v, name: str) -> np.ndarray:
@@ -49,7 +47,7 @@ def _vec3(v, name: str) -> np.ndarray:
     return a
 
 
-def look_basis(position, focal_point, view_up) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _look_basis(position, focal_point, view_up) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Orthonormal camera frame ``(forward, right, up)``.
 
     ``forward`` points from the position to the focal point, ``right =
@@ -91,6 +89,19 @@ class Camera:
     parallel_scale : float
         Half the view height in world units, > 0; orthographic only.
     projection : {"perspective", "orthographic"}
+        Perspective rays from ``position``, or parallel rays along the view direction.
+
+    Raises
+    ------
+    CameraError
+        For a non-finite vector, ``position == focal_point``, ``view_up`` parallel to the
+        view direction, or an angle, scale or projection outside the allowed values.
+
+    Examples
+    --------
+    >>> cam = Camera(position=(0, 0, 10), focal_point=(0, 0, 0), view_angle=30)
+    >>> cam.forward.tolist()
+    [0.0, 0.0, -1.0]
     """
 
     position: tuple[float, float, float]
@@ -114,7 +125,7 @@ class Camera:
             raise CameraError(f"camera.parallel_scale: {self.parallel_scale!r} must be a finite number > 0")
         object.__setattr__(self, "view_angle", va)
         object.__setattr__(self, "parallel_scale", ps)
-        object.__setattr__(self, "_basis", look_basis(self.position, self.focal_point, self.view_up))
+        object.__setattr__(self, "_basis", _look_basis(self.position, self.focal_point, self.view_up))
 
     @property
     def forward(self) -> np.ndarray:
@@ -195,8 +206,28 @@ class Camera:
         return np.stack([row, col], axis=-1)
 
 
-def _rotate(v: np.ndarray, axis: np.ndarray, degrees: float) -> np.ndarray:
-    """Right-handed rotation of ``v`` about unit ``axis`` (Rodrigues)."""
+def rotate(v: np.ndarray, axis: np.ndarray, degrees: float) -> np.ndarray:
+    """Right-handed rotation of ``v`` about ``axis`` (Rodrigues).
+
+    Parameters
+    ----------
+    v : ndarray, shape (3,)
+        The vector (world units).
+    axis : ndarray, shape (3,)
+        The rotation axis (normalised here; must not be zero).
+    degrees : float
+        The angle, counter-clockwise looking down ``axis``.
+
+    Returns
+    -------
+    ndarray, shape (3,), float64
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> np.round(rotate(np.array([1.0, 0, 0]), np.array([0, 0, 2.0]), 90), 12).tolist()
+    [0.0, 1.0, 0.0]
+    """
     a = axis / np.linalg.norm(axis)
     th = np.radians(degrees)
     c, s = np.cos(th), np.sin(th)
@@ -239,13 +270,13 @@ def orbit_camera(center, radius: float, *, azimuth: float = 0.0, elevation: floa
         front = ref - un * np.dot(ref, un)
     front /= np.linalg.norm(front)
     off = front * distance * radius
-    off = _rotate(off, un, azimuth)                      # VTK Azimuth
+    off = rotate(off, un, azimuth)                      # VTK Azimuth
     fwd = -off / np.linalg.norm(off)
     right = np.cross(fwd, un)
     if np.linalg.norm(right) < 1e-12:
         raise CameraError(f"camera.view_up: got {up.tolist()}, parallel to the view direction; "
                           "expected a view_up not parallel to it")
-    off = _rotate(off, -right / np.linalg.norm(right), elevation)   # VTK Elevation
+    off = rotate(off, -right / np.linalg.norm(right), elevation)   # VTK Elevation
     return Camera(position=tuple(c + off), focal_point=tuple(c), view_up=tuple(up),
                   view_angle=view_angle,
                   parallel_scale=radius if parallel_scale is None else parallel_scale,

@@ -37,6 +37,8 @@ from typing import Literal, Mapping
 
 import numpy as np
 
+from ..errors import TransferError
+
 __all__ = ["TransferFunction", "TransferError", "colormap_lut", "SIGMA_MAX", "LUT_SIZE"]
 
 LUT_SIZE = 1024
@@ -45,13 +47,32 @@ SIGMA_MAX = 1e30
 PRIMITIVES = ("gaussian", "tent", "step", "ramp")
 
 
-class TransferError(ValueError):
-    """A transfer-function value outside its allowed domain (the message names the key)."""
-
-
 def colormap_lut(name: str, n: int = LUT_SIZE) -> np.ndarray:
     """``(n, 3)`` float64 linear RGB table of a colormap (volpipe's, matplotlib's, colorcet's
-    or cmocean's; see :func:`volpipe.colormaps.lut`)."""
+    or cmocean's; see :func:`volpipe.colormaps.lut`).
+
+    Parameters
+    ----------
+    name : str
+        The colormap's name (``'viridis'``, ``'volpipe:water'``, ...).
+    n : int
+        Entries, evenly spaced over [0, 1].
+
+    Returns
+    -------
+    ndarray, shape (n, 3), float64
+        Linear RGB in [0, 1].
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (the message lists close matches).
+
+    Examples
+    --------
+    >>> colormap_lut("viridis", 4).shape
+    (4, 3)
+    """
     from volpipe.colormaps import lut  # colour-science loads only when a map is designed
 
     return np.asarray(lut(name, n), dtype=np.float64)
@@ -88,6 +109,18 @@ class TransferFunction:
         World length per which opacities are given, > 0.
     key : str
         Key path for error messages (e.g. ``"transfer.v02"``).
+
+    Raises
+    ------
+    TransferError
+        For a value outside its domain; the message names ``key`` and the sub-key.
+
+    Examples
+    --------
+    >>> tf = TransferFunction(range=(0.0, 1.0), colormap="viridis",
+    ...                       opacity=[[0.0, 0.0], [1.0, 0.5]])
+    >>> tf.bake(4).shape[0]
+    4
     """
 
     range: tuple[float, float]

@@ -2,7 +2,7 @@
 
 Two kinds of primitives, each with its own linear RGB colour; all primitives of a
 field (and the field's 1-D transfer function) combine as separate media
-(:mod:`volpipe.render.mixing`): ``a = 1 − Π(1 − a_n)`` — Levoy's rule for several
+(docs/shading.md, "Multi-field mixing"): ``a = 1 − Π(1 − a_n)`` — Levoy's rule for several
 isovalues — and the colour is the extinction-weighted mean
 ``Σ τ_n c_n / Σ τ_n`` with ``τ_n = −ln(1 − a_n)``. Opacities are per opacity unit
 length (docs/architecture.md); the renderer applies the step correction afterwards.
@@ -31,11 +31,10 @@ With ``u = |f − v0| / hw(g)``::
 the whole width. At ``hw = 0`` (the apex) only ``f = v0`` is inside.
 
 Evaluation: :func:`tf2d_eval` is the exact per-sample evaluation (a Numba device
-function over the parameter arrays); :func:`bake_lut` bakes a (value × gradient)
-RGBA table and :func:`lut_lookup` reads it bilinearly. The exact evaluation is what
+function over the parameter arrays). A baked (value × gradient) table, the usual
+shortcut, is measured in tests/naive_tf2d_lut.py; the exact evaluation is what
 the renderer should use: a Levoy wedge is only ``2·r·|∇f|`` wide in value, so near
-``|∇f| = 0`` no finite table resolves it (see :func:`lut_error` and docs/shading.md
-for measured errors).
+``|∇f| = 0`` no finite table resolves it (docs/shading.md has the measured errors).
 """
 from __future__ import annotations
 
@@ -46,12 +45,12 @@ from typing import Mapping, Sequence
 import numpy as np
 from numba import njit
 
+from .. import configkit
 from ._numba_cache import install as _install_cache
 
 _install_cache()  # cached kernels keyed by all renderer sources (see _numba_cache)
 
-__all__ = ["LevoySurface", "Triangle", "TransferFunction2D", "levoy_opacity",
-           "triangle_opacity", "tf2d_eval", "bake_lut", "pack", "scene_tf2d", "lut_lookup", "evaluate", "lut_error",
+__all__ = ["LevoySurface", "Triangle", "TransferFunction2D", "tf2d_eval", "pack", "scene_tf2d", "evaluate",
            "LEVOY_COLS", "TRIANGLE_COLS"]
 
 # Parameter array layouts (float64 rows), for the kernels.
@@ -64,7 +63,7 @@ TRIANGLE_COLS = 10
 # --------------------------------------------------------------------------- kernels
 
 @njit(cache=True, inline="always")
-def levoy_opacity(f, gm, fv, r, av):
+def _levoy_opacity(f, gm, fv, r, av):
     """Levoy's eq. 3 for one surface (see the module docstring)."""
     d = abs(fv - f)
     if gm > 0.0:
@@ -78,7 +77,7 @@ def levoy_opacity(f, gm, fv, r, av):
 
 
 @njit(cache=True, inline="always")
-def triangle_opacity(f, gm, v0, w, gtop, gmin, gmax, aw, falloff):
+def _triangle_opacity(f, gm, v0, w, gtop, gmin, gmax, aw, falloff):
     """Opacity of one triangle widget (see the module docstring)."""
     if not (gm >= gmin and gm <= gmax):
         return 0.0
@@ -140,12 +139,12 @@ def tf2d_eval_rows(levoy, l0, l1, tris, t0, t1, f, gm):
     og = 0.0
     ob = 0.0
     for i in range(l0, l1):
-        a = levoy_opacity(f, gm, levoy[i, L_VALUE], levoy[i, L_RADIUS], levoy[i, L_OPACITY])
+        a = _levoy_opacity(f, gm, levoy[i, L_VALUE], levoy[i, L_RADIUS], levoy[i, L_OPACITY])
         if a > 0.0:
             tau, sr, sg, sb, nop, orr, og, ob = _add_medium(
                 a, levoy[i, L_R], levoy[i, L_G], levoy[i, L_B], tau, sr, sg, sb, nop, orr, og, ob)
     for i in range(t0, t1):
-        a = triangle_opacity(f, gm, tris[i, T_VALUE], tris[i, T_WIDTH], tris[i, T_GTOP],
+        a = _triangle_opacity(f, gm, tris[i, T_VALUE], tris[i, T_WIDTH], tris[i, T_GTOP],
                              tris[i, T_GMIN], tris[i, T_GMAX], tris[i, T_OPACITY],
                              tris[i, T_FALLOFF])
         if a > 0.0:
@@ -166,57 +165,6 @@ def _eval_arrays(levoy, tris, f, gm, out):
         out[j, 1] = g
         out[j, 2] = b
         out[j, 3] = a
-
-
-@njit(cache=True)
-def _bake(levoy, tris, v0, v1, g1, nv, ng, out):
-    # node-aligned: entry (i, j) holds the exact TF at value v0 + i·dv and
-    # gradient j·dg, premultiplied (a·rgb, a) so that bilinear reads do not bleed
-    # the colour of transparent entries.
-    dv = (v1 - v0) / (nv - 1)
-    dg = g1 / (ng - 1)
-    for i in range(nv):
-        for j in range(ng):
-            r, g, b, a = tf2d_eval(levoy, tris, v0 + i * dv, j * dg)
-            out[i, j, 0] = r * a
-            out[i, j, 1] = g * a
-            out[i, j, 2] = b * a
-            out[i, j, 3] = a
-
-
-@njit(cache=True, inline="always")
-def lut_lookup(lut, f, gm, v0, v1, g1):
-    """Bilinear read of a baked table (clamped at its edges).
-
-    Returns (r, g, b, a): straight colour (0 where a = 0) and opacity per unit.
-    """
-    nv = lut.shape[0]
-    ng = lut.shape[1]
-    x = (np.float64(f) - v0) / (v1 - v0) * (nv - 1)
-    y = np.float64(gm) / g1 * (ng - 1)
-    if not (x > 0.0):
-        x = 0.0
-    if x > nv - 1:
-        x = nv - 1.0
-    if not (y > 0.0):
-        y = 0.0
-    if y > ng - 1:
-        y = ng - 1.0
-    i = min(int(x), nv - 2)
-    j = min(int(y), ng - 2)
-    tx = x - i
-    ty = y - j
-    w00 = (1.0 - tx) * (1.0 - ty)
-    w10 = tx * (1.0 - ty)
-    w01 = (1.0 - tx) * ty
-    w11 = tx * ty
-    pr = w00 * lut[i, j, 0] + w10 * lut[i + 1, j, 0] + w01 * lut[i, j + 1, 0] + w11 * lut[i + 1, j + 1, 0]
-    pg = w00 * lut[i, j, 1] + w10 * lut[i + 1, j, 1] + w01 * lut[i, j + 1, 1] + w11 * lut[i + 1, j + 1, 1]
-    pb = w00 * lut[i, j, 2] + w10 * lut[i + 1, j, 2] + w01 * lut[i, j + 1, 2] + w11 * lut[i + 1, j + 1, 2]
-    a = w00 * lut[i, j, 3] + w10 * lut[i + 1, j, 3] + w01 * lut[i, j + 1, 3] + w11 * lut[i + 1, j + 1, 3]
-    if a > 0.0:
-        return pr / a, pg / a, pb / a, a
-    return 0.0, 0.0, 0.0, 0.0
 
 
 # --------------------------------------------------------------------------- Python API
@@ -313,7 +261,26 @@ class Triangle:
 
 @dataclass(frozen=True)
 class TransferFunction2D:
-    """The 2-D part of one field's transfer function: Levoy surfaces and triangles."""
+    """The 2-D part of one field's transfer function: Levoy surfaces and triangles.
+
+    Parameters
+    ----------
+    levoy : sequence of LevoySurface
+        Isovalue contour surfaces (radius in world units).
+    triangles : sequence of Triangle
+        Triangle widgets on the (value, |grad f|) plane.
+
+    Raises
+    ------
+    ValueError
+        For items of another type.
+
+    Examples
+    --------
+    >>> tf = TransferFunction2D(levoy=[LevoySurface(value=0.5, radius=1.0)])
+    >>> bool(tf), evaluate(tf, [0.5, 1.0, 1.9], 1.0)[:, 3].tolist()
+    (True, [1.0, 0.5, 0.0])
+    """
 
     levoy: tuple = ()
     triangles: tuple = ()
@@ -360,54 +327,41 @@ class TransferFunction2D:
         Other keys of ``cfg`` are ignored here (they belong to the 1-D part).
         """
         voxel = _num(voxel, "voxel", lo=0.0, lo_open=True)
+        # types, bounds, required and unknown keys: the scene schema's levoy / triangles items
+        configkit.validate({k: cfg[k] for k in ("levoy", "triangles") if k in cfg},
+                           _entry_schema_2d(), at=path, finite=True)
 
-        def colour(item, p, value):
+        def colour(item, value):
             c = item.get("color")
             if c is None:
                 return (1.0, 1.0, 1.0) if default_color is None else tuple(
                     float(x) for x in default_color(value))
-            return _color(c, f"{p}.color")
+            return tuple(float(x) for x in c)
 
-        levoy, tris = [], []
-        raw = cfg.get("levoy", [])
-        if not isinstance(raw, (list, tuple)):
-            raise ValueError(f"{path}.levoy: expected a list of {{value, radius, opacity, color}}, got {raw!r}")
-        for k, item in enumerate(raw):
-            p = f"{path}.levoy[{k}]"
-            if not isinstance(item, Mapping):
-                raise ValueError(f"{p}: expected a mapping {{value, radius, opacity, color}}, got {item!r}")
-            _keys(item, p, required={"value", "radius"}, allowed={"value", "radius", "opacity", "color"})
-            levoy.append(LevoySurface(
-                value=_num(item["value"], f"{p}.value"),
-                radius=_num(item["radius"], f"{p}.radius", lo=0.0, lo_open=True) * voxel,
-                opacity=_num(item.get("opacity", 1.0), f"{p}.opacity", lo=0.0, hi=1.0),
-                color=colour(item, p, item["value"])))
-        raw = cfg.get("triangles", [])
-        if not isinstance(raw, (list, tuple)):
-            raise ValueError(f"{path}.triangles: expected a list of {{value, width, gradient, ...}}, got {raw!r}")
-        for k, item in enumerate(raw):
-            p = f"{path}.triangles[{k}]"
-            if not isinstance(item, Mapping):
-                raise ValueError(f"{p}: expected a mapping {{value, width, gradient, ...}}, got {item!r}")
-            _keys(item, p, required={"value", "width", "gradient"},
-                  allowed={"value", "width", "gradient", "opacity", "color", "gradient_range", "falloff"})
+        levoy = tuple(LevoySurface(value=float(item["value"]), radius=float(item["radius"]) * voxel,
+                                   opacity=float(item.get("opacity", 1.0)),
+                                   color=colour(item, item["value"]))
+                      for item in cfg.get("levoy", []))
+        tris = []
+        for k, item in enumerate(cfg.get("triangles", [])):
             gr = item.get("gradient_range")
-            if gr is not None:
-                if not isinstance(gr, (list, tuple)) or len(gr) != 2:
-                    raise ValueError(f"{p}.gradient_range: expected [gmin, gmax], got {gr!r}")
-                gr = (_num(gr[0], f"{p}.gradient_range[0]", lo=0.0),
-                      _num(gr[1], f"{p}.gradient_range[1]", lo=0.0))
-                if not gr[1] > gr[0]:
-                    raise ValueError(f"{p}.gradient_range: expected gmin < gmax, got {list(gr)!r}")
+            if gr is not None and not gr[1] > gr[0]:  # a relation between values: not in the schema
+                raise ValueError(f"{path}.triangles[{k}].gradient_range: got {list(gr)!r}, "
+                                 "expected gmin < gmax")
             tris.append(Triangle(
-                value=_num(item["value"], f"{p}.value"),
-                width=_num(item["width"], f"{p}.width", lo=0.0, lo_open=True),
-                gradient=_num(item["gradient"], f"{p}.gradient", lo=0.0, lo_open=True),
-                opacity=_num(item.get("opacity", 1.0), f"{p}.opacity", lo=0.0, hi=1.0),
-                color=colour(item, p, item["value"]),
-                gradient_range=gr,
-                falloff=_num(item.get("falloff", 0.0), f"{p}.falloff", lo=0.0, hi=1.0)))
-        return cls(tuple(levoy), tuple(tris))
+                value=float(item["value"]), width=float(item["width"]),
+                gradient=float(item["gradient"]), opacity=float(item.get("opacity", 1.0)),
+                color=colour(item, item["value"]),
+                gradient_range=None if gr is None else (float(gr[0]), float(gr[1])),
+                falloff=float(item.get("falloff", 0.0))))
+        return cls(levoy, tuple(tris))
+
+
+def _entry_schema_2d() -> dict:
+    """The JSON schema of a transfer entry's ``levoy`` and ``triangles`` keys (taken from
+    ``volpipe/schemas/scene.schema.json``, where they are documented)."""
+    entry = configkit.load_schema("scene")["properties"]["transfer"]["additionalProperties"]
+    return {"type": "object", "properties": {k: entry["properties"][k] for k in ("levoy", "triangles")}}
 
 
 def scene_tf2d(scene, grid, *, default_colors=None) -> dict:
@@ -477,17 +431,28 @@ def pack(tfs) -> tuple:
             np.ascontiguousarray(tris, dtype=np.float64), tspan)
 
 
-def _keys(item, path, *, required, allowed):
-    missing = sorted(required - set(item))
-    if missing:
-        raise ValueError(f"{path}: missing key(s) {missing}; expected {sorted(allowed)}")
-    extra = sorted(set(item) - allowed)
-    if extra:
-        raise ValueError(f"{path}: unknown key(s) {extra}; allowed: {sorted(allowed)}")
-
-
 def evaluate(tf: TransferFunction2D, values, gradients) -> np.ndarray:
-    """Exact TF at arrays of (value, |∇f|): float64 (..., 4) straight RGB + opacity."""
+    """Exact TF at arrays of (value, |∇f|): float64 (..., 4) straight RGB + opacity.
+
+    Parameters
+    ----------
+    tf : TransferFunction2D
+        The 2-D transfer function.
+    values : array_like, any shape
+        Field values.
+    gradients : array_like, broadcastable to ``values``
+        |grad f|, field units per world unit.
+
+    Returns
+    -------
+    ndarray, shape values.shape + (4,), float64
+        Straight linear RGB and opacity per opacity unit (the primitives combined as
+        separate media).
+
+    Examples
+    --------
+    See :class:`TransferFunction2D`.
+    """
     f = np.asarray(values, dtype=np.float64)
     g = np.broadcast_to(np.asarray(gradients, dtype=np.float64), f.shape)
     out = np.empty((f.size, 4))
@@ -496,60 +461,3 @@ def evaluate(tf: TransferFunction2D, values, gradients) -> np.ndarray:
     return out.reshape(f.shape + (4,))
 
 
-def bake_lut(tf: TransferFunction2D, *, value_range, gradient_max, bins=(256, 256)) -> np.ndarray:
-    """Bake the exact TF to a node-aligned table.
-
-    Parameters
-    ----------
-    value_range : (v0, v1) — values of the first and last row (v0 < v1)
-    gradient_max : float — |∇f| of the last column (> 0); the first is 0
-    bins : (nv, ng) — table size, each ≥ 2
-
-    Returns
-    -------
-    float32 array (nv, ng, 4): **premultiplied** (a·r, a·g, a·b, a); read it with
-    :func:`lut_lookup` (bilinear, clamped), which returns straight colour.
-    """
-    v0, v1 = (_num(x, "value_range") for x in value_range)
-    if not v1 > v0:
-        raise ValueError(f"bake_lut: value_range must have v0 < v1, got {value_range!r}")
-    g1 = _num(gradient_max, "gradient_max", lo=0.0, lo_open=True)
-    nv, ng = (int(b) for b in bins)
-    if nv < 2 or ng < 2:
-        raise ValueError(f"bake_lut: bins must be two integers >= 2, got {bins!r}")
-    out = np.empty((nv, ng, 4), dtype=np.float32)
-    _bake(tf.levoy_array(), tf.triangle_array(), v0, v1, g1, nv, ng, out)
-    return out
-
-
-@njit(cache=True)
-def _lookup_arrays(lut, f, gm, v0, v1, g1, out):
-    for j in range(f.shape[0]):
-        r, g, b, a = lut_lookup(lut, f[j], gm[j], v0, v1, g1)
-        out[j, 0] = r
-        out[j, 1] = g
-        out[j, 2] = b
-        out[j, 3] = a
-
-
-def lut_error(tf: TransferFunction2D, *, value_range, gradient_max, bins=(256, 256),
-              gradient_min=0.0, n_samples=200_000, seed=0) -> dict:
-    """Measure a baked table against the exact evaluation.
-
-    The table spans ``value_range × [0, gradient_max]``; the error is measured at
-    ``n_samples`` uniform random points of ``value_range × [gradient_min,
-    gradient_max]`` (raise ``gradient_min`` to see the error away from the apexes
-    of the wedges). Returns the mean and maximum absolute opacity error, the 99th
-    percentile, and the fraction of points whose opacity differs by more than 0.01.
-    """
-    v0, v1 = value_range
-    lut = bake_lut(tf, value_range=value_range, gradient_max=gradient_max, bins=bins)
-    rng = np.random.default_rng(seed)
-    f = rng.uniform(v0, v1, n_samples)
-    g = rng.uniform(gradient_min, gradient_max, n_samples)
-    exact = evaluate(tf, f, g)[:, 3]
-    got = np.empty((n_samples, 4))
-    _lookup_arrays(lut, f, g, float(v0), float(v1), float(gradient_max), got)
-    err = np.abs(got[:, 3] - exact)
-    return {"bins": tuple(bins), "mean_abs": float(err.mean()), "max_abs": float(err.max()),
-            "p99_abs": float(np.quantile(err, 0.99)), "frac_over_0.01": float((err > 0.01).mean())}
