@@ -30,9 +30,10 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["SweepError", "load_sweep", "points", "peers", "base_scene", "point_scene",
-           "load_timestep", "run_reference", "run_point", "run_peer", "collect", "recommend",
-           "pareto_front", "fit_order", "SETTINGS", "SCHEMA_PATH"]
+__all__ = ["SweepError", "load_sweep", "scene_names", "select_scene", "points", "peers",
+           "base_scene", "point_scene", "load_timestep", "run_reference", "run_point",
+           "run_peer", "collect", "collect_scenes", "recommend", "cheapest", "pareto_front",
+           "fit_order", "local_orders", "renderer_group", "SETTINGS", "SCHEMA_PATH"]
 
 SCHEMA_PATH = Path(__file__).resolve().parent / "schemas" / "sweep.schema.json"
 #: Sweep setting name → scene key (image_size sets width and height).
@@ -75,8 +76,12 @@ def _skip_key() -> str | None:
     return next((f"render.{k}" for k in props if "skip" in k), None)
 
 
-def load_sweep(config, *, source: str | None = None) -> dict:
+def load_sweep(config, *, source: str | None = None, scene: str | None = None) -> dict:
     """Validate a sweep config (mapping or YAML path) and fill its defaults.
+
+    A config with ``scenes`` validates every scene; with ``scene`` (one of its names) it
+    returns that scene's sweep (:func:`select_scene`), otherwise the whole config, whose
+    :func:`scene_names` the workflow iterates over.
 
     Raises
     ------
@@ -104,6 +109,43 @@ def load_sweep(config, *, source: str | None = None) -> dict:
         raise SweepError(where + msg)
     cfg = _fill(copy.deepcopy(dict(config)), root, root)
     cfg["_source"] = source
+    if "scenes" in cfg:
+        if "scene" in cfg:
+            raise SweepError(f"{where}sweep keys 'scene' and 'scenes': give one of them")
+        for name in cfg["scenes"]:
+            _check_scene(select_scene(cfg, name), where)
+        return select_scene(cfg, scene) if scene is not None else cfg
+    if scene is not None:
+        raise SweepError(f"{where}--scene {scene!r}: the sweep has one scene (no 'scenes' key)")
+    _check_scene(cfg, where)
+    return cfg
+
+
+def scene_names(cfg: Mapping) -> list[str]:
+    """The names of a multi-scene sweep's scenes (``[]`` for a one-scene sweep)."""
+    return list(cfg.get("scenes") or [])
+
+
+def select_scene(cfg: Mapping, name: str) -> dict:
+    """The one-scene sweep of scene ``name`` of a multi-scene sweep: its ``scene``, the
+    sweep's overrides updated with its own, its peer keys over the sweep's; its outputs go
+    under ``<out_dir>/<name of the sweep>/<scene name>``."""
+    if name not in (cfg.get("scenes") or {}):
+        raise SweepError(f"{cfg.get('_source') or 'sweep'}: --scene {name!r} is not one of the "
+                         f"sweep's scenes {scene_names(cfg)}")
+    spec = cfg["scenes"][name]
+    out = {k: copy.deepcopy(v) for k, v in cfg.items() if k != "scenes"}
+    out["scene"] = copy.deepcopy(spec["scene"])
+    out["overrides"] = {**out.get("overrides", {}), **spec.get("overrides", {})}
+    for kind, keys in spec.get("peers", {}).items():
+        out["peers"][kind] = {**out["peers"][kind], **keys}
+    out["scene_id"] = name
+    return out
+
+
+def _check_scene(cfg: Mapping, where: str) -> None:
+    """Checks of one scene's sweep that need the scene: it and the overrides make a valid
+    scene, image sizes divide its edge, every point's settings make a valid scene."""
     scene = base_scene(cfg)  # the scene and the overrides must make a valid scene
     ref_w = scene.image["width"]
     for b, block in enumerate(cfg["grid"]):
@@ -115,16 +157,23 @@ def load_sweep(config, *, source: str | None = None) -> dict:
         if "empty_space_skipping" in block and _skip_key() is None:
             raise SweepError(f"{where}sweep key 'grid.{b}.empty_space_skipping': the renderer's "
                              "scene schema has no empty-space skipping key (render.*skip*) yet")
+    for p in points(cfg):  # dotted grid keys must be scene keys with allowed values
+        try:
+            point_scene(cfg, p)
+        except SweepError as exc:
+            raise SweepError(f"{where}sweep point {p['id']!r}: {exc}") from None
     if cfg["input"]["kind"] == "file" and not cfg["input"]["path"]:
         raise SweepError(f"{where}sweep key 'input.path': missing; expected a path template "
                          "with {tid} for input.kind file")
-    return cfg
 
 
 def base_scene(cfg: Mapping):
     """The sweep's scene after ``overrides``."""
     from .scene import Scene, SceneError
     where = f"{cfg.get('_source')}: " if cfg.get("_source") else ""
+    if "scene" not in cfg:
+        raise SweepError(f"{where}the sweep has several scenes {scene_names(cfg)}; choose one "
+                         "(--scene NAME, volpipe.sweep.select_scene)")
     try:
         sc = Scene.from_yaml(cfg["scene"]) if isinstance(cfg["scene"], str) \
             else Scene.from_dict(cfg["scene"], source=f"{cfg.get('_source')}:scene")
@@ -142,13 +191,18 @@ def _fmt(v) -> str:
 
 
 def points(cfg: Mapping) -> list[dict]:
-    """The sweep's volpipe points: ``{"id", "settings"}`` in config order, duplicates once."""
+    """The sweep's volpipe points: ``{"id", "settings"}`` in config order, duplicates once.
+
+    Settings are the names of :data:`SETTINGS` and dotted scene keys; a dotted key's part of
+    the id is its last component and the value (``integration-preintegrated``).
+    """
     out, seen = [], set()
     for block in cfg["grid"]:
-        names = [n for n in SETTINGS if n in block]
+        names = [n for n in SETTINGS if n in block] + sorted(n for n in block if "." in n)
         for combo in itertools.product(*(block[n] for n in names)):
             settings = dict(zip(names, combo))
-            pid = "_".join(f"{_ABBR[n]}{_fmt(v)}" for n, v in sorted(settings.items()))
+            pid = "_".join(f"{_ABBR[n]}{_fmt(v)}" if n in _ABBR else
+                           f"{n.rsplit('.', 1)[1]}-{_fmt(v)}" for n, v in sorted(settings.items()))
             if pid not in seen:
                 seen.add(pid)
                 out.append({"id": pid, "settings": settings})
@@ -179,24 +233,63 @@ def _overrides(settings: Mapping) -> dict:
         elif n == "empty_space_skipping":
             ov[_skip_key()] = bool(v)
         else:
-            ov[SETTINGS[n]] = v
+            ov[SETTINGS.get(n, n)] = v
     return ov
 
 
 def point_scene(cfg: Mapping, point: Mapping):
     """The scene of one point (the base scene with the point's settings)."""
-    return base_scene(cfg).with_overrides(_overrides(point["settings"]))
+    from .scene import SceneError
+    try:
+        return base_scene(cfg).with_overrides(_overrides(point["settings"]))
+    except SceneError as exc:
+        raise SweepError(str(exc)) from None
 
 
 def load_timestep(cfg: Mapping, tid: int, fields):
     """The timestep ``tid`` with only ``fields`` (synthetic or read from ``input.path``)."""
     inp = cfg["input"]
     if inp["kind"] == "synthetic":
+        if inp.get("cache"):
+            return _cached_synthetic(cfg, int(tid), list(fields))
         from .synth import generate
         return generate(inp["run"], int(tid), resolution=inp["resolution"], seed=inp["seed"],
                         fields=list(fields))
     from .io import read
     return read(inp["path"].format(tid=int(tid)), fields=list(fields))
+
+
+#: Scene keys that select the integrator (issue 16) and their defaults: rows are grouped by
+#: them (convergence order per mode, one Pareto front and table row per integration).
+MODE_KEYS = {"integration": ("render.integration", "post"), "step_mode": ("render.step_mode", "fixed")}
+
+
+def _modes(scene) -> dict:
+    return {n: scene.render.get(key.split(".", 1)[1], default)
+            for n, (key, default) in MODE_KEYS.items()}
+
+
+def _cached_synthetic(cfg: Mapping, tid: int, fields: list):
+    """The synthetic timestep through a cache of one ``.npy`` per field under
+    ``<out_dir>/<name>/_input/`` (generating a 300³ field takes seconds, every job needs it)."""
+    from .io._common import atomic_path
+    from .synth import UNITS, contest_grid, generate
+    from .volume import Timestep, Volume
+    inp = cfg["input"]
+    d = Path(cfg["out_dir"]) / cfg["name"] / "_input"
+    d.mkdir(parents=True, exist_ok=True)
+    stem = f"{inp['run']}_t{tid}_n{inp['resolution']}_seed{inp['seed']}"
+    missing = [f for f in fields if not (d / f"{stem}_{f}.npy").exists()]
+    if missing:
+        ts = generate(inp["run"], tid, resolution=inp["resolution"], seed=inp["seed"],
+                      fields=missing)
+        for f in missing:
+            with atomic_path(d / f"{stem}_{f}.npy", keep_suffix=True) as tmp:
+                np.save(tmp, ts[f].data)
+    grid = contest_grid(inp["resolution"])
+    vols = {f: Volume(np.load(d / f"{stem}_{f}.npy"), grid, name=f, units=UNITS[f])
+            for f in fields}
+    return Timestep(vols, run=inp["run"], timestep=tid)
 
 
 def _write_json(path, obj) -> None:
@@ -222,6 +315,7 @@ def run_reference(cfg: Mapping, tid: int, out_exr, out_json, *, progress=print) 
     scene = base_scene(cfg)
     ts = load_timestep(cfg, tid, scene.fields)
     r = cfg["reference"]
+    started = time.time()
     t = time.perf_counter()
     ref = converged_reference(scene, ts, step=r["step"], supersample=r["supersample"],
                               epsilon=r["epsilon"], max_refinements=r["max_refinements"],
@@ -229,7 +323,8 @@ def run_reference(cfg: Mapping, tid: int, out_exr, out_json, *, progress=print) 
     Path(out_exr).parent.mkdir(parents=True, exist_ok=True)
     write_exr(ref, out_exr,
               metadata={"volpipe:reference": "converged", "volpipe:converged": str(ref.converged)})
-    rec = {"timestep": int(tid), "wall_s": time.perf_counter() - t, **ref.summary()}
+    rec = {"timestep": int(tid), "wall_s": time.perf_counter() - t, "started_unix": started,
+           "finished_unix": time.time(), **ref.summary()}
     _write_json(out_json, rec)
     return rec
 
@@ -274,20 +369,22 @@ def run_point(cfg: Mapping, point_id: str, tid: int, ref_exr, out_json) -> dict:
     if point_id not in pts:
         raise SweepError(f"sweep point {point_id!r} is not in the sweep; it has {sorted(pts)}")
     p = pts[point_id]
+    started = time.time()
     scene = point_scene(cfg, p)
     ts = load_timestep(cfg, tid, scene.fields)
     t = time.perf_counter()
     res, times, first = _timed(lambda: render(scene, ts), cfg["repeats"], cfg["warmup"])
     wall = time.perf_counter() - t
     rec = {"kind": "volpipe", "id": point_id, "timestep": int(tid), "label": "volpipe",
-           **{n: p["settings"].get(n) for n in SETTINGS},
-           "step_used": scene.render["step"], "precision_used": scene.render["precision"],
+           **{n: p["settings"].get(n) for n in SETTINGS}, "settings": dict(p["settings"]),
+           **_modes(scene), "step_used": scene.render["step"], "precision_used": scene.render["precision"],
            "image_size_used": scene.image["width"], "supersample_used": scene.image["supersample"],
            "time_ms": float(np.median(times) * 1e3), "time_ms_all": [x * 1e3 for x in times],
            "kernel_ms_median": None, "compile_s": first.stats["compile_s"],
            "samples": int(res.stats["samples"]), "rays": int(res.stats["rays"]),
            "wall_s": wall, "scene_hash": scene.hash(), "notes": []}
     rec.update(_score(_read_reference(ref_exr), res.rgba, scene.image["background"][:3]))
+    rec.update(started_unix=started, finished_unix=time.time())
     _write_json(out_json, rec)
     return rec
 
@@ -298,6 +395,7 @@ def run_peer(cfg: Mapping, peer_id: str, tid: int, ref_exr, out_json) -> dict:
     if peer_id not in pmap:
         raise SweepError(f"sweep peer {peer_id!r} is not in the sweep; it has {sorted(pmap)}")
     p = pmap[peer_id]
+    started = time.time()
     scene = base_scene(cfg)
     rec = {"kind": p["kind"], "id": peer_id, "timestep": int(tid), **{n: None for n in SETTINGS},
            "image_size_used": scene.image["width"], "samples": None, "compile_s": None}
@@ -331,6 +429,7 @@ def run_peer(cfg: Mapping, peer_id: str, tid: int, ref_exr, out_json) -> dict:
                     "setup_s": r["setup_s"], "notes": r["notes"], "yt_version": r["yt_version"]})
     rec["wall_s"] = time.perf_counter() - t
     rec.update(_score(_read_reference(ref_exr), rgba, scene.image["background"]))
+    rec.update(started_unix=started, finished_unix=time.time())
     _write_json(out_json, rec)
     return rec
 
@@ -358,6 +457,32 @@ def recommend(rows, *, metric: str = "delta_e2000_p95", threshold: float = 1.0) 
     return min(ok, key=lambda r: r["time_ms"]) if ok else None
 
 
+def renderer_group(row) -> str:
+    """The row's renderer for the cheapest-time table: ``volpipe <integration>``, the peer's
+    label (``VTK gpu``, ``yt``)."""
+    if row["kind"] == "volpipe":
+        return f"volpipe {row.get('integration') or MODE_KEYS['integration'][1]}"
+    return row["label"]
+
+
+def cheapest(rows, *, metric: str = "delta_e2000_p95", thresholds=(1.0, 0.5)) -> dict:
+    """Cheapest row per renderer group and threshold: ``{group: {threshold: row | None}}``.
+
+    volpipe rows count only at the scene's own image size (as :func:`recommend`); a group
+    with no row under a threshold gets ``None`` there. Groups are those of
+    :func:`renderer_group`, in order of first appearance.
+    """
+    out: dict = {}
+    for r in rows:
+        if r["kind"] == "volpipe" and r.get("image_size") not in (None, ""):
+            continue
+        g = out.setdefault(renderer_group(r), {float(x): None for x in thresholds})
+        for x in g:
+            if r[metric] <= x and (g[x] is None or r["time_ms"] < g[x]["time_ms"]):
+                g[x] = r
+    return out
+
+
 def fit_order(steps, errors) -> tuple[float, float]:
     """Least-squares ``error ≈ C · step^p`` in log–log: returns ``(p, C)``."""
     s, e = np.asarray(steps, float), np.asarray(errors, float)
@@ -368,8 +493,21 @@ def fit_order(steps, errors) -> tuple[float, float]:
     return float(p), float(math.exp(c))
 
 
+def local_orders(steps, errors) -> list[dict]:
+    """The order between successive steps, ``log(e_i / e_j) / log(s_i / s_j)``, coarse to
+    fine: ``[{"steps": [s_i, s_j], "order": p}]`` (pairs with a non-positive error skipped).
+
+    Where it falls towards 0 a floor (pixel sampling, the reference's own error) has taken
+    over from the step; an error ``C s^p`` gives ``p`` for every pair.
+    """
+    pairs = sorted(zip(map(float, steps), map(float, errors)), key=lambda x: -x[0])
+    return [{"steps": [a, b], "order": math.log(ea / eb) / math.log(a / b)}
+            for (a, ea), (b, eb) in zip(pairs, pairs[1:]) if ea > 0 and eb > 0 and a != b]
+
+
 _COLUMNS = ["kind", "label", "id", "timestep", "step", "image_size", "supersample",
             "interpolation", "precision", "early_termination", "empty_space_skipping", "jitter",
+            "integration", "step_mode",
             "num_samples", "time_ms", "compile_s", "samples", *METRICS, "notes"]
 
 
@@ -379,21 +517,88 @@ def _one_at_a_time(rows, name, allow=()):
             and all(r.get(n) is None for n in SETTINGS if n != name and n not in allow)]
 
 
-def collect(cfg: Mapping, records, out_dir) -> dict:
+def _mode_label(integration, step_mode, precision) -> str:
+    """``float32`` for the default integrator (the keys of earlier summaries), else
+    ``preintegrated adaptive float32`` and the like."""
+    if (integration, step_mode) == tuple(d for _, d in MODE_KEYS.values()):
+        return precision
+    return f"{integration} {step_mode} {precision}"
+
+
+def _step_series(rows) -> dict:
+    """Rows that vary only the step (and precision and the integrator keys), per
+    ``_mode_label``, sorted coarse to fine."""
+    allowed = {key for key, _ in MODE_KEYS.values()}
+    rows = [r for r in _one_at_a_time(rows, "step", ("precision",))
+            if all(k in allowed for k in (r.get("settings") or {}) if "." in k)]
+    out: dict = {}
+    for r in rows:
+        lab = _mode_label(r.get("integration") or MODE_KEYS["integration"][1],
+                          r.get("step_mode") or MODE_KEYS["step_mode"][1], r.get("precision_used"))
+        out.setdefault(lab, []).append(r)
+    return {k: sorted(v, key=lambda r: -r["step"]) for k, v in sorted(out.items())}
+
+
+def _wall(rows, references) -> dict:
+    """The sweep's time: ``span_s`` from the first job's start to the last one's end (what
+    the run took, waits between jobs included) and ``jobs_s``, the sum of the jobs' own."""
+    recs = [r for r in [*rows, *references] if r.get("started_unix") is not None]
+    if not recs:
+        return {"span_s": None, "jobs_s": None, "jobs": 0}
+    first, last = min(r["started_unix"] for r in recs), max(r["finished_unix"] for r in recs)
+    return {"span_s": last - first, "jobs_s": float(sum(r["wall_s"] for r in recs)),
+            "jobs": len(recs), "first_start_unix": first, "last_end_unix": last}
+
+
+def _reference_summary(refs) -> list[dict]:
+    return [{"timestep": r["timestep"], "converged": r["converged"], "epsilon": r["epsilon"],
+             "change_delta_e2000_p95": r["change_delta_e2000_p95"],
+             # by how much the last refinement missed epsilon (0 when converged)
+             "fails_by": max(0.0, r["change_delta_e2000_p95"] - r["epsilon"])
+             if not r["converged"] else 0.0,
+             "step": r["step"], "supersample": r["supersample"], "wall_s": r.get("wall_s"),
+             "levels": [{k: lv.get(k) for k in ("step", "supersample", "render_s",
+                                                 "delta_e2000_p95")} for lv in r["levels"]]}
+            for r in refs]
+
+
+def _best(rows) -> dict:
+    """The lowest-ΔE00-p95 row per renderer group (full-size volpipe rows only)."""
+    out: dict = {}
+    for r in rows:
+        if r["kind"] == "volpipe" and r.get("image_size") not in (None, ""):
+            continue
+        g = renderer_group(r)
+        if g not in out or r["delta_e2000_p95"] < out[g]["delta_e2000_p95"]:
+            out[g] = r
+    return out
+
+
+def _load(records) -> list[dict]:
+    return [json.loads(Path(p).read_text()) if not isinstance(p, dict) else p for p in records]
+
+
+def collect(cfg: Mapping, records, out_dir, *, references=()) -> dict:
     """CSV, Markdown table, plots and the recommendation from the point/peer records.
 
-    Writes ``results.csv``, ``table.md``, ``pareto.png``, ``error_vs_step.png``,
-    ``error_vs_size.png`` (when the sweep varies the image size) and ``summary.json``
-    (recommendation, fitted orders, Pareto ids) into ``out_dir``.
+    Writes ``results.csv``, ``table.md``, ``pareto.png`` (time against ΔE00 p95 and FLIP,
+    :func:`volpipe.report.trade.trade_plot`), ``error_vs_step.png``, ``error_vs_size.png``
+    (when the sweep varies the image size) and ``summary.json`` (recommendation, fitted and
+    local orders per integrator and precision, Pareto ids, the cheapest time per renderer at
+    ΔE00 p95 1.0 and 0.5, the references' convergence and the sweep's wall time) into
+    ``out_dir``. ``references`` are the reference JSON records (convergence, wall time).
     """
     import matplotlib
     import matplotlib.ticker
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .report.trade import trade_plot
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rows = [json.loads(Path(p).read_text()) if not isinstance(p, dict) else p for p in records]
+    rows = _load(records)
+    refs = _load(references)
     metric, thr = cfg["metric"], cfg["threshold"]
     # CSV
     tmp = out / "results.csv.tmp"
@@ -408,52 +613,19 @@ def collect(cfg: Mapping, records, out_dir) -> dict:
     full = [r for r in vp if r.get("image_size") is None]  # at the reference's image size
     front = pareto_front(full, metric=metric)
     rec = recommend(rows, metric=metric, threshold=thr)
-    step_rows = _one_at_a_time(rows, "step", ("precision",))
-    orders, local = {}, {}
-    for prec in sorted({r.get("precision_used") for r in step_rows}):
-        rr = sorted([r for r in step_rows if r.get("precision_used") == prec],
-                    key=lambda r: -r["step"])
-        orders[prec] = {m: fit_order([r["step"] for r in rr], [r[m] for r in rr])[0]
-                        for m in ("delta_e2000_p95", "rmse")}
-        # order between successive steps: where the error stops falling, a floor (pixel
-        # sampling, the reference's own error) has taken over from the step
-        local[prec] = [{"steps": [a["step"], b["step"]],
-                        "order": math.log(a[metric] / b[metric]) / math.log(a["step"] / b["step"])}
-                       for a, b in zip(rr, rr[1:]) if a[metric] > 0 and b[metric] > 0]
-    # pareto plot
-    fig, ax = plt.subplots(figsize=(7, 5))
-    ax.scatter([r["time_ms"] for r in full], [r[metric] for r in full], s=18, c="0.6",
-               label="volpipe points")
-    ax.plot([r["time_ms"] for r in front], [r[metric] for r in front], "-o", c="tab:blue",
-            ms=5, label="volpipe Pareto front")
-    markers = {"VTK fixed_point": ("s", "tab:red"), "VTK gpu": ("^", "tab:orange"),
-               "VTK smart": ("v", "tab:brown"), "yt": ("D", "tab:green")}
-    for label in sorted({r["label"] for r in rows if r["kind"] != "volpipe"}):
-        rr = sorted([r for r in rows if r["label"] == label], key=lambda r: r["time_ms"])
-        mk, col = markers.get(label, ("x", "k"))
-        ax.plot([r["time_ms"] for r in rr], [r[metric] for r in rr], mk + "--", c=col, ms=6,
-                label=label + (" (not matched, see notes)" if label == "yt" else ""))
-    if rec:
-        ax.scatter([rec["time_ms"]], [rec[metric]], s=120, facecolors="none", edgecolors="k",
-                   label=f"recommended ({metric} ≤ {thr:g})")
-    ax.axhline(thr, c="k", lw=0.5, ls=":")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    ax.set_xlabel("time per frame, ms (median)")
-    ax.set_ylabel(metric.replace("_", " ") + " vs converged reference")
-    ax.set_title(f"sweep {cfg['name']}: time against error")
-    ax.legend(fontsize=7)
-    ax.grid(True, which="both", lw=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "pareto.png", dpi=110)
-    plt.close(fig)
+    series = _step_series(rows)
+    orders = {lab: {m: fit_order([r["step"] for r in rr], [r[m] for r in rr])[0]
+                    for m in ("delta_e2000_p95", "rmse")} for lab, rr in series.items()}
+    local = {lab: local_orders([r["step"] for r in rr], [r[metric] for r in rr])
+             for lab, rr in series.items()}
+    title = f"sweep {cfg['name']}" + (f" / {cfg['scene_id']}" if cfg.get("scene_id") else "")
+    trade_plot(rows, out / "pareto.png", threshold=thr, metric=metric,
+               title=f"{title}: time against error")
     # error vs step
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    for prec in sorted(orders):
-        rr = sorted([r for r in step_rows if r.get("precision_used") == prec], key=lambda r: r["step"])
+    for lab, rr in series.items():
         ax.plot([r["step"] for r in rr], [r[metric] for r in rr], "-o",
-                label=f"volpipe {prec} (order {orders[prec].get(metric, math.nan):.2f})")
+                label=f"volpipe {lab} (order {orders[lab].get(metric, math.nan):.2f})")
     for label in sorted({r["label"] for r in rows if r["kind"] == "vtk"}):
         rr = sorted([r for r in rows if r["label"] == label], key=lambda r: r["step"])
         p_, _ = fit_order([r["step"] for r in rr], [r[metric] for r in rr])
@@ -497,6 +669,101 @@ def collect(cfg: Mapping, records, out_dir) -> dict:
                        {n: rec[n] for n in SETTINGS if rec.get(n) is not None}).items()}},
                "pareto": [r["id"] for r in front], "convergence_order": orders,
                "local_order": local,
+               "cheapest": {g: {f"{x:g}": None if r is None else
+                                {"id": r["id"], "time_ms": r["time_ms"],
+                                 "delta_e2000_p95": r["delta_e2000_p95"]}
+                                for x, r in by.items()}
+                            for g, by in cheapest(rows, metric="delta_e2000_p95").items()},
+               "best": {g: {"id": r["id"], "time_ms": r["time_ms"],
+                            "delta_e2000_p95": r["delta_e2000_p95"]}
+                        for g, r in _best(rows).items()},
+               "reference": _reference_summary(refs), "wall": _wall(rows, refs),
                "points": len(vp), "peers": len(rows) - len(vp)}
+    _write_json(out / "summary.json", summary)
+    return summary
+
+
+#: Rows of the cheapest-time table, in order (volpipe's integrators, then the peers).
+TABLE_GROUPS = ("volpipe post", "volpipe preintegrated", "VTK fixed_point", "VTK gpu", "yt")
+TABLE_THRESHOLDS = (1.0, 0.5)
+
+
+def _integration_in_schema() -> bool:
+    from .scene import load_schema
+    return "integration" in load_schema()["properties"]["render"]["properties"]
+
+
+def _cell(summary: dict, group: str, thr: float, scene_cfg: Mapping) -> str:
+    hit = (summary.get("cheapest", {}).get(group) or {}).get(f"{thr:g}")
+    if hit is not None:
+        return f"{hit['time_ms']:.0f} ms (`{hit['id']}`, {hit['delta_e2000_p95']:.2f})"
+    best = summary.get("best", {}).get(group)
+    if best is not None:
+        return f"not reached (best {best['delta_e2000_p95']:.2f} in {best['time_ms']:.0f} ms)"
+    if group == "volpipe preintegrated" and not _integration_in_schema():
+        return "pending merge (render.integration)"
+    if group == "yt" and not scene_cfg["peers"]["yt"]["enabled"]:
+        return "not rendered (yt: one field, no shading)"
+    if group.startswith("VTK") and not scene_cfg["peers"]["vtk"]["enabled"]:
+        return "not rendered (VTK disabled)"
+    return "no points"
+
+
+def collect_scenes(cfg: Mapping, summaries: Mapping, out_dir, *, started_unix=None) -> dict:
+    """The multi-scene sweep's ``summary.json`` and ``table.md`` from the scenes' summaries.
+
+    Parameters
+    ----------
+    cfg : mapping
+        The multi-scene sweep (:func:`load_sweep` without ``scene``).
+    summaries : mapping
+        Scene name → that scene's ``summary.json`` (path or dict), as :func:`collect` wrote.
+    out_dir : path-like
+    started_unix : float, optional
+        When the run began; default the first job's start in the summaries.
+
+    Returns
+    -------
+    dict
+        ``wall_s`` (first job's start to now), ``jobs_s``, per scene the cheapest time per
+        renderer at ΔE00 p95 1.0 and 0.5 (``cheapest``), volpipe's cheapest time over the best
+        peer's (``ratio_to_best_peer``), the local convergence orders per integrator and the
+        reference's convergence; ``table`` (the Markdown written to ``table.md``).
+    """
+    sums = {n: (json.loads(Path(s).read_text()) if not isinstance(s, dict) else s)
+            for n, s in summaries.items()}
+    walls = [s["wall"] for s in sums.values() if s.get("wall", {}).get("span_s") is not None]
+    first = started_unix if started_unix is not None else \
+        min((w["first_start_unix"] for w in walls), default=time.time())
+    scenes = {}
+    lines = ["| scene | renderer | cheapest at ΔE00 p95 ≤ 1.0 | cheapest at ΔE00 p95 ≤ 0.5 |",
+             "|---|---|---|---|"]
+    for name, s in sums.items():
+        sc_cfg = select_scene(cfg, name)
+        ratio = {}
+        for thr in TABLE_THRESHOLDS:
+            key = f"{thr:g}"
+            vp = [(s["cheapest"].get(g) or {}).get(key) for g in TABLE_GROUPS[:2]]
+            pe = [(s["cheapest"].get(g) or {}).get(key) for g in s["cheapest"]
+                  if not g.startswith("volpipe")]
+            vp, pe = [h for h in vp if h], [h for h in pe if h]
+            ratio[key] = (min(h["time_ms"] for h in vp) / min(h["time_ms"] for h in pe)
+                          if vp and pe else None)
+        scenes[name] = {"cheapest": s["cheapest"], "best": s.get("best", {}),
+                        "ratio_to_best_peer": ratio, "local_order": s["local_order"],
+                        "convergence_order": s["convergence_order"],
+                        "recommended": s["recommended"], "reference": s.get("reference", []),
+                        "wall": s.get("wall")}
+        for g in TABLE_GROUPS:
+            lines.append(f"| {name} | {g} | " + " | ".join(
+                _cell(s, g, thr, sc_cfg) for thr in TABLE_THRESHOLDS) + " |")
+    table = "\n".join(lines) + "\n"
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "table.md.tmp").write_text(table)
+    os.replace(out / "table.md.tmp", out / "table.md")
+    summary = {"name": cfg["name"], "wall_s": time.time() - first,
+               "jobs_s": float(sum(w["jobs_s"] for w in walls)), "scenes": scenes,
+               "table": table}
     _write_json(out / "summary.json", summary)
     return summary

@@ -69,9 +69,6 @@ def _check(scene: Scene) -> str:
                          f"{list(scene.transfer)}; yt renders one field per source")
     if r["mode"] != "composite":
         raise ValueError(f"yt peer: render.mode {r['mode']!r} is not reproduced; expected composite")
-    if cam["projection"] != "perspective":
-        raise ValueError(f"yt peer: camera.projection {cam['projection']!r}; only perspective "
-                         "is matched")
     name = next(iter(scene.transfer))
     if scene.transfer[name].get("color_field"):
         raise ValueError("yt peer: transfer.*.color_field (colour from another field) is not "
@@ -149,10 +146,24 @@ def yt_render(scene: Scene, timestep: Timestep, *, num_samples: int = 4, repeats
     center = (origin + hi) / 2
     dom_w = bbox[:, 1] - bbox[:, 0]
     max_length = float(np.linalg.norm(position - center) + 0.5 * np.linalg.norm(dom_w))
+    ortho = cam_v.projection == "orthographic"
+    if ortho:
+        # plane-parallel: every ray runs over the same length `depth` centred on the focal
+        # point, so an extinction per unit of yt's t is per world length on every ray
+        corners = np.stack(np.meshgrid(*bbox, indexing="ij"), axis=-1).reshape(-1, 3)
+        depth = 2.0 * float(np.max(np.linalg.norm(corners - focus, axis=1))) * (1 + 1e-6)
+        max_length = depth
 
     lut = tf.bake(LUT_SIZE)
     wgt = float(spec.get("weight", 1.0))
-    sigma = np.minimum(lut[:, 4] * wgt, 1e30) * max_length  # per unit of yt's t (centre ray)
+    # per unit of yt's t (perspective: the centre ray; plane-parallel: every ray)
+    sigma = np.minimum(lut[:, 4] * wgt, 1e30) * max_length
+    # yt's first-order sample, 1 - k dt, goes below 0 (and its alpha above 1) once k dt > 1:
+    # cap k at one optical unit per sample along a cell's diagonal (an opaque medium then
+    # reaches alpha 1 within a cell, as it does in volpipe within a step)
+    k_cap = num_samples * max_length / float(np.linalg.norm(sp))
+    capped = bool(np.any(sigma > k_cap))
+    sigma = np.minimum(sigma, k_cap)
     # yt's table spans [below, hi_s + span / 4]: constant (clamped) beyond volpipe's ends,
     # empty below lo_s - span / 4 (the non-finite marker)
     top = hi_s + 0.25 * span
@@ -172,13 +183,23 @@ def yt_render(scene: Scene, timestep: Timestep, *, num_samples: int = 4, repeats
     src.set_transfer_function(ctf)
     src.num_samples = int(num_samples)
     sc.add_source(src)
-    cam = sc.add_camera(ds, lens_type="perspective")
+    cam = sc.add_camera(ds, lens_type="plane-parallel" if ortho else "perspective")
     cam.resolution = (w, h)
-    half_w = dist * math.tan(math.radians(cam_v.view_angle) / 2) * (w / h)
-    cam.set_width(ds.arr([2 * half_w * (w - 1) / w, 2 * half_w * (w - 1) / w * h / w, dist],
-                         "code_length"))
+    if ortho:  # yt puts rays on the image's edges: shrink to volpipe's pixel centres
+        half_h = cam_v.parallel_scale
+        cam.set_width(ds.arr([2 * half_h * (w / h) * (w - 1) / w, 2 * half_h * (h - 1) / h,
+                              depth], "code_length"))
+    else:
+        half_w = dist * math.tan(math.radians(cam_v.view_angle) / 2) * (w / h)
+        cam.set_width(ds.arr([2 * half_w * (w - 1) / w, 2 * half_w * (w - 1) / w * h / w,
+                              dist], "code_length"))
     cam.focus = ds.arr(focus, "code_length")
-    cam.set_position(ds.arr(position, "code_length"), north_vector=np.asarray(cam_v.up))
+    # yt composites each new sample in front of what it holds while it marches away from its
+    # camera (docs/sweep.md, the two-slab reproducer), so its plane-parallel view from the
+    # opposite side, mirrored left–right, is volpipe's view with the samples in the right
+    # order; parallel rays make that exact. A perspective view has no such twin.
+    yt_position = 2.0 * focus - position if ortho else position
+    cam.set_position(ds.arr(yt_position, "code_length"), north_vector=np.asarray(cam_v.up))
     setup_s = time.perf_counter() - t_setup
 
     def once():
@@ -196,13 +217,20 @@ def yt_render(scene: Scene, timestep: Timestep, *, num_samples: int = 4, repeats
     # col 0 = left] was measured (an asymmetric scene under all 8 flips/transposes; this one
     # gives ΔE00 p95 15 against 83-87 for the others)
     rgba = arr[:, :, :4].transpose(1, 0, 2)
+    if ortho:
+        rgba = rgba[:, ::-1]
     notes = ["first-order opacity max(0, 1 - k dt) per sample",
              f"{num_samples} midpoint samples per cell crossed (no world-space step)",
              "cell means of the points, re-averaged to vertices by yt ([1 2 1]/4 smoothing per axis)",
              "extinction per unit of yt's ray parameter: exact on the centre ray, "
              "1/sqrt(1 + r^2) of it off-axis",
-             "no jitter, no early termination, no supersampling",
-             "compositing order reversed inside bricks (measured on a two-slab field)"]
+             "no jitter, no early termination, no supersampling"]
+    if capped:
+        notes.append("extinction capped at num_samples optical units per cell diagonal "
+                     "(yt's 1 - k dt must stay >= 0)")
+    notes.append("plane-parallel lens viewing from the opposite side, image mirrored: yt's "
+                 "reversed compositing order then gives the front-to-back result" if ortho else
+                 "not matched: compositing order reversed (two-slab reproducer, docs/sweep.md)")
     if img["supersample"] > 1:
         notes.append(f"scene supersample {img['supersample']} not reproduced (1 ray per pixel)")
     return {"rgba": np.clip(rgba, 0.0, None).astype(np.float32), "render_ms": [t * 1e3 for t in times],
