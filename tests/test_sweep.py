@@ -129,7 +129,10 @@ def test_tiny_sweep_end_to_end(tmp_path):
     # coarser steps are worse against the converged reference
     assert rows["s2"]["rmse"] > rows["s1"]["rmse"] > rows["s0.5"]["rmse"]
     assert rows["px12"]["image_size_used"] == 12
-    summary = S.collect(cfg, recs, tmp_path / "out")
+    summary = S.collect(cfg, recs, tmp_path / "out", references=[tmp_path / "ref.json"])
+    assert summary["reference"][0]["converged"] and summary["reference"][0]["fails_by"] == 0.0
+    wall = summary["wall"]  # first start to last end, at least the jobs' own time
+    assert wall["jobs"] == 6 and wall["span_s"] >= wall["jobs_s"] * 0.999 > 0
     for f in ("results.csv", "table.md", "pareto.png", "error_vs_step.png", "error_vs_size.png",
               "summary.json"):
         assert (tmp_path / "out" / f).stat().st_size > 0, f
