@@ -210,3 +210,18 @@ def test_yt_plane_parallel_two_slabs_front_to_back(yt_render, z_camera):
     # yt's vertex averaging blurs the step between the slabs by about a voxel: a few 1e-2 in
     # colour; the far slab's colour in front would be off by ~0.4
     np.testing.assert_allclose(y[:3], rgb, atol=0.03)
+
+
+def test_cached_synthetic_input_is_the_generated_timestep(tmp_path):
+    from volpipe.synth import generate
+    cfg = S.load_sweep(_multi(out_dir=str(tmp_path), input={"resolution": 8, "cache": True}),
+                       scene="a")
+    a = S.load_timestep(cfg, 24095, ["v02", "v03"])
+    files = sorted(p.name for p in (tmp_path / "multi" / "_input").iterdir())
+    assert files == ["yA31_t24095_n8_seed0_v02.npy", "yA31_t24095_n8_seed0_v03.npy"]
+    b = S.load_timestep(cfg, 24095, ["v03"])  # read back, not generated again
+    want = generate("yA31", 24095, resolution=8, fields=["v02", "v03"])
+    for f in ("v02", "v03"):
+        np.testing.assert_array_equal(a[f].data, want[f].data)
+        assert a[f].grid == want[f].grid and a[f].units == want[f].units
+    np.testing.assert_array_equal(b["v03"].data, want["v03"].data)

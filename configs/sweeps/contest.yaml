@@ -67,7 +67,9 @@ scenes:
           range: [0.02, 0.31]
           colormap: "volpipe:heat"
           opacity: [[0.02, 0.0], [0.05, 0.0], [0.31, 0.05]]
-    peers: {yt: {enabled: false}}   # yt renders one field per source
+    # yt renders one field per source; VTK's three separate volumes take ~6 s (fixed_point)
+    # and ~21 s (gpu, llvmpipe) a frame at step 1 here: one step keeps the hour
+    peers: {yt: {enabled: false}, vtk: {steps: [1.0]}}
 # One refinement: 1/16 voxel at 1 ray/pixel, then 1/32 at 2x2 (measured ~25 s and ~200 s a
 # scene at this size); a second would take ~30 min a scene.
 reference: {step: 0.0625, supersample: 1, epsilon: 0.1, max_refinements: 1}
