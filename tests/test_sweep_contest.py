@@ -136,8 +136,12 @@ def test_collect_scenes_table_and_wall(tmp_path):
             "best": {}, "local_order": {}, "convergence_order": {}, "recommended": None,
             "reference": [], "wall": {"span_s": 5.0, "jobs_s": 4.0, "jobs": 2,
                                       "first_start_unix": t0, "last_end_unix": t0 + 5}}
-    s = S.collect_scenes(cfg, summaries, tmp_path, started_unix=t0)
-    assert s["wall_s"] > 5.0 and s["jobs_s"] == 8.0
+    summaries["b"]["wall"] = {**summaries["b"]["wall"], "first_start_unix": t0 + 1,
+                              "last_end_unix": t0 + 7}
+    s = S.collect_scenes(cfg, summaries, tmp_path, started_unix=t0 - 2)
+    assert s["wall_s"] == 9.0 and s["jobs_s"] == 8.0  # run start to the last job's end
+    # a resumed run starts after its first job: the first job's start counts
+    assert S.collect_scenes(cfg, summaries, tmp_path, started_unix=t0 + 3)["wall_s"] == 7.0
     table = (tmp_path / "table.md").read_text()
     assert table == s["table"]
     lines = table.splitlines()

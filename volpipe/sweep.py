@@ -527,7 +527,7 @@ def _mode_label(integration, step_mode, precision) -> str:
 
 def _step_series(rows) -> dict:
     """Rows that vary only the step (and precision and the integrator keys), per
-    ``_mode_label``, sorted coarse to fine."""
+    ``_mode_label``, sorted coarse to fine; labels with fewer than two steps are left out."""
     allowed = {key for key, _ in MODE_KEYS.values()}
     rows = [r for r in _one_at_a_time(rows, "step", ("precision",))
             if all(k in allowed for k in (r.get("settings") or {}) if "." in k)]
@@ -536,7 +536,9 @@ def _step_series(rows) -> dict:
         lab = _mode_label(r.get("integration") or MODE_KEYS["integration"][1],
                           r.get("step_mode") or MODE_KEYS["step_mode"][1], r.get("precision_used"))
         out.setdefault(lab, []).append(r)
-    return {k: sorted(v, key=lambda r: -r["step"]) for k, v in sorted(out.items())}
+    # one step is no series (no order): a float64 twin at a single step, say
+    return {k: sorted(v, key=lambda r: -r["step"]) for k, v in sorted(out.items())
+            if len({r["step"] for r in v}) >= 2}
 
 
 def _wall(rows, references) -> dict:
@@ -619,6 +621,10 @@ def collect(cfg: Mapping, records, out_dir, *, references=()) -> dict:
     local = {lab: local_orders([r["step"] for r in rr], [r[metric] for r in rr])
              for lab, rr in series.items()}
     title = f"sweep {cfg['name']}" + (f" / {cfg['scene_id']}" if cfg.get("scene_id") else "")
+    bad = [r for r in refs if not r["converged"]]
+    if bad:  # errors below the reference's own last change are not resolved: say so on it
+        title += (f" (reference NOT converged: last change ΔE00 p95 "
+                  f"{max(r['change_delta_e2000_p95'] for r in bad):.2f} > ε {bad[0]['epsilon']:g})")
     trade_plot(rows, out / "pareto.png", threshold=thr, metric=metric,
                title=f"{title}: time against error")
     # error vs step
@@ -725,7 +731,8 @@ def collect_scenes(cfg: Mapping, summaries: Mapping, out_dir, *, started_unix=No
     Returns
     -------
     dict
-        ``wall_s`` (first job's start to now), ``jobs_s``, per scene the cheapest time per
+        ``wall_s`` (the run's start, or the first job's if earlier, to the last job's end),
+        ``jobs_s``, per scene the cheapest time per
         renderer at ΔE00 p95 1.0 and 0.5 (``cheapest``), volpipe's cheapest time over the best
         peer's (``ratio_to_best_peer``), the local convergence orders per integrator and the
         reference's convergence; ``table`` (the Markdown written to ``table.md``).
@@ -733,8 +740,12 @@ def collect_scenes(cfg: Mapping, summaries: Mapping, out_dir, *, started_unix=No
     sums = {n: (json.loads(Path(s).read_text()) if not isinstance(s, dict) else s)
             for n, s in summaries.items()}
     walls = [s["wall"] for s in sums.values() if s.get("wall", {}).get("span_s") is not None]
-    first = started_unix if started_unix is not None else \
-        min((w["first_start_unix"] for w in walls), default=time.time())
+    # from the run's start (or the first job's, if earlier: a resumed run) to the last job's
+    # end, so that collecting again later does not add the wait
+    starts = [w["first_start_unix"] for w in walls] + \
+        ([started_unix] if started_unix is not None else [])
+    first = min(starts, default=time.time())
+    last = max((w["last_end_unix"] for w in walls), default=time.time())
     scenes = {}
     lines = ["| scene | renderer | cheapest at ΔE00 p95 ≤ 1.0 | cheapest at ΔE00 p95 ≤ 0.5 |",
              "|---|---|---|---|"]
@@ -762,7 +773,7 @@ def collect_scenes(cfg: Mapping, summaries: Mapping, out_dir, *, started_unix=No
     out.mkdir(parents=True, exist_ok=True)
     (out / "table.md.tmp").write_text(table)
     os.replace(out / "table.md.tmp", out / "table.md")
-    summary = {"name": cfg["name"], "wall_s": time.time() - first,
+    summary = {"name": cfg["name"], "wall_s": last - first,
                "jobs_s": float(sum(w["jobs_s"] for w in walls)), "scenes": scenes,
                "table": table}
     _write_json(out / "summary.json", summary)

@@ -20,6 +20,8 @@ PANELS = (("delta_e2000_p95", "ΔE00 p95 vs converged reference"),
 #: Marker and colour per peer label; unknown labels get black crosses.
 _PEER_STYLE = {"VTK fixed_point": ("s", "tab:red"), "VTK gpu": ("^", "tab:orange"),
                "VTK smart": ("v", "tab:brown"), "yt": ("D", "tab:green")}
+_SHORT = {"delta_e2000_p95": "ΔE00 p95", "delta_e2000_mean": "ΔE00 mean", "flip_mean": "FLIP",
+          "rmse": "RMSE"}
 _FRONT_COLOUR = {"volpipe post": "tab:blue", "volpipe preintegrated": "tab:purple"}
 
 
@@ -77,7 +79,7 @@ def trade_plot(rows, path: str | os.PathLike, *, threshold: float,
         if rec is not None:
             ax.scatter([rec["time_ms"]], [rec[key]], s=140, facecolors="none", edgecolors="k",
                        linewidths=1.5, label=f"recommended: {rec['id']} "
-                       f"({metric.replace('_', ' ')} ≤ {threshold:g})")
+                       f"({_SHORT.get(metric, metric)} ≤ {threshold:g})")
         if key == metric:
             ax.axhline(threshold, c="k", lw=0.6, ls=":")
         ax.set_xscale("log")
@@ -88,7 +90,7 @@ def trade_plot(rows, path: str | os.PathLike, *, threshold: float,
         ax.grid(True, which="both", lw=0.3)
     axes[0].legend(fontsize=7)
     if rec is None:
-        axes[0].set_title(f"no volpipe point at {metric.replace('_', ' ')} ≤ {threshold:g}",
+        axes[0].set_title(f"no volpipe point at {_SHORT.get(metric, metric)} ≤ {threshold:g}",
                           fontsize=9)
     fig.suptitle(title)
     fig.tight_layout()
