@@ -214,16 +214,23 @@ def test_report_includes_finished_sweeps(tiny, monkeypatch):
     (sw / "summary.json").write_text("{}")
     (sw / "table.md").write_text("| id | time_ms |\n|---|---|\n| s0.5 | 12 |\n")
     (tiny / "reports" / "sweeps" / "unfinished").mkdir()  # no summary.json: left out
+    multi = tiny / "reports" / "sweeps" / "multi"  # a multi-scene sweep: one entry per scene
+    (multi / "water").mkdir(parents=True)
+    Image.new("RGB", (30, 20), (10, 10, 200)).save(multi / "water" / "pareto.png")
+    (multi / "water" / "summary.json").write_text("{}")
+    (multi / "summary.json").write_text('{"scenes": {"water": {}, "lost": {}}}')
+    (multi / "table.md").write_text("| scene | renderer |\n|---|---|\n| water | yt |\n")
     try:
         monkeypatch.chdir(tiny)
         cfg = load_config(read_yaml("configs/tiny.yaml", what="config"),
                           configfiles=["configs/tiny.yaml"])
         m = build_manifest(cfg, base=_rep(tiny))
-        assert [s["name"] for s in m["sweeps"]] == ["demo"]
+        assert [s["name"] for s in m["sweeps"]] == ["demo", "multi", "multi / water"]
         page = write_report(m, tiny / "sweep_page.html", base=_rep(tiny))
         text = page.read_text()
         assert 'id="sweeps"' in text and "reports/sweeps/demo/pareto.png" in text
         assert "s0.5 | 12" in text
+        assert "reports/sweeps/multi/water/pareto.png" in text and "water | yt" in text
     finally:
         shutil.rmtree(tiny / "reports" / "sweeps")
 

@@ -36,18 +36,31 @@ def _frame_ms(json_path: str) -> float | None:
     return None if v is None else 1000.0 * float(v)
 
 
+def _sweep_entry(root: Path, name: str, base: Path) -> dict:
+    figs = [{"caption": cap, "image": _rel(str(root / f), base)}
+            for f, cap in _SWEEP_FIGURES if (root / f).is_file()]
+    entry = {"name": name, "figures": figs}
+    if (root / "table.md").is_file():
+        entry["table"] = _rel(str(root / "table.md"), base)
+    return entry
+
+
 def sweep_entries(reports_dir: str | os.PathLike, base: Path) -> list[dict]:
     """One manifest entry per finished sweep under ``<reports_dir>/sweeps/*/`` (one with a
-    ``summary.json``): its plots that exist and its Markdown table."""
+    ``summary.json``): its plots that exist and its Markdown table. A multi-scene sweep (its
+    summary has ``scenes``) gives its cheapest-time table, then one entry per finished scene
+    (``<sweep> / <scene>``: the trade plot and the scene's table)."""
+    import json
     out = []
     for d in sorted(glob.glob(os.path.join(str(reports_dir), "sweeps", "*", "summary.json"))):
         root = Path(d).parent
-        figs = [{"caption": cap, "image": _rel(str(root / f), base)}
-                for f, cap in _SWEEP_FIGURES if (root / f).is_file()]
-        entry = {"name": root.name, "figures": figs}
-        if (root / "table.md").is_file():
-            entry["table"] = _rel(str(root / "table.md"), base)
-        out.append(entry)
+        out.append(_sweep_entry(root, root.name, base))
+        try:
+            scenes = json.loads(Path(d).read_text()).get("scenes") or {}
+        except (ValueError, AttributeError):
+            scenes = {}
+        out += [_sweep_entry(root / s, f"{root.name} / {s}", base) for s in scenes
+                if (root / s / "summary.json").is_file()]
     return out
 
 
