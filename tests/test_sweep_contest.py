@@ -56,7 +56,8 @@ def test_select_scene_merges_overrides_and_peers():
     assert S.base_scene(b).image["width"] == 8 and S.base_scene(b).render["step"] == 0.5
     assert [p["id"] for p in S.peers(b)] == ["vtk-gpu-s1"]
     assert S.load_sweep(_multi(), scene="a")["scene_id"] == "a"
-    with pytest.raises(S.SweepError, match=r"--scene 'c' is not one of the sweep's scenes \['a', 'b'\]"):
+    with pytest.raises(S.SweepError,
+                       match=r"--scene 'c' is not one of the sweep's scenes \['a', 'b'\]"):
         S.load_sweep(_multi(), scene="c")
     with pytest.raises(S.SweepError, match="several scenes"):
         S.base_scene(cfg)
@@ -229,3 +230,22 @@ def test_cached_synthetic_input_is_the_generated_timestep(tmp_path):
         np.testing.assert_array_equal(a[f].data, want[f].data)
         assert a[f].grid == want[f].grid and a[f].units == want[f].units
     np.testing.assert_array_equal(b["v03"].data, want["v03"].data)
+
+
+def test_recommend_cli_names_the_integrator(tmp_path, capsys):
+    import csv
+    from volpipe.cli import main
+    with open(tmp_path / "r.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["kind", "id", "step", "integration", "time_ms",
+                                           "delta_e2000_p95"])
+        w.writeheader()
+        w.writerow({"kind": "volpipe", "id": "a", "step": 0.5, "integration": "post",
+                    "time_ms": 20, "delta_e2000_p95": 0.4})
+        w.writerow({"kind": "volpipe", "id": "b", "step": 2, "integration": "preintegrated",
+                    "time_ms": 5, "delta_e2000_p95": 0.45})
+    assert main(["sweep", "recommend", str(tmp_path / "r.csv"), "--threshold", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("b: 5.00 ms") and "--set render.step=2" in out
+    assert "--set render.integration=preintegrated" in out
+    assert main(["sweep", "recommend", str(tmp_path / "r.csv"), "--threshold", "0.42"]) == 0
+    assert "render.integration" not in capsys.readouterr().out  # post is the default

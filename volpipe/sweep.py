@@ -33,7 +33,7 @@ import numpy as np
 __all__ = ["SweepError", "load_sweep", "scene_names", "select_scene", "points", "peers",
            "base_scene", "point_scene", "load_timestep", "run_reference", "run_point",
            "run_peer", "collect", "collect_scenes", "recommend", "cheapest", "pareto_front",
-           "fit_order", "local_orders", "renderer_group", "SETTINGS", "SCHEMA_PATH"]
+           "fit_order", "local_orders", "renderer_group", "SETTINGS", "MODE_KEYS", "SCHEMA_PATH"]
 
 SCHEMA_PATH = Path(__file__).resolve().parent / "schemas" / "sweep.schema.json"
 #: Sweep setting name → scene key (image_size sets width and height).
@@ -671,8 +671,8 @@ def collect(cfg: Mapping, records, out_dir, *, references=()) -> dict:
     summary = {"name": cfg["name"], "metric": metric, "threshold": thr,
                "recommended": None if rec is None else {
                    "id": rec["id"], "time_ms": rec["time_ms"], metric: rec[metric],
-                   "overrides": {k: v for k, v in _overrides(
-                       {n: rec[n] for n in SETTINGS if rec.get(n) is not None}).items()}},
+                   "overrides": _overrides(rec.get("settings") or
+                                           {n: rec[n] for n in SETTINGS if rec.get(n) is not None})},
                "pareto": [r["id"] for r in front], "convergence_order": orders,
                "local_order": local,
                "cheapest": {g: {f"{x:g}": None if r is None else

@@ -143,6 +143,10 @@ def _recommend(args) -> int:
             key = key or _skip_key()
             v = {"True": "true", "False": "false"}.get(v, v)
             sets.append(f"--set {key}={v}")
+    from ..sweep import MODE_KEYS
+    for name, (key, default) in MODE_KEYS.items():  # the integrator, when not the default
+        if best.get(name) not in ("", None, default):
+            sets.append(f"--set {key}={best[name]}")
     print(f"{best['id']}: {best['time_ms']:.2f} ms, {args.metric} {best[args.metric]:.4g}"
           + ("  " + " ".join(sets) if sets else "  (the scene's own settings)"))
     return 0
