@@ -76,6 +76,10 @@ def test_dotted_scene_keys_are_grid_axes():
         S.load_sweep(_multi(grid=[{"render.mode": ["bogus"]}]))
     with pytest.raises(S.SweepError, match="sweep key 'grid.0'"):
         S.load_sweep(_multi(grid=[{"nonsense": [1]}]))
+    bad = _multi()
+    bad["scenes"]["b"]["peers"] = {"vtk": {"stepz": [1.0]}}  # per-scene peer keys are checked
+    with pytest.raises(S.SweepError, match="scenes.b.peers.vtk"):
+        S.load_sweep(bad)
 
 
 def _row(i, t, e, kind="volpipe", flip=None, **kw):
