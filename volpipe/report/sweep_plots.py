@@ -1,17 +1,12 @@
-"""The plots of a speed/accuracy sweep (:func:`volpipe.sweep.collect`): time against error
-with the Pareto front and the peers, error against step with the fitted convergence
+"""The plots of a speed/accuracy sweep (:func:`volpipe.sweep.collect`) besides the trade
+plot (:mod:`volpipe.report.trade`): error against step with the fitted convergence
 orders, error against image size. Each is written atomically as a PNG."""
 from __future__ import annotations
 
 import math
 from pathlib import Path
 
-__all__ = ["plot_pareto", "plot_error_vs_step", "plot_error_vs_size"]
-
-#: Peer label → (marker, colour) on the Pareto plot.
-PEER_MARKERS = {"VTK fixed_point": ("s", "tab:red"), "VTK gpu": ("^", "tab:orange"),
-                "VTK smart": ("v", "tab:brown"), "yt": ("D", "tab:green")}
-
+__all__ = ["plot_error_vs_step", "plot_error_vs_size"]
 
 def _figure(size):
     import matplotlib
@@ -38,55 +33,10 @@ def _finish(fig, ax, path, *, log_x_minor: bool = True, legend: bool = True) -> 
     return Path(path)
 
 
-def plot_pareto(path, rows, full, front, recommended, *, metric: str, threshold: float,
-                title: str) -> Path:
-    """Time per frame against ``metric``: volpipe's points at the reference size (``full``),
-    its Pareto ``front``, each peer's line, the ``recommended`` point and the threshold.
-
-    Parameters
-    ----------
-    path : path-like
-        The PNG.
-    rows : list of dict
-        Every record (volpipe and peers): ``kind``, ``label``, ``time_ms``, ``metric``.
-    full, front : list of dict
-        Volpipe's records at the reference's image size, and their Pareto front.
-    recommended : dict or None
-        The recommended record.
-    metric : str
-        The error metric (log axis).
-    threshold : float
-        The metric's threshold (a dotted line).
-    title : str
-        The plot title.
-
-    Returns
-    -------
-    Path
-    """
-    fig, ax = _figure((7, 5))
-    ax.scatter([r["time_ms"] for r in full], [r[metric] for r in full], s=18, c="0.6",
-               label="volpipe points")
-    ax.plot([r["time_ms"] for r in front], [r[metric] for r in front], "-o", c="tab:blue",
-            ms=5, label="volpipe Pareto front")
-    for label in sorted({r["label"] for r in rows if r["kind"] != "volpipe"}):
-        rr = sorted([r for r in rows if r["label"] == label], key=lambda r: r["time_ms"])
-        mk, col = PEER_MARKERS.get(label, ("x", "k"))
-        ax.plot([r["time_ms"] for r in rr], [r[metric] for r in rr], mk + "--", c=col, ms=6,
-                label=label + (" (not matched, see notes)" if label == "yt" else ""))
-    if recommended:
-        ax.scatter([recommended["time_ms"]], [recommended[metric]], s=120, facecolors="none",
-                   edgecolors="k", label=f"recommended ({metric} ≤ {threshold:g})")
-    ax.axhline(threshold, c="k", lw=0.5, ls=":")
-    ax.set_xlabel("time per frame, ms (median)")
-    ax.set_ylabel(metric.replace("_", " ") + " vs converged reference")
-    ax.set_title(title)
-    return _finish(fig, ax, path)
-
-
-def plot_error_vs_step(path, rows, step_rows, orders, *, metric: str) -> Path:
-    """``metric`` against the step (voxels) per precision, with the fitted orders, and the
-    VTK peers' lines with theirs.
+def plot_error_vs_step(path, rows, series, orders, *, metric: str) -> Path:
+    """``metric`` against the step (voxels) per series of volpipe points (one per
+    integrator, step mode and precision), with the fitted orders, and the VTK peers' lines
+    with theirs.
 
     Parameters
     ----------
@@ -94,10 +44,10 @@ def plot_error_vs_step(path, rows, step_rows, orders, *, metric: str) -> Path:
         The PNG.
     rows : list of dict
         Every record (the VTK peers are drawn from it).
-    step_rows : list of dict
-        Volpipe's records that vary the step only.
+    series : dict
+        ``{label: records}``: volpipe's records that vary the step only, per series.
     orders : dict
-        ``{precision: {metric: fitted order}}``.
+        ``{label: {metric: fitted order}}``.
     metric : str
         The error metric.
 
@@ -107,11 +57,10 @@ def plot_error_vs_step(path, rows, step_rows, orders, *, metric: str) -> Path:
     """
     from ..sweep import fit_order
     fig, ax = _figure((6, 4.5))
-    for prec in sorted(orders):
-        rr = sorted([r for r in step_rows if r.get("precision_used") == prec],
-                    key=lambda r: r["step"])
+    for lab, rr in series.items():
+        rr = sorted(rr, key=lambda r: r["step"])
         ax.plot([r["step"] for r in rr], [r[metric] for r in rr], "-o",
-                label=f"volpipe {prec} (order {orders[prec].get(metric, math.nan):.2f})")
+                label=f"volpipe {lab} (order {orders[lab].get(metric, math.nan):.2f})")
     for label in sorted({r["label"] for r in rows if r["kind"] == "vtk"}):
         rr = sorted([r for r in rows if r["label"] == label], key=lambda r: r["step"])
         p_, _ = fit_order([r["step"] for r in rr], [r[metric] for r in rr])
