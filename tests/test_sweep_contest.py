@@ -74,7 +74,7 @@ def test_dotted_scene_keys_are_grid_axes():
     # a value the scene schema refuses stops at load time, naming the point and the key
     with pytest.raises(S.SweepError, match=r"sweep point 'mode-bogus': .*render.mode"):
         S.load_sweep(_multi(grid=[{"render.mode": ["bogus"]}]))
-    with pytest.raises(S.SweepError, match="sweep key 'grid.0'"):
+    with pytest.raises(S.SweepError, match=r"grid\[0\]: unknown key"):
         S.load_sweep(_multi(grid=[{"nonsense": [1]}]))
     bad = _multi()
     bad["scenes"]["b"]["peers"] = {"vtk": {"stepz": [1.0]}}  # per-scene peer keys are checked

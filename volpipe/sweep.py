@@ -73,6 +73,11 @@ def load_sweep(config, *, source: str | None = None, scene: str | None = None) -
     where = f"{source}: " if source else ""
     configkit.validate(dict(config), schema(), source=source, error=SweepError)
     cfg = configkit.fill_defaults(dict(config), schema())
+    # a scene's own peer keys and overrides are as given: they update the sweep's
+    # (select_scene), so the schema's defaults must not stand in for keys left out
+    for name, spec in (config.get("scenes") or {}).items():
+        cfg["scenes"][name]["peers"] = copy.deepcopy(spec.get("peers") or {})
+        cfg["scenes"][name]["overrides"] = copy.deepcopy(spec.get("overrides") or {})
     cfg["_source"] = source
     if "scenes" in cfg:
         if "scene" in cfg:
