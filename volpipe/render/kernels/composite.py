@@ -256,36 +256,29 @@ def composite_ray(kind, vol, payload, empty, block, rayin, ox, oy, oz, dx, dy, d
                 k = kn
                 u = un
                 continue  # look the landing sample's cell up too
-            if uniform:
-                # samples k … kn-1 lie in a uniform cell: the first full-step one is taken,
-                # the others added in closed form (the jittered first segment is shorter)
-                if k == 0 and j != one:
-                    k, u, T, A, cr, cg, cb, depth_u, ns, done = run_segment(
-                        kind, payload, vol, rayin.nearest, ft(dx, step), ft(dy, step),
-                        ft(dz, step), gex, gey, gez, gdx, gdy, gdz, L, j, step, rayin.et, k, u,
-                        u_at(k + 1, j, step), T, A, cr, cg, cb, depth_u)
-                    nsamp += ns
-                    if done:
-                        break
-                if kn > k + 1:
-                    T0, A0, c0r, c0g, c0b = T, A, cr, cg, cb
-                    k1, u1, T, A, cr, cg, cb, depth_u, ns, done = run_segment(
-                        kind, payload, vol, rayin.nearest, ft(dx, step), ft(dy, step),
-                        ft(dz, step), gex, gey, gez, gdx, gdy, gdz, L, j, step, rayin.et, k, u,
-                        u_at(k + 1, j, step), T, A, cr, cg, cb, depth_u)
-                    nsamp += ns
-                    if done:
-                        break
-                    T, A, cr, cg, cb, n, ih = uniform_tail(T0, A0, c0r, c0g, c0b, T, A, cr, cg,
-                                                           cb, kn - k1, rayin.et)
-                    nuni += n
-                    if ih > 0 and depth_u < 0:
-                        depth_u = u_at(k1 + ih - 1, j, step)
-                    k = k1 + n
-                    u = u_at(k, j, step)
-                    if rayin.et < one and A >= rayin.et:
-                        break  # early termination inside the run
+            if uniform and (k > 0 or j == one):
+                # samples k … kn-1 lie in a cube of uniform cells: the first is taken, the
+                # others added in closed form
+                T0, A0, c0r, c0g, c0b = T, A, cr, cg, cb
+                k1, u1, T, A, cr, cg, cb, depth_u, ns, done = run_segment(
+                    kind, payload, vol, rayin.nearest, ft(dx, step), ft(dy, step),
+                    ft(dz, step), gex, gey, gez, gdx, gdy, gdz, L, j, step, rayin.et, k, u,
+                    u_at(k + 1, j, step), T, A, cr, cg, cb, depth_u)
+                nsamp += ns
+                if done:
+                    break
+                T, A, cr, cg, cb, n, ih = uniform_tail(T0, A0, c0r, c0g, c0b, T, A, cr, cg,
+                                                       cb, kn - k1, rayin.et)
+                nuni += n
+                if ih > 0 and depth_u < 0:
+                    depth_u = u_at(k1 + ih - 1, j, step)
+                k = k1 + n
+                u = u_at(k, j, step)
+                if rayin.et < one and A >= rayin.et:
+                    break  # early termination inside the run
                 continue
+            if uniform:  # the jittered first segment is shorter: take it alone, look again
+                recheck = u_at(k + 1, j, step)
         lim = recheck if skipping and recheck < L else L
         k, u, T, A, cr, cg, cb, depth_u, ns, done = run_segment(
             kind, payload, vol, rayin.nearest, ft(dx, step), ft(dy, step), ft(dz, step),
