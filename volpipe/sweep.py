@@ -619,11 +619,6 @@ TABLE_GROUPS = ("volpipe post", "volpipe preintegrated", "VTK fixed_point", "VTK
 TABLE_THRESHOLDS = (1.0, 0.5)
 
 
-def _integration_in_schema() -> bool:
-    from .scene import load_schema
-    return "integration" in load_schema()["properties"]["render"]["properties"]
-
-
 def _cell(summary: dict, group: str, thr: float, scene_cfg: Mapping) -> str:
     hit = (summary.get("cheapest", {}).get(group) or {}).get(f"{thr:g}")
     if hit is not None:
@@ -631,8 +626,6 @@ def _cell(summary: dict, group: str, thr: float, scene_cfg: Mapping) -> str:
     best = summary.get("best", {}).get(group)
     if best is not None:
         return f"not reached (best {best['delta_e2000_p95']:.2f} in {best['time_ms']:.0f} ms)"
-    if group == "volpipe preintegrated" and not _integration_in_schema():
-        return "pending merge (render.integration)"
     if group == "yt" and not scene_cfg["peers"]["yt"]["enabled"]:
         return "not rendered (yt: one field, no shading)"
     if group.startswith("VTK") and not scene_cfg["peers"]["vtk"]["enabled"]:
