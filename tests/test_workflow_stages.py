@@ -256,12 +256,34 @@ def test_selection_forms(tmp_path):
     assert plan._select(ids, {"ids": [50, 10]}, where="x") == [10, 50]
     assert plan._select(ids, {"first": 15, "last": 55, "stride": 2}, where="x") == [20, 40]
     assert plan._select(ids, {"count": 3}, where="x") == [0, 30, 60]
-    with pytest.raises(ConfigError, match=r"x\.ids.*\[15\] not available"):
-        plan._select(ids, {"ids": [15]}, where="x")
-    with pytest.raises(ConfigError, match="keeps no timestep"):
+
+
+def test_selection_errors_name_the_key_the_value_and_what_was_expected(tmp_path):
+    # The one error style (volpipe/errors.py): '<key>: got <value>, expected <what>'.
+    ids = [0, 10, 20, 30, 40, 50, 60]
+    with pytest.raises(ConfigError) as e:
+        plan._select(ids, {"ids": [15]}, where="scenes.w.timesteps")
+    assert str(e.value) == ("scenes.w.timesteps.ids: got timestep id(s) [15] that are not "
+                            "available, expected ids from [0, 10, 20, 30, 40, 50, 60]")
+    with pytest.raises(ConfigError) as e:
         plan._select(ids, {"first": 61}, where="x")
-    with pytest.raises(ConfigError, match="'ids' given together"):
+    assert str(e.value) == ("x: got {'first': 61}, which keeps none of the 7 available "
+                            "timesteps (ids 0..60), expected a selection that keeps at least one")
+    with pytest.raises(ConfigError, match=r"^x: got 'ids' together with \['count'\], expected "):
         plan._select(ids, {"ids": [10], "count": 2}, where="x")
+    with pytest.raises(ConfigError, match=r"^x: got 'ids' together with \['stride'\]"):
+        plan._select(ids, {"ids": [10], "stride": 2}, where="x")
+    # A files run whose pattern matches nothing names the run's key and the pattern.
+    cfg = {"runs": {"r": {"source": "files", "dir": str(tmp_path), "pattern": "none_*.vti"}}}
+    with pytest.raises(ConfigError, match=r"^runs\.r: got dir/pattern '.*none_\*\.vti', which "
+                                          r"matches no file, expected timestep files like "):
+        plan.run_ids(cfg, "r")
+    # A compared timestep the scene does not render names the compare key.
+    a = _cfg(tmp_path, timesteps={"ids": [0, 12494]}, compare={"timesteps": [24989]})
+    with pytest.raises(ConfigError) as e:
+        plan.compare_ids(a, "w", "yA31")
+    assert str(e.value) == ("scenes.w.compare.timesteps: got timesteps [24989] that scene 'w' "
+                            "does not render for run 'yA31', expected some of [0, 12494]")
 
 
 def test_job_specs_change_only_for_the_edited_scene(tmp_path):

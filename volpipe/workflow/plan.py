@@ -64,14 +64,14 @@ def _select(ids: list[int], sel, *, where: str) -> list[int]:
     if sel.get("ids") is not None:
         others = [k for k in ("first", "last", "count") if sel.get(k) is not None]
         if others or sel.get("stride", 1) != 1:
-            raise ConfigError(f"config key '{where}': 'ids' given together with {others or ['stride']}; "
-                              "expected either an id list or first/last/stride/count")
+            raise ConfigError(f"{where}: got 'ids' together with {others or ['stride']}, "
+                              "expected either an id list ('ids') or first/last/stride/count")
         have = set(ids)
         missing = [i for i in sel["ids"] if i not in have]
         if missing:
             shown = ids if len(ids) <= 12 else ids[:6] + ["..."] + ids[-6:]
-            raise ConfigError(f"config key '{where}.ids': timestep id(s) {missing} not available; "
-                              f"available ids: {shown}")
+            raise ConfigError(f"{where}.ids: got timestep id(s) {missing} that are not "
+                              f"available, expected ids from {shown}")
         return sorted(sel["ids"])
     first = sel.get("first")
     last = sel.get("last")
@@ -86,9 +86,11 @@ def _select(ids: list[int], sel, *, where: str) -> list[int]:
             out = [out[round(k * (len(out) - 1) / (count - 1))] for k in range(count)]
     if not out:
         if not ids:
-            raise ConfigError(f"config key '{where}': no timesteps available")
-        raise ConfigError(f"config key '{where}': selection {sel} keeps no timestep of the "
-                          f"{len(ids)} available (ids {ids[0]}..{ids[-1]})")
+            raise ConfigError(f"{where}: got {dict(sel)}, expected a selection of timesteps, "
+                              "but there are none to select from")
+        raise ConfigError(f"{where}: got {dict(sel)}, which keeps none of the {len(ids)} "
+                          f"available timesteps (ids {ids[0]}..{ids[-1]}), expected a selection "
+                          "that keeps at least one")
     return out
 
 
@@ -101,13 +103,13 @@ def _input_glob(cfg: Mapping, run: str) -> list[tuple[int, str]]:
         if m:
             found.append((int(m.group(1)), path))
     if not found:
-        raise ConfigError(f"config key 'runs.{run}': no timestep files match {pattern!r}; "
-                          "expected files like pv_insitu_300x300x300_04566.vti")
+        raise ConfigError(f"runs.{run}: got dir/pattern {pattern!r}, which matches no file, "
+                          "expected timestep files like pv_insitu_300x300x300_04566.vti")
     ids = [i for i, _ in found]
     if len(set(ids)) != len(ids):
         dup = sorted({i for i in ids if ids.count(i) > 1})
-        raise ConfigError(f"config key 'runs.{run}': timestep id(s) {dup} occur in several files "
-                          f"matching {pattern!r}")
+        raise ConfigError(f"runs.{run}: got dir/pattern {pattern!r}, which matches several "
+                          f"files for timestep id(s) {dup}, expected one file per timestep id")
     return found
 
 
@@ -134,7 +136,8 @@ def input_path(cfg: Mapping, run: str, tid: int) -> str:
     for i, path in _input_glob(cfg, run):
         if i == tid:
             return path
-    raise ConfigError(f"run {run!r}: no input file for timestep {tid}")
+    raise ConfigError(f"runs.{run}: got timestep {tid}, expected one of the run's input "
+                      f"timesteps {[i for i, _ in _input_glob(cfg, run)]}")
 
 
 def input_files(cfg: Mapping, run: str) -> list[str]:
@@ -418,8 +421,8 @@ def compare_ids(cfg: Mapping, sname: str, run: str) -> list[int]:
         where = (f"scenes.{sname}.compare.timesteps"
                  if (cfg["scenes"][sname].get("compare") or {}).get("timesteps") is not None
                  else "compare.timesteps")
-        raise ConfigError(f"config key '{where}': timesteps {missing} are not rendered for scene "
-                          f"{sname!r} and run {run!r}; expected some of {ids}")
+        raise ConfigError(f"{where}: got timesteps {missing} that scene {sname!r} does not "
+                          f"render for run {run!r}, expected some of {ids}")
     return [int(t) for t in sel]
 
 
