@@ -2,7 +2,9 @@
 
 :data:`COMMANDS` lists them, so that ``volpipe --help`` and the parsing of one command
 import no other command's module (their imports cost up to seconds; the test suite
-checks that each module registers the name and help listed here).
+checks that each module registers the name and help listed here). The arguments that
+several commands share (``SCENE.yaml INPUT``, ``--set``) and their parsing live here too, so
+a command imports no other command's module for them.
 """
 
 #: Command name → (module in this package, one-line help).
@@ -32,3 +34,91 @@ COMMANDS = {
     "warmup": ("warmup", "compile the renderer's standard modes into the Numba cache"),
     "workflow": ("workflow", "the Snakemake workflow: run, check, job steps"),
 }
+
+#: The help of ``--set``, the scene override every scene-reading command takes.
+SET_HELP = ("override a scene key, value parsed as YAML (repeatable), "
+            "e.g. --set render.step=0.25 --set camera.azimuth=45")
+
+
+def add_scene_input(parser, *, scene_help: str = "scene file (see docs/renderer.md)") -> None:
+    """Add the ``SCENE.yaml INPUT`` positionals of the commands that render one timestep.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser; gets ``scene`` and ``input``.
+    scene_help : str
+        Help of the ``SCENE.yaml`` argument.
+    """
+    parser.add_argument("scene", metavar="SCENE.yaml", help=scene_help)
+    parser.add_argument("input", metavar="INPUT", help="volume file or volume-store entry")
+
+
+def add_set_option(parser) -> None:
+    """Add ``--set KEY=VALUE`` (repeatable; stored as ``args.overrides``, a list of str).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    """
+    parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                        dest="overrides", help=SET_HELP)
+
+
+def parse_overrides(items) -> dict:
+    """``--set`` items as a scene override mapping.
+
+    Parameters
+    ----------
+    items : iterable of str
+        ``'KEY=VALUE'`` strings; the key is a dotted scene key path, the value YAML text.
+
+    Returns
+    -------
+    dict of str to str
+        Key path → the value's YAML text (:meth:`volpipe.Scene.with_overrides` parses it);
+        a later item for the same key wins.
+
+    Raises
+    ------
+    ValueError
+        For an item without ``=`` or with an empty key.
+
+    Examples
+    --------
+    >>> parse_overrides(["render.step=0.25", "image.width=64"])
+    {'render.step': '0.25', 'image.width': '64'}
+    """
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--set {item!r}: expected KEY=VALUE, e.g. render.step=0.25")
+        out[key.strip()] = value
+    return out
+
+
+def load_scene(args):
+    """The scene of ``args.scene`` with the ``--set`` overrides of ``args.overrides``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments with ``scene`` (path) and ``overrides`` (list of ``KEY=VALUE``).
+
+    Returns
+    -------
+    volpipe.Scene
+        The validated scene, overrides applied in order.
+
+    Raises
+    ------
+    volpipe.errors.SceneError
+        For a scene file or an override value the scene schema refuses.
+    """
+    from ..scene import Scene
+    scene = Scene.from_yaml(args.scene)
+    if args.overrides:
+        scene = scene.with_overrides(parse_overrides(args.overrides))
+    return scene

@@ -1,6 +1,8 @@
 """``volpipe converge SCENE INPUT --exr ref.exr``: a converged reference render."""
 from __future__ import annotations
 
+from . import add_scene_input, add_set_option, load_scene
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -8,16 +10,14 @@ def register(subparsers) -> None:
         description="Render INPUT with SCENE in float64 without early termination or jitter, "
                     "halving the step and doubling the supersampling until the image changes "
                     "by less than EPSILON (CIEDE2000 p95); see docs/sweep.md.")
-    p.add_argument("scene", metavar="SCENE.yaml")
-    p.add_argument("input", metavar="INPUT", help="volume file or volume-store entry")
+    add_scene_input(p)
     p.add_argument("--exr", metavar="REF.exr", required=True, help="linear float32 EXR out")
     p.add_argument("--json", metavar="REF.json", default=None, help="convergence record out")
     p.add_argument("--step", type=float, default=1 / 16, help="first step, voxels (<= 1/16)")
     p.add_argument("--supersample", type=int, default=2, help="first n of n x n (1..8)")
     p.add_argument("--epsilon", type=float, default=0.1, help="CIEDE2000 p95 threshold")
     p.add_argument("--max-refinements", type=int, default=2)
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
-                   help="override a scene key (as volpipe render --set)")
+    add_set_option(p)
     p.add_argument("--require-converged", action="store_true",
                    help="exit 1 when the reference did not converge")
     p.set_defaults(func=run)
@@ -29,12 +29,8 @@ def run(args) -> int:
     from ..converge import converged_reference
     from ..io import read
     from ..io.images import write_exr
-    from ..scene import Scene
     from ..sweep import write_record
-    from .render import parse_overrides
-    scene = Scene.from_yaml(args.scene)
-    if args.overrides:
-        scene = scene.with_overrides(parse_overrides(args.overrides))
+    scene = load_scene(args)
     ts = read(args.input, fields=scene.fields)
     ref = converged_reference(scene, ts, step=args.step, supersample=args.supersample,
                               epsilon=args.epsilon, max_refinements=args.max_refinements,

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from . import add_set_option, load_scene
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -31,8 +33,7 @@ def register(subparsers) -> None:
                    help="the grid's box outline with axis labels")
     p.add_argument("--histogram", action=argparse.BooleanOptionalAction, default=True,
                    help="draw legends over the data's histogram (default on)")
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
-                   help="override a scene key (YAML value, repeatable)")
+    add_set_option(p)
     p.set_defaults(func=run)
 
 
@@ -61,15 +62,11 @@ def run(args) -> int:
     from pathlib import Path
 
     from ..report.compose import FORMATS, scene_panels, write_figure
-    from ..scene import Scene
-    from .render import parse_overrides
 
     if Path(args.out).suffix.lstrip(".").lower() not in FORMATS:  # before any rendering
         raise ValueError(f"--out {args.out!r}: expected a .pdf, .svg or .png file")
 
-    scene = Scene.from_yaml(args.scene)
-    if args.overrides:
-        scene = scene.with_overrides(parse_overrides(args.overrides))
+    scene = load_scene(args)
     ann = figure_annotations(scene, label=args.label, scale_bar=args.scale_bar, box=args.box)
     items = []
     for inp in args.inputs:

@@ -5,6 +5,8 @@ import json
 import sys
 from pathlib import Path
 
+from . import add_scene_input, add_set_option, load_scene
+
 
 def register(subparsers) -> None:
     from volpipe.reference import MAPPERS
@@ -16,8 +18,7 @@ def register(subparsers) -> None:
                     "distance as volpipe render (see docs/compare.md). Writes an sRGB PNG "
                     "composited over the scene background, optionally a linear premultiplied "
                     "EXR, and a JSON sidecar (OUT with suffix .json) with the VTK timings.")
-    p.add_argument("scene", metavar="SCENE.yaml", help="scene file")
-    p.add_argument("input", metavar="INPUT", help="volume file or volume-store entry")
+    add_scene_input(p, scene_help="scene file")
     p.add_argument("--out", metavar="REF.png", required=True, help="sRGB 8-bit PNG")
     p.add_argument("--exr", metavar="REF.exr", nargs="?", const="", default=None,
                    help="also write a float32 EXR (linear premultiplied RGBA); without a path: "
@@ -26,28 +27,23 @@ def register(subparsers) -> None:
                    help="VTK volume mapper (default gpu)")
     p.add_argument("--repeats", type=int, default=5,
                    help="timed renders after the first; the median is reported (default 5)")
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
-                   help="override a scene key, value parsed as YAML (repeatable)")
+    add_set_option(p)
     p.add_argument("--json", action="store_true", help="print the metadata as JSON to stdout")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from volpipe.commands.render import parse_overrides
     from volpipe.io import read
     from volpipe.io._common import write_json
     from volpipe.io.images import write_exr, write_png
     from volpipe.reference import reference_render
-    from volpipe.scene import Scene
 
     if args.repeats < 1:
         raise ValueError(f"--repeats: got {args.repeats}, expected an integer >= 1")
     out = Path(args.out)
     if out.suffix.lower() != ".png":
         raise ValueError(f"--out {args.out!r}: expected a .png file name")
-    scene = Scene.from_yaml(args.scene)
-    if args.overrides:
-        scene = scene.with_overrides(parse_overrides(args.overrides))
+    scene = load_scene(args)
     ts = read(args.input, fields=scene.fields)
     res = reference_render(scene, ts, mapper=args.mapper, repeats=args.repeats)
     meta = dict(res.metadata, scene=scene.source, input=str(args.input))

@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+from . import add_scene_input, add_set_option, load_scene, parse_overrides  # noqa: F401 (API)
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -16,8 +18,7 @@ def register(subparsers) -> None:
                     "(the PNG's name, else the EXR's, with suffix .json) holds the timings and "
                     "statistics; the images hold none, so the same scene, input and seed give "
                     "the same bytes.")
-    p.add_argument("scene", metavar="SCENE.yaml", help="scene file (see docs/renderer.md)")
-    p.add_argument("input", metavar="INPUT", help="volume file or volume-store entry")
+    add_scene_input(p)
     p.add_argument("--out", metavar="IMAGE.png", default=None,
                    help="sRGB 8-bit PNG composited over the scene background")
     p.add_argument("--exr", metavar="IMAGE.exr", default=None,
@@ -26,22 +27,10 @@ def register(subparsers) -> None:
                    help="also write a copy of the PNG with the scene's annotations (run/timestep "
                         "label, scale bar, box outline; label and scale bar when the scene turns "
                         "none on); --out stays the plain render")
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
-                   help="override a scene key, value parsed as YAML (repeatable), "
-                        "e.g. --set render.step=0.25 --set camera.azimuth=45")
+    add_set_option(p)
     p.add_argument("--timings", action="store_true",
                    help="print load, compile (or cache load) and render times separately")
     p.set_defaults(func=run)
-
-
-def parse_overrides(items) -> dict:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ValueError(f"--set {item!r}: expected KEY=VALUE, e.g. render.step=0.25")
-        out[key.strip()] = value
-    return out
 
 
 #: Images larger than this render in bands of rows straight into the files
@@ -89,16 +78,13 @@ def run(args) -> int:
     from ..render import render
     from ..render.budget import check_budget, check_job_memory
     from ..render.slices import bbox_overlay
-    from ..scene import Scene
     if not args.out and not args.exr and not args.annotated:
         raise ValueError("give --out IMAGE.png, --exr IMAGE.exr and/or --annotated IMAGE.png")
     for opt, name, suffix in (("--out", args.out, ".png"), ("--exr", args.exr, ".exr"),
                               ("--annotated", args.annotated, ".png")):
         if name and Path(name).suffix.lower() != suffix:
             raise ValueError(f"{opt} {name!r}: expected a file name ending in {suffix}")
-    scene = Scene.from_yaml(args.scene)
-    if args.overrides:
-        scene = scene.with_overrides(parse_overrides(args.overrides))
+    scene = load_scene(args)
     t0 = time.perf_counter()
     ts = read(args.input, fields=scene.fields)
     load_s = time.perf_counter() - t0

@@ -1,14 +1,15 @@
 """``volpipe slice SCENE.yaml INPUT --out slice.png``: a slice coloured by the transfer function."""
 from __future__ import annotations
 
+from . import add_scene_input, add_set_option, load_scene
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "slice", help="axis- or view-aligned slice through a point, coloured by the scene's TF",
         description="Sample the first field of the scene's transfer on a plane through --point "
                     "(default the volume centre) and colour it by that transfer function.")
-    p.add_argument("scene", metavar="SCENE.yaml")
-    p.add_argument("input", metavar="INPUT", help="volume file or volume-store entry")
+    add_scene_input(p)
     p.add_argument("--out", metavar="SLICE.png", required=True)
     p.add_argument("--axis", choices=["x", "y", "z", "view"], default="z",
                    help="slice normal; 'view' uses the scene camera's view direction (default z)")
@@ -16,7 +17,7 @@ def register(subparsers) -> None:
     p.add_argument("--field", default=None, help="field to show (default: first transfer entry)")
     p.add_argument("--width", type=int, default=None, help="image width (default the scene's)")
     p.add_argument("--opacity", action="store_true", help="alpha from the TF opacity")
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides")
+    add_set_option(p)
     p.set_defaults(func=run)
 
 
@@ -24,11 +25,7 @@ def run(args) -> int:
     from ..io import read
     from ..io.images import write_png
     from ..render.slices import slice_image
-    from ..scene import Scene
-    from .render import parse_overrides
-    scene = Scene.from_yaml(args.scene)
-    if args.overrides:
-        scene = scene.with_overrides(parse_overrides(args.overrides))
+    scene = load_scene(args)
     name = args.field or next(iter(scene.transfer))
     if name not in scene.transfer:
         raise ValueError(f"--field {name!r}: not in the scene's transfer {list(scene.transfer)}")
