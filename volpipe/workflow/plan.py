@@ -44,7 +44,20 @@ _DIGITS = re.compile(r"(\d+)(?!.*\d)")
 
 
 def stable_hash(obj: Any, *, length: int = 16) -> str:
-    """SHA-256 of the canonical JSON of ``obj`` (sorted keys), first ``length`` hex digits."""
+    """SHA-256 of the canonical JSON of ``obj`` (sorted keys, no spaces), truncated.
+
+    Parameters
+    ----------
+    obj : JSON-like
+        The value to hash; what JSON cannot encode is hashed by its ``str``.
+    length : int
+        Hex digits kept.
+
+    Returns
+    -------
+    str
+        The first ``length`` hex digits; equal objects give equal hashes in every process.
+    """
     text = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:length]
 
@@ -52,7 +65,18 @@ def stable_hash(obj: Any, *, length: int = 16) -> str:
 # ----------------------------------------------------------------------------- timesteps
 
 def synth_ids(n_timesteps: int) -> list[int]:
-    """Timestep ids the synthetic generator writes for ``n_timesteps`` steps."""
+    """Timestep ids the synthetic generator writes for ``n_timesteps`` steps.
+
+    Parameters
+    ----------
+    n_timesteps : int
+        Number of timesteps (``runs.<run>.synth.timesteps``).
+
+    Returns
+    -------
+    list of int
+        Ascending ids (:func:`volpipe.synth.timestep_ids`).
+    """
     from .. import synth
     return [int(i) for i in synth.timestep_ids(n_timesteps)]
 
@@ -114,7 +138,26 @@ def _input_glob(cfg: Mapping, run: str) -> list[tuple[int, str]]:
 
 
 def run_ids(cfg: Mapping, run: str) -> list[int]:
-    """The run's selected timestep ids, sorted."""
+    """The run's selected timestep ids.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config (:func:`volpipe.workflow.config.load_config`).
+    run : str
+        A key of ``runs``.
+
+    Returns
+    -------
+    list of int
+        Ascending ids after ``runs.<run>.select``: the synthetic ids, or those of the files
+        matching ``dir``/``pattern``.
+
+    Raises
+    ------
+    ConfigError
+        When no file matches, two files share an id, or the selection keeps none.
+    """
     rc = cfg["runs"][run]
     if rc["source"] == "synth":
         ids = synth_ids(rc["synth"]["timesteps"])
@@ -129,7 +172,28 @@ def _synth_name(cfg: Mapping, run: str, tid: int) -> str:
 
 
 def input_path(cfg: Mapping, run: str, tid: int) -> str:
-    """The input timestep file of ``run`` at id ``tid``."""
+    """The input timestep file of ``run`` at id ``tid``.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    run : str
+        A key of ``runs``.
+    tid : int
+        Timestep id.
+
+    Returns
+    -------
+    str
+        ``<data_dir>/<run>/input/pv_insitu_NxNxN_<id>.vti`` for a synthetic run (written by
+        the ``synth`` stage), else the matching file of ``runs.<run>.dir``.
+
+    Raises
+    ------
+    ConfigError
+        When no input file has that id.
+    """
     rc = cfg["runs"][run]
     if rc["source"] == "synth":
         return os.path.join(cfg["data_dir"], run, "input", _synth_name(cfg, run, tid))
@@ -141,7 +205,20 @@ def input_path(cfg: Mapping, run: str, tid: int) -> str:
 
 
 def input_files(cfg: Mapping, run: str) -> list[str]:
-    """Input files of every selected timestep of ``run`` (what ``synth`` writes)."""
+    """Input files of every selected timestep of ``run`` (what ``synth`` writes).
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    run : str
+        A key of ``runs``.
+
+    Returns
+    -------
+    list of str
+        One path per id of :func:`run_ids`, in that order.
+    """
     return [input_path(cfg, run, t) for t in run_ids(cfg, run)]
 
 
@@ -155,7 +232,21 @@ def _scene_file(path: str, mtime: float) -> str:
 
 
 def scene_base(cfg: Mapping, sname: str) -> dict:
-    """The scene file of ``sname`` with the config's global and per-scene ``set`` applied."""
+    """The scene file of ``sname`` with the config's global and per-scene ``set`` applied.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+
+    Returns
+    -------
+    dict
+        The scene dict (before keyframes); preset / LUT paths are absolute, resolved against
+        the scene file's directory. The file is parsed once per modification time.
+    """
     sc = cfg["scenes"][sname]
     path = sc["file"]
     base = json.loads(_scene_file(path, os.path.getmtime(path) if os.path.exists(path) else 0.0))
@@ -164,34 +255,122 @@ def scene_base(cfg: Mapping, sname: str) -> dict:
 
 
 def scene_fields(cfg: Mapping, sname: str) -> list[str]:
+    """The fields scene ``sname`` renders (its ``fields`` key after the overrides).
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+
+    Returns
+    -------
+    list of str
+    """
     return list(scene_base(cfg, sname)["fields"])
 
 
 def scene_runs(cfg: Mapping, sname: str) -> list[str]:
+    """The runs scene ``sname`` renders: its ``runs`` list, else every run of the config.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+
+    Returns
+    -------
+    list of str
+        Keys of ``runs``.
+    """
     runs = cfg["scenes"][sname].get("runs")
     return list(runs) if runs else list(cfg["runs"])
 
 
 def scene_ids(cfg: Mapping, sname: str, run: str) -> list[int]:
+    """The timesteps of ``run`` that scene ``sname`` renders (``scenes.<sname>.timesteps``).
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        One of :func:`scene_runs`.
+
+    Returns
+    -------
+    list of int
+        Ascending ids, a subset of :func:`run_ids`.
+
+    Raises
+    ------
+    ConfigError
+        For a selection naming unavailable ids or keeping none.
+    """
     return _select(run_ids(cfg, run), cfg["scenes"][sname].get("timesteps"),
                    where=f"scenes.{sname}.timesteps")
 
 
 def scene_cameras(cfg: Mapping, sname: str) -> int | None:
-    """Number of orbit cameras, or ``None`` for a scene with one fixed camera."""
+    """Number of orbit cameras of scene ``sname`` (``scenes.<sname>.orbit.cameras``).
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+
+    Returns
+    -------
+    int or None
+        The count, or ``None`` for a scene with one fixed camera.
+    """
     n = int((cfg["scenes"][sname].get("orbit") or {}).get("cameras", 0))
     return n if n > 0 else None
 
 
 def gradient_fields(cfg: Mapping, sname: str) -> list[str]:
-    """Fields whose gradient the scene ``sname`` reads, by the renderer's own rule
-    (:func:`volpipe.scene.gradient_fields`: none for MIP, MinIP and average renders)."""
+    """Fields whose gradient the scene ``sname`` reads, by the renderer's own rule.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+
+    Returns
+    -------
+    list of str
+        :func:`volpipe.scene.gradient_fields` of :func:`scene_base`: none for MIP, MinIP and
+        average renders.
+    """
     from ..scene import gradient_fields as rule
     return rule(scene_base(cfg, sname))
 
 
 def gradient_fields_for_run(cfg: Mapping, run: str) -> list[str]:
-    """Union of :func:`gradient_fields` over the scenes that render ``run``."""
+    """Union of :func:`gradient_fields` over the scenes that render ``run``.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    run : str
+        A key of ``runs``.
+
+    Returns
+    -------
+    list of str
+        Field names in first-seen order (scenes in config order); the ``gradients`` stage
+        computes one cache per field.
+    """
     out: list[str] = []
     for sname in cfg["scenes"]:
         if run in scene_runs(cfg, sname):
@@ -200,11 +379,42 @@ def gradient_fields_for_run(cfg: Mapping, run: str) -> list[str]:
 
 
 def gradient_stats_path(cfg: Mapping, run: str, tid: int, field: str) -> str:
+    """The gradient statistics JSON (``|∇f|`` ranges, 2-D histogram) of one store entry's field.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    run : str
+        A key of ``runs``.
+    tid : int
+        Timestep id.
+    field : str
+        Field name.
+
+    Returns
+    -------
+    str
+        ``<store_dir>/<field>.gradient.json``.
+    """
     return store_file(cfg, run, tid, field, "gradient.json")
 
 
 def fields_for_run(cfg: Mapping, run: str) -> list[str]:
-    """Union of the fields of every scene that renders ``run`` (what ``convert`` keeps)."""
+    """Union of the fields of every scene that renders ``run`` (what ``convert`` keeps).
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    run : str
+        A key of ``runs``.
+
+    Returns
+    -------
+    list of str
+        Field names in first-seen order.
+    """
     out: list[str] = []
     for sname in cfg["scenes"]:
         if run in scene_runs(cfg, sname):
@@ -217,7 +427,20 @@ def fields_for_run(cfg: Mapping, run: str) -> list[str]:
 # ----------------------------------------------------------------------------- store
 
 def store_variant(cfg: Mapping) -> str:
-    """Directory name of the store for the config's crop/downsampling ('full' when none)."""
+    """Directory name of the volume store for the config's crop and downsampling.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config; reads ``convert.crop``, ``convert.downsample`` and
+        ``convert.downsample_method``.
+
+    Returns
+    -------
+    str
+        ``'full'`` without either, else ``'crop-<hash8>'`` and/or ``'ds<k>-<method>'``
+        joined by ``_``.
+    """
     cv = cfg.get("convert", {})
     parts = []
     if cv.get("crop"):
@@ -228,19 +451,79 @@ def store_variant(cfg: Mapping) -> str:
 
 
 def store_dir(cfg: Mapping, run: str, tid: int) -> str:
+    """The volume-store entry directory of one timestep.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    run : str
+        A key of ``runs``.
+    tid : int
+        Timestep id.
+
+    Returns
+    -------
+    str
+        ``<data_dir>/<run>/store/<variant>/<id:05d>``.
+    """
     return os.path.join(cfg["data_dir"], run, "store", store_variant(cfg), TIMESTEP_FMT.format(tid))
 
 
 def store_file(cfg: Mapping, run: str, tid: int, field: str, ext: str = "npy") -> str:
+    """A file of one store entry: ``<store_dir>/<field>.<ext>``.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    run : str
+        A key of ``runs``.
+    tid : int
+        Timestep id.
+    field : str
+        Field name.
+    ext : str
+        Suffix without the dot: ``'npy'`` (the array), ``'json'`` (its metadata), ...
+
+    Returns
+    -------
+    str
+    """
     return os.path.join(store_dir(cfg, run, tid), f"{field}.{ext}")
 
 
 def stats_path(cfg: Mapping, run: str) -> str:
+    """The pooled statistics file of ``run`` over its selected timesteps.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    run : str
+        A key of ``runs``.
+
+    Returns
+    -------
+    str
+        ``<data_dir>/<run>/store/<variant>/stats.json``.
+    """
     return os.path.join(cfg["data_dir"], run, "store", store_variant(cfg), "stats.json")
 
 
 def stats_percentiles(cfg: Mapping) -> list[float]:
-    """Percentiles stats.json records: the configured ones plus every 'global' range's."""
+    """Percentiles ``stats.json`` records: the configured ones plus every ``'global'`` range's.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config (``stats.percentiles``, ``scenes.*.ranges``).
+
+    Returns
+    -------
+    list of float
+        Ascending, without repeats, in percent (0 to 100).
+    """
     ps = set(float(p) for p in cfg["stats"]["percentiles"])
     for sc in cfg["scenes"].values():
         for rng in sc.get("ranges", {}).values():
@@ -254,9 +537,30 @@ def stats_percentiles(cfg: Mapping) -> list[float]:
 def job_spec(cfg: Mapping, sname: str, run: str, tid: int, camera: int | None = None) -> dict:
     """Everything one render job needs, as plain JSON data.
 
-    The concrete scene (file + overrides + keyframes at ``tid``) plus the range
-    modes, orbit camera and provenance. Its hash is the job's ``params``: editing
-    a scene changes only the hashes of that scene's jobs.
+    The concrete scene (file + overrides + keyframes at ``tid``) plus the range modes, orbit
+    camera and provenance. Its hash is the job's ``params``: editing a scene changes only the
+    hashes of that scene's jobs.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        One of :func:`scene_runs`.
+    tid : int
+        Timestep id.
+    camera : int, optional
+        Orbit camera index (``0 <= camera < cameras``); ``None`` for the scene's own camera.
+
+    Returns
+    -------
+    dict
+        ``config``, ``scene_name``, ``run``, ``timestep``, ``scene`` (the dict at ``tid``),
+        ``ranges``, ``orbit`` (``camera``, ``cameras``, ``azimuth_offset`` in degrees, or
+        ``None``), ``exr``, ``files`` (SHA-256 of referenced preset / LUT files, when any)
+        and ``hash`` (:func:`stable_hash` of the rest).
     """
     sc = cfg["scenes"][sname]
     scene = scene_at(scene_base(cfg, sname), tid, keyframes=sc.get("keyframes"))
@@ -305,30 +609,120 @@ def _scene_dir(cfg: Mapping, sname: str, run: str) -> str:
 
 def frame_path(cfg: Mapping, sname: str, run: str, tid: int, camera: int | None = None,
                ext: str = "png") -> str:
+    """The rendered frame of one job.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        A key of ``runs``.
+    tid : int
+        Timestep id.
+    camera : int, optional
+        Orbit camera index; ``None`` for a fixed camera.
+    ext : str
+        ``'png'`` or ``'exr'``.
+
+    Returns
+    -------
+    str
+        ``<reports_dir>/<name>/<sname>/<run>/frames/<id:05d>[_c<camera:03d>].<ext>``.
+    """
     stem = TIMESTEP_FMT.format(tid) + ("" if camera is None else f"_c{camera:03d}")
     return os.path.join(_scene_dir(cfg, sname, run), "frames", f"{stem}.{ext}")
 
 
 def frame_paths(cfg: Mapping, sname: str, run: str, *, ext: str = "png",
                 first_camera_only: bool = False) -> list[str]:
-    """All frames of a scene and run in animation order (timestep, then camera)."""
+    """All frames of a scene and run in animation order (timestep, then camera).
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        A key of ``runs``.
+    ext : str
+        ``'png'`` or ``'exr'``.
+    first_camera_only : bool
+        For an orbit, only camera 0 of each timestep.
+
+    Returns
+    -------
+    list of str
+        :func:`frame_path` of each (timestep, camera).
+    """
     n = scene_cameras(cfg, sname)
     cams = [None] if n is None else ([0] if first_camera_only else list(range(n)))
     return [frame_path(cfg, sname, run, t, c, ext) for t in scene_ids(cfg, sname, run) for c in cams]
 
 
 def animation_path(cfg: Mapping, sname: str, run: str, fmt: str) -> str:
+    """The animation of a scene and run.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        A key of ``runs``.
+    fmt : str
+        ``'mp4'`` or ``'gif'``.
+
+    Returns
+    -------
+    str
+        ``<reports_dir>/<name>/<sname>/<run>/<sname>_<run>.<fmt>``.
+    """
     return os.path.join(_scene_dir(cfg, sname, run), f"{sname}_{run}.{fmt}")
 
 
 def sheet_path(cfg: Mapping, sname: str, run: str) -> str:
+    """The contact sheet of a scene and run.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        A key of ``runs``.
+
+    Returns
+    -------
+    str
+        ``<reports_dir>/<name>/<sname>/<run>/<sname>_<run>_sheet.png``.
+    """
     return os.path.join(_scene_dir(cfg, sname, run), f"{sname}_{run}_sheet.png")
 
 
 # ----------------------------------------------------------------------------- resources
 
 def grid_points(cfg: Mapping, run: str) -> tuple[int, int]:
-    """Grid points of one timestep of ``run``: ``(after conversion, as read)``."""
+    """Grid points of one timestep of ``run``, after conversion and as read.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config (``convert.downsample`` shrinks each axis to
+        ``ceil(n / k)``).
+    run : str
+        A key of ``runs``.
+
+    Returns
+    -------
+    stored, raw : int
+        Points per field in the store entry and in the input file (the first matching file's
+        header for a files run).
+    """
     rc = cfg["runs"][run]
     if rc["source"] == "synth":
         n = rc["synth"]["resolution"]
@@ -347,24 +741,69 @@ def _mem(cfg: Mapping, nbytes: float) -> int:
 
 
 def mem_mb_convert(cfg: Mapping, run: str) -> int:
-    """Memory of a convert job: the input fields read plus the converted copies (float32)."""
+    """Memory of a convert job: the input fields read plus the converted copies (float32).
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config (``resources.mem_factor``, ``resources.mem_min_mb``).
+    run : str
+        A key of ``runs``.
+
+    Returns
+    -------
+    int
+        Megabytes (MiB) for the job's ``mem_mb`` resource.
+    """
     stored, raw = grid_points(cfg, run)
     nf = max(1, len(fields_for_run(cfg, run)))
     return _mem(cfg, 4.0 * nf * (raw + stored) + 200e6)
 
 
 def mem_mb_gradients(cfg: Mapping, run: str) -> int:
-    """Memory of a gradients job (one field): the field (float32), its gradient (3 × float32),
-    and the float64 magnitude, value and masked copies the statistics and the 2-D histogram
-    use (5 × 8 B) plus the finite mask: 57 B per stored point. (Measured at 300³: 2.24 GB
-    peak RSS; this estimate before ``mem_factor``: 1.54 GB.)"""
+    """Memory of a gradients job (one field).
+
+    The field (float32), its gradient (3 × float32), and the float64 magnitude, value and
+    masked copies the statistics and the 2-D histogram use (5 × 8 B) plus the finite mask:
+    57 B per stored point. (Measured at 300³: 2.24 GB peak RSS; this estimate before
+    ``mem_factor``: 1.54 GB.)
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    run : str
+        A key of ``runs``.
+
+    Returns
+    -------
+    int
+        Megabytes (MiB) for the job's ``mem_mb`` resource.
+    """
     stored, _ = grid_points(cfg, run)
     return _mem(cfg, 57.0 * stored + 200e6)
 
 
 def mem_mb_render(cfg: Mapping, sname: str, run: str) -> int:
-    """Memory of a render job: the scene's fields, gradients (3 components) of shaded
-    fields, and float32 RGBA + depth buffers for every sub-sample row of the image."""
+    """Memory of a render job.
+
+    The scene's fields, gradients (3 components) of shaded fields, and float32 RGBA + depth
+    buffers for every sub-sample row of the image.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        A key of ``runs``.
+
+    Returns
+    -------
+    int
+        Megabytes (MiB) for the job's ``mem_mb`` resource.
+    """
     stored, _ = grid_points(cfg, run)
     scene = scene_base(cfg, sname)
     img = scene.get("image", {}) or {}
@@ -381,7 +820,22 @@ _COMPARE_KEYS = ("enabled", "timesteps", "mappers")
 
 
 def compare_settings(cfg: Mapping, sname: str) -> dict:
-    """The config's ``compare`` section with the scene's own non-null overrides applied."""
+    """The config's ``compare`` section with the scene's own non-null overrides applied.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+
+    Returns
+    -------
+    dict
+        ``enabled``, ``timesteps`` (``'middle'``, ``'first'``, ``'last'``, ``'all'`` or a
+        list of ids), ``mappers``, ``repeats`` and ``ppd``; the scene may override the first
+        three.
+    """
     out = dict(cfg.get("compare") or {})
     out.setdefault("enabled", True)
     out.setdefault("timesteps", "middle")
@@ -396,10 +850,30 @@ def compare_settings(cfg: Mapping, sname: str) -> dict:
 
 
 def compare_ids(cfg: Mapping, sname: str, run: str) -> list[int]:
-    """Timesteps of ``run`` compared with VTK for scene ``sname`` ([] when disabled).
+    """Timesteps of ``run`` compared with VTK for scene ``sname``.
 
     ``'middle'`` is the middle one of the scene's timesteps (the later of two), so one
     comparison per run and scene keeps the default study small.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        One of :func:`scene_runs`.
+
+    Returns
+    -------
+    list of int
+        The ids; ``[]`` when comparison is disabled.
+
+    Raises
+    ------
+    ConfigError
+        For listed timesteps the scene does not render (naming ``compare.timesteps`` or
+        ``scenes.<sname>.compare.timesteps``).
     """
     st = compare_settings(cfg, sname)
     if not st["enabled"]:
@@ -427,13 +901,47 @@ def compare_ids(cfg: Mapping, sname: str, run: str) -> list[int]:
 
 
 def compare_camera(cfg: Mapping, sname: str) -> int | None:
-    """The camera compared for an orbiting scene (camera 0), else None."""
+    """The camera compared for scene ``sname``.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+
+    Returns
+    -------
+    int or None
+        ``0`` (the first orbit camera) for an orbiting scene, else ``None``.
+    """
     return 0 if scene_cameras(cfg, sname) else None
 
 
 def compare_path(cfg: Mapping, sname: str, run: str, tid: int, mapper: str, what: str) -> str:
-    """``what``: 'png', 'exr', 'json' (the VTK render and its sidecar), 'metrics'
-    (``volpipe compare --save`` JSON) or 'heatmap' (ΔE00 map PNG)."""
+    """A file of one VTK comparison.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        A key of ``runs``.
+    tid : int
+        Timestep id.
+    mapper : str
+        VTK mapper (``'gpu'``, ``'fixed_point'``, ...).
+    what : {'png', 'exr', 'json', 'metrics', 'heatmap'}
+        The VTK render, its EXR and sidecar, the ``volpipe compare --save`` JSON, or the
+        ΔE00 map PNG.
+
+    Returns
+    -------
+    str
+        ``<reports_dir>/<name>/<sname>/<run>/compare/<id:05d>_<mapper>[...]``.
+    """
     stem = f"{TIMESTEP_FMT.format(tid)}_{mapper}"
     name = {"png": f"{stem}.png", "exr": f"{stem}.exr", "json": f"{stem}.json",
             "metrics": f"{stem}_metrics.json", "heatmap": f"{stem}_de2000.png"}[what]
@@ -441,7 +949,18 @@ def compare_path(cfg: Mapping, sname: str, run: str, tid: int, mapper: str, what
 
 
 def compare_targets(cfg: Mapping) -> list[str]:
-    """Every reference render and metrics/heatmap file the config asks for."""
+    """Every reference render and metrics/heatmap file the config asks for.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+
+    Returns
+    -------
+    list of str
+        :func:`compare_path` of each scene, run, compared timestep, mapper and kind.
+    """
     out = []
     for s in cfg["scenes"]:
         mappers = compare_settings(cfg, s)["mappers"]
@@ -454,20 +973,63 @@ def compare_targets(cfg: Mapping) -> list[str]:
 
 
 def figure_timestep(cfg: Mapping, sname: str, run: str) -> int:
-    """The timestep whose transfer functions the report draws: the first compared one,
-    else the middle one of the scene's timesteps."""
+    """The timestep whose transfer functions the report draws.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        One of :func:`scene_runs`.
+
+    Returns
+    -------
+    int
+        The first compared timestep, else the middle one of the scene's timesteps.
+    """
     ids = compare_ids(cfg, sname, run) or scene_ids(cfg, sname, run)
     return ids[0] if compare_ids(cfg, sname, run) else ids[len(ids) // 2]
 
 
 def transfer_fields(cfg: Mapping, sname: str) -> list[str]:
+    """The fields with a 1-D transfer entry in scene ``sname``.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+
+    Returns
+    -------
+    list of str
+        Keys of the scene's ``transfer`` mapping, in its order.
+    """
     return list((scene_base(cfg, sname).get("transfer") or {}))
 
 
 def figure_paths(cfg: Mapping, sname: str, run: str) -> dict:
-    """``{'tf:<field>': png, 'tf2d:<field>': png}``: the transfer functions over the
-    field's histogram (every transfer entry) and over the (value, |∇f|) histogram
-    (every field with a gradient)."""
+    """The transfer-function figures of a scene and run.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        A key of ``runs``.
+
+    Returns
+    -------
+    dict of str to str
+        ``'tf:<field>'`` → PNG of the transfer function over the field's histogram (every
+        transfer entry) and ``'tf2d:<field>'`` → PNG over the (value, |∇f|) histogram
+        (every field with a gradient).
+    """
     d = os.path.join(_scene_dir(cfg, sname, run), "figures")
     out = {f"tf:{f}": os.path.join(d, f"tf_{f}.png") for f in transfer_fields(cfg, sname)}
     out.update({f"tf2d:{f}": os.path.join(d, f"tf2d_{f}.png") for f in gradient_fields(cfg, sname)})
@@ -475,7 +1037,28 @@ def figure_paths(cfg: Mapping, sname: str, run: str) -> dict:
 
 
 def scene_figure_ids(cfg: Mapping, sname: str, run: str) -> list[int]:
-    """The timesteps a scene's composed figure shows ([] when figures are off)."""
+    """The timesteps a scene's composed figure shows (``figure.timesteps``).
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        One of :func:`scene_runs`.
+
+    Returns
+    -------
+    list of int
+        A selection of :func:`scene_ids` (default 4 spread evenly); ``[]`` when
+        ``figure.enabled`` is false.
+
+    Raises
+    ------
+    ConfigError
+        For a selection naming unavailable ids or keeping none.
+    """
     fc = cfg.get("figure") or {}
     if not fc.get("enabled", True):
         return []
@@ -484,7 +1067,23 @@ def scene_figure_ids(cfg: Mapping, sname: str, run: str) -> list[int]:
 
 
 def scene_figure_paths(cfg: Mapping, sname: str, run: str) -> list[str]:
-    """The composed figure's files, one per ``figure.formats`` ([] when figures are off)."""
+    """The composed figure's files, one per ``figure.formats``.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        A key of ``runs``.
+
+    Returns
+    -------
+    list of str
+        ``<reports_dir>/<name>/<sname>/<run>/<sname>_<run>_figure.<fmt>``; ``[]`` when
+        figures are off.
+    """
     fc = cfg.get("figure") or {}
     if not fc.get("enabled", True):
         return []
@@ -493,12 +1092,39 @@ def scene_figure_paths(cfg: Mapping, sname: str, run: str) -> list[str]:
 
 
 def legend_path(cfg: Mapping, sname: str, run: str) -> str:
-    """The legend image animations and contact sheets append (``animate.legend``, ...)."""
+    """The legend image animations and contact sheets append (``animate.legend``, ...).
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    sname : str
+        A key of ``scenes``.
+    run : str
+        A key of ``runs``.
+
+    Returns
+    -------
+    str
+        ``<reports_dir>/<name>/<sname>/<run>/figures/legend.png``.
+    """
     return os.path.join(_scene_dir(cfg, sname, run), "figures", "legend.png")
 
 
 def colormap_names(cfg: Mapping) -> dict:
-    """``{file-safe name: colormap name}`` of the colormaps the scenes' transfer entries use."""
+    """The named colormaps the scenes' transfer entries use.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+
+    Returns
+    -------
+    dict of str to str
+        File-safe name (characters outside ``[A-Za-z0-9_-]`` replaced by ``_``) → colormap
+        name.
+    """
     out = {}
     for s in cfg["scenes"]:
         for tf in (scene_base(cfg, s).get("transfer") or {}).values():
@@ -509,14 +1135,62 @@ def colormap_names(cfg: Mapping) -> dict:
 
 
 def colormap_path(cfg: Mapping, safe: str, ext: str) -> str:
+    """A colormap's exported file in the report.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    safe : str
+        File-safe colormap name (a key of :func:`colormap_names`).
+    ext : str
+        Suffix without the dot (``'png'``, ``'json'``, ...).
+
+    Returns
+    -------
+    str
+        ``<reports_dir>/<name>/colormaps/<safe>.<ext>``.
+    """
     return os.path.join(cfg["reports_dir"], cfg["name"], "colormaps", f"{safe}.{ext}")
 
 
 def gradient_cache_path(cfg: Mapping, run: str, tid: int, field: str) -> str:
-    """The cached gradient (3, nz, ny, nx) float32 of a store entry's field."""
+    """The cached gradient of a store entry's field.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    run : str
+        A key of ``runs``.
+    tid : int
+        Timestep id.
+    field : str
+        Field name.
+
+    Returns
+    -------
+    str
+        ``<store_dir>/<field>.grad.npy``: a ``(3, nz, ny, nx)`` float32 array, per world
+        unit.
+    """
     return store_file(cfg, run, tid, field, "grad.npy")
 
 
 def report_path(cfg: Mapping, what: str = "html") -> str:
+    """The report page or its manifest.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    what : {'html', 'manifest'}
+        ``index.html`` or ``manifest.json``.
+
+    Returns
+    -------
+    str
+        A file in ``<reports_dir>/<name>/``.
+    """
     base = os.path.join(cfg["reports_dir"], cfg["name"])
     return os.path.join(base, {"html": "index.html", "manifest": "manifest.json"}[what])
