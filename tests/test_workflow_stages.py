@@ -286,6 +286,25 @@ def test_selection_errors_name_the_key_the_value_and_what_was_expected(tmp_path)
                             "does not render for run 'yA31', expected some of [0, 12494]")
 
 
+def test_label_format_errors_name_the_config_key():
+    from types import SimpleNamespace
+
+    from volpipe.workflow import rulefuncs
+
+    class Frames(list):  # Snakemake's InputFiles: a list with named entries
+        def keys(self):
+            return []
+
+    w = SimpleNamespace(run="r", scene="s")
+    good = rulefuncs.labels({"animate": {"label": "{scene} {run} t={timestep} c{camera}"}}, "animate")
+    assert good(w, Frames(["f/00010.png", "f/00020_c003.png"])) == \
+        '["s r t=10 c0", "s r t=20 c3"]'
+    bad = rulefuncs.labels({"animate": {"label": "{run} {nope}"}}, "animate")
+    with pytest.raises(ConfigError, match=r"^animate\.label: got '\{run\} \{nope\}', which "
+                                          r"cannot be formatted \(KeyError\('nope'\)\), expected "):
+        bad(w, Frames(["f/00010.png"]))
+
+
 def test_job_specs_change_only_for_the_edited_scene(tmp_path):
     a = _cfg(tmp_path)
     b = _cfg(tmp_path, set={"render.step": 0.25})

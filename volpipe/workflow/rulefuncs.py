@@ -8,6 +8,7 @@ import os
 from typing import Mapping
 
 from . import plan
+from .config import ConfigError
 
 __all__ = ["synth_runs", "synth_fields", "convert_options", "render_inputs", "render_spec",
            "render_outputs", "render_extra", "labels", "products_meta", "stats_entries",
@@ -17,18 +18,58 @@ __all__ = ["synth_runs", "synth_fields", "convert_options", "render_inputs", "re
 
 
 def synth_runs(cfg: Mapping) -> list[str]:
+    """The runs whose timesteps the ``synth`` stage generates.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config (:func:`volpipe.workflow.config.load_config`).
+
+    Returns
+    -------
+    list of str
+        Keys of ``runs`` with ``source: synth``, in config order.
+    """
     return [r for r, rc in cfg["runs"].items() if rc["source"] == "synth"]
 
 
 def synth_fields(cfg: Mapping, run: str) -> str:
-    """Fields the generator writes: the configured ones (or its defaults) plus every
-    field a scene uses, so adding a scene over the same fields does not regenerate."""
+    """Fields the generator writes for ``run``.
+
+    The configured ones (or its defaults) plus every field a scene uses, so adding a scene
+    over the same fields does not regenerate.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    run : str
+        A synthetic run (a key of ``runs``).
+
+    Returns
+    -------
+    str
+        Comma-separated field names without repeats (``volpipe synth --fields``).
+    """
     from ..synth import DEFAULT_FIELDS
     given = cfg["runs"][run]["synth"]["fields"] or list(DEFAULT_FIELDS)
     return ",".join(dict.fromkeys([*given, *plan.fields_for_run(cfg, run)]))
 
 
 def convert_options(cfg: Mapping) -> str:
+    """The ``volpipe workflow convert`` options for the config's ``convert`` section.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+
+    Returns
+    -------
+    str
+        ``--crop`` with six world-unit bounds when a crop is set, then ``--downsample K
+        --method M``.
+    """
     cv = cfg["convert"]
     parts = ["--crop", *map(repr, map(float, cv["crop"]))] if cv["crop"] else []
     parts += ["--downsample", str(cv["downsample"]), "--method", cv["downsample_method"]]
@@ -36,14 +77,40 @@ def convert_options(cfg: Mapping) -> str:
 
 
 def stats_entries(cfg: Mapping):
+    """Input function of the ``stats`` rule: every selected store entry of the run.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+
+    Returns
+    -------
+    callable
+        ``f(w)`` → list of the ``timestep.json`` files of ``w.run``'s timesteps.
+    """
     def f(w):
         return [plan.store_file(cfg, w.run, t, "timestep", "json") for t in plan.run_ids(cfg, w.run)]
     return f
 
 
 def render_inputs(cfg: Mapping, *, gradients: bool = False):
-    """The timestep's store entry, the run's stats when a range is 'global' and (with
-    ``gradients`` and ``gradients.cache`` on) the cached gradients of the scene's fields."""
+    """Input function of a render rule.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    gradients : bool
+        Also ask for the cached gradients (when ``gradients.cache`` is on).
+
+    Returns
+    -------
+    callable
+        ``f(w)`` → ``{'store': ...}`` (the timestep's store entry), plus ``'stats'`` (the run's
+        stats, when a range is ``'global'``) and ``'grad_<field>'`` (each cached gradient the
+        scene reads).
+    """
     def f(w):
         ranges = cfg["scenes"][w.scene].get("ranges", {})
         out = {"store": plan.store_file(cfg, w.run, int(w.tid), "timestep", "json")}
@@ -57,7 +124,19 @@ def render_inputs(cfg: Mapping, *, gradients: bool = False):
 
 
 def render_spec(cfg: Mapping):
-    """The job spec as canonical JSON: the render job's params (its hash decides reruns)."""
+    """Params function of a render rule: the job spec as canonical JSON.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+
+    Returns
+    -------
+    callable
+        ``f(w)`` → :func:`volpipe.workflow.plan.job_spec` of ``w.scene``, ``w.run``,
+        ``w.tid`` (and ``w.cam`` for an orbit) as sorted-key JSON; its change decides reruns.
+    """
     def f(w):
         cam = int(w.cam) if "cam" in w.keys() else None
         return json.dumps(plan.job_spec(cfg, w.scene, w.run, int(w.tid), cam), sort_keys=True)
@@ -65,6 +144,21 @@ def render_spec(cfg: Mapping):
 
 
 def gradient_outputs(cfg: Mapping, stem: str) -> dict:
+    """Outputs of a gradients job.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config (``gradients.cache``).
+    stem : str
+        Path without suffix (``<store_dir>/<field>``, wildcards left in).
+
+    Returns
+    -------
+    dict of str to str
+        ``'json'`` → the statistics file, plus ``'cache'`` → the ``.grad.npy`` gradient when
+        caching is on.
+    """
     out = {"json": f"{stem}.gradient.json"}
     if (cfg.get("gradients") or {}).get("cache", True):
         out["cache"] = f"{stem}.grad.npy"
@@ -72,6 +166,20 @@ def gradient_outputs(cfg: Mapping, stem: str) -> dict:
 
 
 def render_outputs(cfg: Mapping, stem: str) -> dict:
+    """Outputs of a render job.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config (``render.exr``).
+    stem : str
+        Frame path without suffix (wildcards left in).
+
+    Returns
+    -------
+    dict of str to str
+        ``'png'`` and ``'json'`` (sidecar), plus ``'exr'`` when EXR frames are on.
+    """
     out = {"png": f"{stem}.png", "json": f"{stem}.json"}
     if cfg["render"]["exr"]:
         out["exr"] = f"{stem}.exr"
@@ -79,6 +187,22 @@ def render_outputs(cfg: Mapping, stem: str) -> dict:
 
 
 def render_extra(w, input, output) -> str:
+    """Params function of a render rule: the optional arguments of ``volpipe workflow render``.
+
+    Parameters
+    ----------
+    w : snakemake.io.Wildcards
+        The job's wildcards (unused).
+    input : snakemake.io.InputFiles
+        The job's inputs (:func:`render_inputs`).
+    output : snakemake.io.OutputFiles
+        The job's outputs (:func:`render_outputs`).
+
+    Returns
+    -------
+    str
+        ``--exr``, ``--stats`` and ``--gradient FIELD=PATH`` as present, space-separated.
+    """
     parts = []
     if "exr" in output.keys():
         parts += ["--exr", output.exr]
@@ -91,7 +215,23 @@ def render_extra(w, input, output) -> str:
 
 
 def labels(cfg: Mapping, section: str):
-    """JSON list of burnt-in labels / captions for the frames of a scene and run."""
+    """Params function: the JSON list of burnt-in labels / captions for a scene's frames.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    section : {'animate', 'contact_sheet'}
+        Config section whose ``label`` format is used (``{run}``, ``{scene}``,
+        ``{timestep}``, ``{camera}``).
+
+    Returns
+    -------
+    callable
+        ``f(w, input)`` → JSON: one label per input frame, or ``null`` when the format is
+        empty. It raises ConfigError naming ``<section>.label`` for a format that cannot be
+        filled.
+    """
     fmt = cfg[section]["label"]
 
     def f(w, input):
@@ -105,14 +245,27 @@ def labels(cfg: Mapping, section: str):
                 out.append(fmt.format(run=w.run, scene=w.scene, timestep=int(tid),
                                       camera=int(cam or 0)))
             except (KeyError, ValueError, IndexError) as exc:
-                raise ValueError(f"config key '{section}.label': {fmt!r} cannot be formatted "
-                                 f"({exc!r}); use {{run}}, {{scene}}, {{timestep}}, {{camera}}") from None
+                raise ConfigError(f"{section}.label: got {fmt!r}, which cannot be formatted "
+                                  f"({exc!r}), expected a format using {{run}}, {{scene}}, "
+                                  "{timestep} and {camera}") from None
         return json.dumps(out)
     return f
 
 
 def products_meta(cfg: Mapping):
-    """Provenance of an animation / contact sheet: config name and the frames' spec hashes."""
+    """Params function: provenance of an animation / contact sheet.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+
+    Returns
+    -------
+    callable
+        ``f(w)`` → sorted-key JSON of the config name, scene, run, the hash of the frames'
+        spec hashes and the volpipe version.
+    """
     def f(w):
         n = plan.scene_cameras(cfg, w.scene)
         cams = [None] if n is None else list(range(n))
@@ -126,7 +279,19 @@ def products_meta(cfg: Mapping):
 
 
 def compare_spec(cfg: Mapping):
-    """The job spec of the compared frame (camera 0 for an orbit), as canonical JSON."""
+    """Params function: the job spec of the compared frame, as canonical JSON.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+
+    Returns
+    -------
+    callable
+        ``f(w)`` → the spec of ``w.scene``, ``w.run``, ``w.tid`` at camera 0 of an orbit (the
+        scene's camera otherwise).
+    """
     def f(w):
         cam = plan.compare_camera(cfg, w.scene)
         return json.dumps(plan.job_spec(cfg, w.scene, w.run, int(w.tid), cam), sort_keys=True)
@@ -134,7 +299,20 @@ def compare_spec(cfg: Mapping):
 
 
 def compared_frame(cfg: Mapping, ext: str):
-    """volpipe's frame (``ext`` 'exr' or 'png') that a comparison uses."""
+    """Input function: volpipe's frame that a comparison uses.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    ext : {'exr', 'png'}
+        Which file of the frame.
+
+    Returns
+    -------
+    callable
+        ``f(w)`` → :func:`volpipe.workflow.plan.frame_path` of the compared camera.
+    """
     def f(w):
         return plan.frame_path(cfg, w.scene, w.run, int(w.tid), plan.compare_camera(cfg, w.scene),
                                ext)
@@ -142,7 +320,18 @@ def compared_frame(cfg: Mapping, ext: str):
 
 
 def compare_background(cfg: Mapping):
-    """The scene's background (linear RGB) as ``R,G,B`` for ``volpipe compare``."""
+    """Params function: the scene's background for ``volpipe compare``.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+
+    Returns
+    -------
+    callable
+        ``f(w)`` → ``'R,G,B'``, the linear RGB background at ``w.tid`` (9 significant digits).
+    """
     def f(w):
         from ..scene import Scene
         spec = plan.job_spec(cfg, w.scene, w.run, int(w.tid))
@@ -152,7 +341,19 @@ def compare_background(cfg: Mapping):
 
 
 def figure_spec(cfg: Mapping):
-    """The job spec at the timestep the report draws transfer functions for."""
+    """Params function: the job spec at the timestep the report draws transfer functions for.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+
+    Returns
+    -------
+    callable
+        ``f(w)`` → sorted-key JSON of the spec at
+        :func:`volpipe.workflow.plan.figure_timestep`.
+    """
     def f(w):
         t = plan.figure_timestep(cfg, w.scene, w.run)
         return json.dumps(plan.job_spec(cfg, w.scene, w.run, t, plan.compare_camera(cfg, w.scene)),
@@ -161,8 +362,21 @@ def figure_spec(cfg: Mapping):
 
 
 def figure_inputs(cfg: Mapping, kind: str):
-    """Store entry and stats (and, for 2-D figures, the gradient statistics) of the
-    figure timestep."""
+    """Input function of a transfer-function figure rule.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    kind : {'tf', 'tf2d'}
+        1-D figure (over the value histogram) or 2-D (over value and |∇f|).
+
+    Returns
+    -------
+    callable
+        ``f(w)`` → ``{'store', 'stats'}`` of the figure timestep, plus ``'gradient'`` (the
+        gradient statistics of ``w.field``) for ``'tf2d'``.
+    """
     def f(w):
         t = plan.figure_timestep(cfg, w.scene, w.run)
         out = {"store": plan.store_file(cfg, w.run, t, "timestep", "json"),
@@ -180,8 +394,19 @@ def _figure_camera_frame(cfg: Mapping, s: str, r: str, t: int) -> str:
 
 
 def scene_figure_inputs(cfg: Mapping):
-    """A scene's figure: its timesteps' frames (EXR when written, first camera of an
-    orbit), their store entries and, for 'global' ranges, the run's stats."""
+    """Input function of a scene's composed figure.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+
+    Returns
+    -------
+    callable
+        ``f(w)`` → ``{'frames': [...], 'stores': [...]}`` of the figure's timesteps (EXR when
+        written, first camera of an orbit), plus ``'stats'`` for ``'global'`` ranges.
+    """
     def f(w):
         ids = plan.scene_figure_ids(cfg, w.scene, w.run)
         out = {"frames": [_figure_camera_frame(cfg, w.scene, w.run, t) for t in ids],
@@ -194,7 +419,19 @@ def scene_figure_inputs(cfg: Mapping):
 
 
 def scene_figure_args(cfg: Mapping):
-    """The ``volpipe workflow figure`` arguments of a scene and run (quoted for the shell)."""
+    """Params function: the ``volpipe workflow figure`` arguments of a scene and run.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+
+    Returns
+    -------
+    callable
+        ``f(w, input, output)`` → ``--spec/--store/--frame`` per timestep, ``--stats``,
+        ``--settings``, ``--title`` and ``--out`` per output, quoted for the shell.
+    """
     import shlex
 
     def f(w, input, output):
@@ -216,20 +453,58 @@ def scene_figure_args(cfg: Mapping):
 
 
 def legend_input(cfg: Mapping, section: str):
-    """The legend image an animation / contact sheet appends ([] when ``<section>.legend``
-    is off)."""
+    """Input function: the legend image an animation / contact sheet appends.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    section : {'animate', 'contact_sheet'}
+        Config section whose ``legend`` switch is read.
+
+    Returns
+    -------
+    callable
+        ``f(w)`` → ``[legend.png]``, or ``[]`` when ``<section>.legend`` is off.
+    """
     def f(w):
         return [plan.legend_path(cfg, w.scene, w.run)] if cfg[section].get("legend") else []
     return f
 
 
 def legend_arg(w, input) -> str:
+    """Params function: ``--legend PATH`` when the job has a legend input.
+
+    Parameters
+    ----------
+    w : snakemake.io.Wildcards
+        The job's wildcards (unused).
+    input : snakemake.io.InputFiles
+        The job's inputs, with ``legend`` (:func:`legend_input`).
+
+    Returns
+    -------
+    str
+        ``'--legend <quoted path>'`` or ``''``.
+    """
     import shlex
     return f"--legend {shlex.quote(input.legend[0])}" if input.legend else ""
 
 
 def report_inputs(cfg: Mapping) -> list[str]:
-    """Everything the report page shows (so it is remade when any of it changes)."""
+    """Everything the report page shows (so it is remade when any of it changes).
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+
+    Returns
+    -------
+    list of str
+        First-camera frames, compared frames' sidecars, animations, contact sheets, figures,
+        comparison files and colormap exports, without repeats.
+    """
     out = []
     for s in cfg["scenes"]:
         cam = plan.compare_camera(cfg, s)
@@ -249,8 +524,18 @@ def report_inputs(cfg: Mapping) -> list[str]:
 
 
 def all_targets(cfg: Mapping) -> list[str]:
-    """The comparison, figure and report targets of ``all`` (besides frames, animations,
-    sheets)."""
+    """The comparison, figure and report targets of ``all`` (besides frames, animations, sheets).
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+
+    Returns
+    -------
+    list of str
+        Paths; the report page only when ``report.enabled``.
+    """
     out = plan.compare_targets(cfg)
     out += [p for s in cfg["scenes"] for r in plan.scene_runs(cfg, s)
             for p in plan.scene_figure_paths(cfg, s, r)]
