@@ -25,7 +25,13 @@ SCHEMA_PATH = Path(__file__).resolve().parents[1] / "schemas" / "config.schema.j
 
 
 def schema() -> dict:
-    """The config JSON schema (``volpipe/schemas/config.schema.json``, parsed once)."""
+    """The config JSON schema (``volpipe/schemas/config.schema.json``, parsed once).
+
+    Returns
+    -------
+    dict
+        The draft 2020-12 schema; shared, so callers must not modify it.
+    """
     return configkit.load_schema("config")
 
 
@@ -36,20 +42,59 @@ format_path = configkit.format_path
 def validate_config(config: Mapping, *, source: str | None = None) -> None:
     """Check ``config`` against the schema; raise :class:`ConfigError` on the first error.
 
-    The message names the key path, the value and what is allowed, prefixed with
-    ``source`` (the config file) when given (:func:`volpipe.configkit.validate`).
+    Parameters
+    ----------
+    config : mapping
+        The workflow config as parsed (defaults not yet filled).
+    source : str, optional
+        The config file; it starts the message.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key path, the value and what is allowed
+        (:func:`volpipe.configkit.validate`).
     """
     configkit.validate(config, schema(), source=source, error=ConfigError)
 
 
 def fill_defaults(config: Mapping) -> dict:
-    """A deep copy of ``config`` with every missing key set to its schema default."""
+    """A deep copy of ``config`` with every missing key set to its schema default.
+
+    Parameters
+    ----------
+    config : mapping
+        A valid config (not modified).
+
+    Returns
+    -------
+    dict
+        The completed config.
+    """
     return configkit.fill_defaults(dict(config), schema())
 
 
 def read_yaml(path: str | Path, *, what: str = "file") -> dict:
-    """Parse a YAML mapping (empty: ``{}``), with errors that name the file
-    (:func:`volpipe.configkit.read_mapping`)."""
+    """Parse a YAML mapping with volpipe's safe loader (:func:`volpipe.configkit.read_mapping`).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The YAML file.
+    what : str
+        What the file is (``'config file'``, ``'scene file'``), for messages.
+
+    Returns
+    -------
+    dict
+        The top-level mapping; ``{}`` for an empty file.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file, for a missing file, YAML the loader refuses or a top level that is
+        not a mapping.
+    """
     return configkit.read_mapping(path, what=what, error=ConfigError, missing_is_error=True,
                                   empty_is_mapping=True)
 
@@ -83,7 +128,20 @@ def _check_scene(cfg: Mapping, sname: str, scene: dict, path: str) -> None:
 
 
 def config_name(config: Mapping, configfiles=()) -> str:
-    """The config's name: its ``name`` key, else the stem of the first config file."""
+    """The config's name: its ``name`` key, else the stem of the first config file.
+
+    Parameters
+    ----------
+    config : mapping
+        The workflow config.
+    configfiles : sequence of path, optional
+        The files it came from.
+
+    Returns
+    -------
+    str
+        The name; ``'default'`` without either.
+    """
     if config.get("name"):
         return str(config["name"])
     for f in configfiles or ():

@@ -19,8 +19,24 @@ __all__ = ["scene_figure", "legend_image", "frame_rgba"]
 
 
 def frame_rgba(path: str | os.PathLike) -> np.ndarray:
-    """A rendered frame as linear premultiplied RGBA (H, W, 4): the EXR as stored, or a
-    PNG decoded from sRGB (straight alpha premultiplied; opaque without alpha)."""
+    """A rendered frame as linear premultiplied RGBA.
+
+    Parameters
+    ----------
+    path : path-like
+        The frame: an EXR (read as stored) or a PNG (decoded from sRGB, straight alpha
+        premultiplied; opaque without alpha).
+
+    Returns
+    -------
+    numpy.ndarray, shape (H, W, 4), float64
+        Linear premultiplied RGBA.
+
+    Raises
+    ------
+    ValueError
+        For an EXR without an alpha channel (naming the file).
+    """
     from ..colormaps import srgb_to_linear
     from ..io.images import read_image
     px, meta = read_image(path)
@@ -58,13 +74,30 @@ def scene_figure(specs: Sequence[Mapping], stores: Sequence[str], frames: Sequen
 
     Parameters
     ----------
-    specs, stores, frames
-        Per timestep: the job spec, the store entry and the rendered frame (EXR or PNG).
+    specs : sequence of mapping
+        Per timestep: the job spec (:func:`volpipe.workflow.plan.job_spec`).
+    stores : sequence of str
+        Per timestep: the store entry directory.
+    frames : sequence of str
+        Per timestep: the rendered frame (EXR or PNG).
     outputs : sequence of path
+        Figure files; the suffix picks the format.
     settings : mapping
         The config's ``figure`` section (``width_mm``, ``dpi``, ``histogram``, ``annotations``).
     stats : path, optional
         The run's ``stats.json`` (for 'global' range modes).
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    list of Path
+        The files written, in the order of ``outputs``.
+
+    Raises
+    ------
+    ValueError
+        When the three sequences differ in length, or a frame's size is not its spec's.
     """
     from ..report.annotate import Annotations
     from ..report.compose import scene_panels, write_figure
@@ -80,9 +113,31 @@ def scene_figure(specs: Sequence[Mapping], stores: Sequence[str], frames: Sequen
 def legend_image(spec: Mapping, store: str, out_png: str | os.PathLike, *,
                  stats: str | None = None, width_px: int | None = None,
                  world_unit: str | None = "cm") -> Path:
-    """The legends of a job spec's scene at its timestep as one PNG (default twice the
-    frame width, so it stays sharp resized to a frame or a contact sheet), for
-    ``volpipe animate --legend`` and ``volpipe contact-sheet --legend``."""
+    """The legends of a job spec's scene at its timestep as one PNG.
+
+    For ``volpipe animate --legend`` and ``volpipe contact-sheet --legend``.
+
+    Parameters
+    ----------
+    spec : mapping
+        The job spec (:func:`volpipe.workflow.plan.job_spec`).
+    store : str
+        The timestep's store entry directory.
+    out_png : path-like
+        The PNG to write (atomically).
+    stats : str, optional
+        The run's ``stats.json`` (for 'global' range modes).
+    width_px : int, optional
+        Image width in pixels; default twice the frame width, so it stays sharp resized to a
+        frame or a contact sheet.
+    world_unit : str or None
+        Name of the world unit on the scale bar (``None``: no unit).
+
+    Returns
+    -------
+    Path
+        The PNG written.
+    """
     from ..report.compose import scene_legends, write_legends
     from .stages import job_scene
     scene, ts, _ = job_scene(spec, store, stats=stats)

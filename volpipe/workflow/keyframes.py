@@ -35,32 +35,115 @@ __all__ = ["KeyframeError", "split_path", "get_path", "set_path", "apply_overrid
 
 
 def split_path(path: str) -> list[str | int]:
-    """``'transfer.v02.opacity.points.1.0'`` → ``['transfer', 'v02', 'opacity', 'points', 1, 0]``
-    (:func:`volpipe.configkit.split_path`, raising :class:`KeyframeError`)."""
+    """Split a dotted key path into keys and list indices.
+
+    Parameters
+    ----------
+    path : str
+        Dotted key path; all-digit parts are list indices.
+
+    Returns
+    -------
+    list of str or int
+        ``'transfer.v02.opacity.points.1.0'`` → ``['transfer', 'v02', 'opacity', 'points',
+        1, 0]`` (:func:`volpipe.configkit.split_path`).
+
+    Raises
+    ------
+    KeyframeError
+        For an empty path or an empty part.
+    """
     return configkit.split_path(path, error=KeyframeError)
 
 
 def get_path(tree: Any, path: str) -> Any:
-    """The value at a dotted ``path`` (:func:`volpipe.configkit.get_path`, raising
-    :class:`KeyframeError` naming the path)."""
+    """The value at a dotted ``path`` (:func:`volpipe.configkit.get_path`).
+
+    Parameters
+    ----------
+    tree : mapping or list
+        The scene or config tree.
+    path : str
+        Dotted key path (list items by index).
+
+    Returns
+    -------
+    object
+        The value there (not a copy).
+
+    Raises
+    ------
+    KeyframeError
+        Naming the path, for a missing key or an index out of range.
+    """
     return configkit.get_path(tree, path, error=KeyframeError)
 
 
 def set_path(tree: dict, path: str, value: Any) -> None:
-    """Set the value at a dotted ``path`` in place (:func:`volpipe.configkit.set_path`:
-    list indices, missing mappings created, the camera's orbit/explicit form switched),
-    raising :class:`KeyframeError`."""
+    """Set the value at a dotted ``path`` in place (:func:`volpipe.configkit.set_path`).
+
+    List indices, missing mappings created, the camera's orbit/explicit form switched.
+
+    Parameters
+    ----------
+    tree : dict
+        The tree to modify.
+    path : str
+        Dotted key path (list items by index).
+    value : JSON value
+        The new value (stored as given, not copied).
+
+    Raises
+    ------
+    KeyframeError
+        Naming the path, for an index out of range or a part below a non-container.
+    """
     configkit.set_path(tree, path, value, error=KeyframeError)
 
 
 def apply_overrides(tree: Mapping, overrides: Mapping[str, Any]) -> dict:
-    """A deep copy of ``tree`` with each dotted path in ``overrides`` set, in order
-    (:func:`set_path`)."""
+    """A deep copy of ``tree`` with each dotted path in ``overrides`` set, in order.
+
+    Parameters
+    ----------
+    tree : mapping
+        The scene or config tree (not modified).
+    overrides : mapping of str to JSON value
+        Dotted key path → value (:func:`set_path`).
+
+    Returns
+    -------
+    dict
+        The new tree.
+
+    Raises
+    ------
+    KeyframeError
+        As :func:`set_path`.
+    """
     return configkit.apply_overrides(tree, overrides, error=KeyframeError)
 
 
 def ease(w: float, interpolation: str) -> float:
-    """Map the linear fraction ``w`` in [0, 1] through the interpolation's easing."""
+    """Map the linear fraction ``w`` through the interpolation's easing.
+
+    Parameters
+    ----------
+    w : float
+        Fraction of the way between two keys, in [0, 1].
+    interpolation : {'linear', 'smoothstep', 'step'}
+        ``w``, ``3w² - 2w³``, or 0 (hold the earlier key).
+
+    Returns
+    -------
+    float
+        The eased fraction, in [0, 1].
+
+    Raises
+    ------
+    KeyframeError
+        For another interpolation name.
+    """
     if interpolation == "linear":
         return w
     if interpolation == "smoothstep":
@@ -127,7 +210,27 @@ def _lerp(a, b, w: float):
 
 
 def interpolate_value(a: Any, b: Any, w: float) -> Any:
-    """The value a fraction ``w`` (already eased, in [0, 1]) of the way from ``a`` to ``b``."""
+    """The value a fraction ``w`` of the way from ``a`` to ``b`` (rules in the module doc).
+
+    Parameters
+    ----------
+    a, b : JSON value
+        The values at the earlier and the later key.
+    w : float
+        Already eased fraction, in [0, 1].
+
+    Returns
+    -------
+    JSON value
+        Numbers, same-shaped lists and mappings blended element by element; control points
+        ``[[x, y], ...]`` of different counts blended on the union of their x; anything else
+        ``a`` until ``w`` reaches 1, then ``b``.
+
+    Raises
+    ------
+    KeyframeError
+        For ``w`` outside [0, 1] or NaN.
+    """
     if not 0.0 <= w <= 1.0 or math.isnan(w):
         raise KeyframeError(f"interpolation fraction {w!r} outside [0, 1]")
     if _same_shape(a, b):
@@ -185,8 +288,27 @@ def scene_at(scene: Mapping, timestep: float, *, keyframes: Mapping | None = Non
              overrides: Mapping[str, Any] | None = None) -> dict:
     """The concrete scene dict of one timestep.
 
-    ``overrides`` (dotted paths) are applied first, then the keyframed values at
-    ``timestep`` (``keyframes`` as in the config: ``{'interpolation': ..., 'keys': [...]}``).
+    Parameters
+    ----------
+    scene : mapping
+        The base scene (not modified).
+    timestep : float
+        Timestep id to evaluate the keyframes at.
+    keyframes : mapping, optional
+        As in the config: ``{'interpolation': ..., 'keys': [{'timestep': id, 'set': {...}},
+        ...]}``.
+    overrides : mapping of str to JSON value, optional
+        Dotted paths set first, before the keyframed values.
+
+    Returns
+    -------
+    dict
+        A new scene dict.
+
+    Raises
+    ------
+    KeyframeError
+        For a bad key path or interpolation name.
     """
     out = apply_overrides(scene, overrides or {})
     if keyframes and keyframes.get("keys"):
