@@ -131,7 +131,7 @@ def legend_image(spec: Mapping, store: str, out_png: str | os.PathLike, *,
         Image width in pixels; default twice the frame width, so it stays sharp resized to a
         frame or a contact sheet.
     world_unit : str or None
-        Name of the world unit on the scale bar (``None``: no unit).
+        Name of one world unit in the legends (``None``: "world unit").
 
     Returns
     -------

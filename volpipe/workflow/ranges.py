@@ -53,8 +53,27 @@ def _widen(lo: float, hi: float, scale: str) -> tuple[float, float]:
 
 
 def percentile_from_histogram(counts, edges, q: float) -> float:
-    """The ``q``-th percentile (0-100) of a histogram, linear within the bin that
-    holds it (error at most one bin width)."""
+    """The ``q``-th percentile of a histogram, linear within the bin that holds it.
+
+    Parameters
+    ----------
+    counts : array_like, shape (n,)
+        Bin counts (non-negative).
+    edges : array_like, shape (n + 1,)
+        Increasing bin edges, in the values' units (or their log10 for a log10 binning).
+    q : float
+        Percentile, 0 to 100.
+
+    Returns
+    -------
+    float
+        The percentile, in the units of ``edges``; off by at most one bin width.
+
+    Raises
+    ------
+    RangeError
+        For a histogram with no counts.
+    """
     counts = np.asarray(counts, dtype=np.float64)
     edges = np.asarray(edges, dtype=np.float64)
     total = counts.sum()
@@ -100,8 +119,20 @@ def resolve_range(rng: Mapping, field: str, *, scale: str = "linear",
         The transfer function's scale (log10: percentiles of positive values).
     stats : mapping, optional
         ``stats.json['fields'][field]`` (mode ``global``).
-    data : array, optional
-        The timestep's values (mode ``timestep``).
+    data : numpy.ndarray, optional
+        The timestep's values, any shape (mode ``timestep``).
+
+    Returns
+    -------
+    lo, hi : float
+        The range in the field's units, strictly increasing (a constant field's is widened
+        by a relative 1e-6).
+
+    Raises
+    ------
+    RangeError
+        Naming the field: the stats or data the mode needs are missing or hold no finite
+        (positive, for log10) values, the mode is unknown, or a log10 range has ``lo <= 0``.
     """
     mode = rng["mode"]
     positive = scale == "log10"
@@ -135,9 +166,23 @@ def resolve_range(rng: Mapping, field: str, *, scale: str = "linear",
 def rescale_transfer(tf: Mapping, new_range, *, rescale: bool = True) -> dict:
     """A copy of a transfer-function dict with ``range`` set to ``new_range``.
 
-    With ``rescale``, opacity control points and primitive positions/widths move
-    with the range (affine in the scale's coordinate); otherwise only ``range``
-    changes.
+    With ``rescale``, opacity control points and primitive positions/widths move with the
+    range (affine in the scale's coordinate); otherwise only ``range`` changes.
+
+    Parameters
+    ----------
+    tf : mapping
+        One scene ``transfer`` entry (not modified).
+    new_range : sequence of 2 float
+        ``[lo, hi]`` in the field's units.
+    rescale : bool
+        Move the opacity definition with the range.
+
+    Returns
+    -------
+    dict
+        The new transfer entry. Points at or below zero of a log10 scale stay where they
+        are (they sit at the LUT's bottom either way).
     """
     out = copy.deepcopy(dict(tf))
     lo1, hi1 = (float(x) for x in new_range)

@@ -21,12 +21,25 @@ __all__ = ["crop_indices", "crop", "downsample"]
 
 
 def crop_indices(grid: Grid, box: Sequence[float]) -> tuple[slice, slice, slice]:
-    """Array slices ``(z, y, x)`` of the points enclosing ``box`` = [xmin, xmax, ymin, ymax, zmin, zmax].
+    """Array slices of the grid points enclosing a world-space box.
+
+    Parameters
+    ----------
+    grid : Grid
+        The grid to cut.
+    box : sequence of 6 float
+        ``[xmin, xmax, ymin, ymax, zmin, zmax]`` in world units.
+
+    Returns
+    -------
+    tuple of 3 slice
+        ``(z, y, x)`` index slices (array order), snapped outwards to whole points and
+        clipped to the grid.
 
     Raises
     ------
     ValueError
-        When the box is not increasing or misses the grid.
+        When the box is not six finite numbers, not increasing, or misses the grid.
     """
     box = [float(b) for b in box]
     if len(box) != 6 or not all(math.isfinite(b) for b in box):
@@ -50,7 +63,26 @@ def crop_indices(grid: Grid, box: Sequence[float]) -> tuple[slice, slice, slice]
 
 
 def crop(ts: Timestep, box: Sequence[float]) -> Timestep:
-    """The part of ``ts`` inside the world-space ``box`` (snapped outwards to grid points)."""
+    """The part of ``ts`` inside the world-space ``box`` (snapped outwards to grid points).
+
+    Parameters
+    ----------
+    ts : Timestep
+        The timestep; every field is cropped.
+    box : sequence of 6 float
+        ``[xmin, xmax, ymin, ymax, zmin, zmax]`` in world units.
+
+    Returns
+    -------
+    Timestep
+        Contiguous copies of the enclosed points, dtypes kept, with the origin moved to the
+        first kept point and the spacing unchanged.
+
+    Raises
+    ------
+    ValueError
+        As :func:`crop_indices`.
+    """
     sz, sy, sx = crop_indices(ts.grid, box)
     g = ts.grid
     origin = (g.origin[0] + sx.start * g.spacing[0], g.origin[1] + sy.start * g.spacing[1],
@@ -82,11 +114,24 @@ def downsample(ts: Timestep, factor: int, *, method: Literal["stride", "box"] = 
     Parameters
     ----------
     ts : Timestep
+        The timestep.
     factor : int
         >= 1; 1 returns ``ts`` unchanged.
     method : {'stride', 'box'}
-        'stride': points ``0, n, 2n, …`` (dims ``ceil(d / n)``); 'box': means of
-        whole n×n×n blocks (dims ``d // n``, at least one block per axis needed).
+        'stride': points ``0, n, 2n, …`` (dims ``ceil(d / n)``); 'box': means of the finite
+        values of whole n×n×n blocks (dims ``d // n``, at least one block per axis needed).
+
+    Returns
+    -------
+    Timestep
+        Spacing times ``factor``; 'stride' keeps the origin and dtypes, 'box' moves the
+        origin by ``(factor - 1) / 2`` spacings and stores float32 (NaN for a block without
+        finite values).
+
+    Raises
+    ------
+    ValueError
+        For a factor below 1, another method, or a box filter larger than an axis.
     """
     factor = int(factor)
     if factor < 1:
