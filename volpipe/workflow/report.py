@@ -46,10 +46,26 @@ def _sweep_entry(root: Path, name: str, base: Path) -> dict:
 
 
 def sweep_entries(reports_dir: str | os.PathLike, base: Path) -> list[dict]:
-    """One manifest entry per finished sweep under ``<reports_dir>/sweeps/*/`` (one with a
-    ``summary.json``): its plots that exist and its Markdown table. A multi-scene sweep (its
-    summary has ``scenes``) gives its cheapest-time table, then one entry per finished scene
-    (``<sweep> / <scene>``: the trade plot and the scene's table)."""
+    """One manifest entry per finished sweep under ``<reports_dir>/sweeps/*/``.
+
+    A finished sweep is one with a ``summary.json``; its entry lists its plots that exist
+    and its Markdown table. A multi-scene sweep (its summary has ``scenes``) gives its
+    cheapest-time table, then one entry per finished scene (``<sweep> / <scene>``: the
+    trade plot and the scene's table).
+
+    Parameters
+    ----------
+    reports_dir : path-like
+        The config's ``reports_dir``.
+    base : Path
+        Directory the manifest's paths are relative to.
+
+    Returns
+    -------
+    list of dict
+        ``{'name', 'figures': [{'caption', 'image'}], 'table'?}`` per sweep, sorted by
+        directory name.
+    """
     import json
     out = []
     for d in sorted(glob.glob(os.path.join(str(reports_dir), "sweeps", "*", "summary.json"))):
@@ -69,11 +85,28 @@ def build_manifest(cfg: Mapping, *, base: str | os.PathLike, config_path: str | 
     """The report manifest of a validated config, paths relative to ``base``.
 
     Per scene and run: the composed figure (PNG shown, PDF/SVG linked), the frames as
-    thumbnails (first camera of an orbit), the MP4 (else GIF) animation, the contact sheet, the transfer-function figures, the
-    colormaps with their verifier numbers, and per compared timestep volpipe's frame
-    beside each VTK mapper's render with the ΔE00 heatmap, the metrics JSON and both
-    render times (volpipe's kernel time from the frame sidecar, VTK's median from the
-    reference sidecar).
+    thumbnails (first camera of an orbit), the MP4 (else GIF) animation, the contact sheet,
+    the transfer-function figures, the colormaps with their verifier numbers, and per
+    compared timestep volpipe's frame beside each VTK mapper's render with the ΔE00
+    heatmap, the metrics JSON and both render times (volpipe's kernel time from the frame
+    sidecar, VTK's median from the reference sidecar).
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config (:func:`volpipe.workflow.config.load_config`).
+    base : path-like
+        Directory the paths are made relative to (the manifest's own).
+    config_path : str, optional
+        The config file; its text is shown above the validated config.
+    include_sweeps : bool, optional
+        List finished sweeps (:func:`sweep_entries`); default ``report.sweeps``.
+
+    Returns
+    -------
+    dict
+        ``title``, ``scenes``, ``config``, ``provenance`` and, with sweeps, ``sweeps``
+        (the shape :mod:`volpipe.report.manifest` documents).
     """
     base = Path(base)
     rel = lambda p: _rel(p, base)  # noqa: E731
@@ -149,7 +182,27 @@ def build_manifest(cfg: Mapping, *, base: str | os.PathLike, config_path: str | 
 
 def report_job(cfg: Mapping, out_html: str | os.PathLike, *, manifest_out: str | os.PathLike,
                config_path: str | None = None, embed: bool | None = None) -> Path:
-    """Write the manifest (JSON) and the report page of a validated config."""
+    """Write the manifest (JSON) and the report page of a validated config.
+
+    Parameters
+    ----------
+    cfg : mapping
+        Validated workflow config.
+    out_html : path-like
+        The page to write.
+    manifest_out : path-like
+        The manifest JSON (written atomically); the page's paths are relative to its
+        directory.
+    config_path : str, optional
+        The config file, shown in the page.
+    embed : bool, optional
+        Inline the images as data URIs; default ``report.embed``.
+
+    Returns
+    -------
+    Path
+        The page written (:func:`volpipe.report.write_report`).
+    """
     from ..report import write_report
     from .stages import write_json_atomic
 
