@@ -30,7 +30,13 @@ __all__ = ["convert_timestep", "run_stats", "gradient_stats", "render_job", "job
 
 
 def versions() -> dict:
-    """Versions of volpipe and the libraries that shape its numbers."""
+    """Versions of volpipe and the libraries that shape its numbers.
+
+    Returns
+    -------
+    dict of str to str
+        ``volpipe``, ``python``, ``numpy``, plus ``numba`` and ``snakemake`` when imported.
+    """
     from .. import __version__
     out = {"volpipe": __version__, "python": platform.python_version(), "numpy": np.__version__}
     for mod in ("numba", "snakemake"):
@@ -41,7 +47,15 @@ def versions() -> dict:
 
 
 def write_json_atomic(path: str | os.PathLike, obj) -> None:
-    """Write strict JSON atomically (:func:`volpipe.io._common.write_json`)."""
+    """Write strict JSON atomically (:func:`volpipe.io._common.write_json`).
+
+    Parameters
+    ----------
+    path : path-like
+        The file; replaced only once it is complete.
+    obj : JSON-like
+        The value; NumPy scalars and arrays are converted, non-finite floats refused.
+    """
     from ..io._common import write_json
     write_json(path, obj)
 
@@ -66,8 +80,15 @@ def convert_timestep(src: str | os.PathLike, out_dir: str | os.PathLike, *, fiel
         World-space box (snapped outwards to grid points).
     downsample : int
         Keep every n-th point (``method='stride'``) or average n³ blocks (``'box'``).
+    method : {'stride', 'box'}
+        Downsampling method (:func:`volpipe.workflow.resample.downsample`).
     run, timestep : optional
         Recorded in the entry (default: from the file).
+
+    Returns
+    -------
+    Path
+        The entry directory (:func:`volpipe.io.write_store`).
     """
     from tqdm import tqdm
     from ..io import read, write_store
@@ -131,19 +152,38 @@ def run_stats(entries: Sequence[str | os.PathLike], out: str | os.PathLike, *, f
               run: str | None = None) -> dict:
     """Pooled statistics of ``fields`` over store ``entries`` (one per timestep) → JSON.
 
-    Minimum, maximum, mean and non-finite counts come exactly from the entries'
-    sidecars. Percentiles come from one histogram of ``bins`` equal bins over the
-    pooled [min, max], filled with every finite value of every timestep (memory
-    mapped, in chunks): a percentile lies within one bin, ``(max − min) / bins``, of
-    the order statistics that bracket its rank (for millions of values, of the exact
-    percentile). A second histogram over log10 of the positive values
-    gives ``percentiles_positive`` for log-scaled transfer functions (relative
-    error at most ``10**((log10 max − log10 min_pos) / bins) − 1``).
+    Minimum, maximum, mean and non-finite counts come exactly from the entries' sidecars.
+    Percentiles come from one histogram of ``bins`` equal bins over the pooled [min, max],
+    filled with every finite value of every timestep (memory mapped, in chunks): a
+    percentile lies within one bin, ``(max − min) / bins``, of the order statistics that
+    bracket its rank (for millions of values, of the exact percentile). A second histogram
+    over log10 of the positive values gives ``percentiles_positive`` for log-scaled transfer
+    functions (relative error at most ``10**((log10 max − log10 min_pos) / bins) − 1``).
+
+    Parameters
+    ----------
+    entries : sequence of path
+        Store entry directories.
+    out : path
+        The ``stats.json`` to write (atomically).
+    fields : sequence of str
+        Fields to pool.
+    percentiles : sequence of float
+        Percentiles to record, 0 to 100.
+    bins : int
+        Bins of the pooled histograms (the report's copy is coarsened to about 256).
+    run : str, optional
+        Recorded as ``run``.
 
     Returns
     -------
     dict
         What is written to ``out``: ``{'run', 'timesteps', 'fields': {name: {...}}, 'versions'}``.
+
+    Raises
+    ------
+    ValueError
+        When ``entries`` is empty.
     """
     from tqdm import tqdm
     from ..io import read_store
@@ -222,14 +262,34 @@ def gradient_stats(entry: str | os.PathLike, field: str, out: str | os.PathLike,
     """Gradient-magnitude statistics of one field of a store entry → JSON.
 
     ``|∇f|`` in value units per world unit (central differences, volpipe.render.gradient).
-    Records its min/max/mean and percentiles, and the joint histogram of
-    (value, |∇f|) — ``bins`` × ``bins`` counts over [min f, max f] × [0, 99.9th
-    percentile of |∇f|] (larger magnitudes go to the last row) — the plane on which
-    Levoy and 2-D triangle transfer functions are drawn.
+    Records its min/max/mean and percentiles, and the joint histogram of (value, |∇f|) —
+    ``bins`` × ``bins`` counts over [min f, max f] × [0, 99.9th percentile of |∇f|] (larger
+    magnitudes go to the last row) — the plane on which Levoy and 2-D triangle transfer
+    functions are drawn.
 
-    With ``cache_out`` (``<entry>/<field>.grad.npy``) the gradient itself, (3, nz, ny,
-    nx) float32, components (x, y, z) in value units per world unit, is written too
-    (atomically), so render jobs reuse it instead of computing it again.
+    Parameters
+    ----------
+    entry : path
+        Store entry directory.
+    field : str
+        Field name.
+    out : path
+        The JSON to write (atomically).
+    bins : int
+        Bins per axis of the joint histogram.
+    percentiles : sequence of float
+        Percentiles of ``|∇f|`` to record (99.9 is always added), 0 to 100.
+    cache_out : path, optional
+        Also write the gradient itself (``<entry>/<field>.grad.npy``, atomically): (3, nz,
+        ny, nx) float32, components (x, y, z) in value units per world unit, so render jobs
+        reuse it instead of computing it again.
+
+    Returns
+    -------
+    dict
+        What is written to ``out``: ``field``, ``units``, ``finite``, ``min``/``max``/``mean``,
+        ``percentiles``, ``histogram2d`` (``value_edges``, ``gradient_edges``, ``counts``),
+        timings and versions (no statistics for a field without finite values).
     """
     from tqdm import tqdm
     from ..render.gradient import gradient
@@ -282,9 +342,33 @@ def gradient_stats(entry: str | os.PathLike, field: str, out: str | os.PathLike,
 def job_scene(spec: Mapping, store_dir: str | os.PathLike, *, stats=None, progress=None):
     """The concrete :class:`~volpipe.scene.Scene` of a job spec for its timestep.
 
-    Validates the spec's scene, reads only its fields from the store entry, resolves
-    the range modes (``stats``: the run's ``stats.json`` path, for 'global' ranges) and
-    turns an orbit camera. Returns ``(scene, timestep, used_ranges)``.
+    Validates the spec's scene, reads only its fields from the store entry, resolves the
+    range modes and turns an orbit camera.
+
+    Parameters
+    ----------
+    spec : mapping
+        From :func:`volpipe.workflow.plan.job_spec`.
+    store_dir : path-like
+        The timestep's store entry.
+    stats : path-like, optional
+        The run's ``stats.json`` (for 'global' ranges).
+    progress : tqdm.tqdm, optional
+        Advanced by one step once the fields are read.
+
+    Returns
+    -------
+    scene : Scene
+        With resolved ranges and the orbit's azimuth.
+    timestep : Timestep
+        The scene's fields, memory mapped.
+    used_ranges : dict of str to list of float
+        ``{field: [lo, hi]}`` of the resolved ranges.
+
+    Raises
+    ------
+    SceneError, RangeError
+        For a scene value the schema refuses, or a range that cannot be resolved.
     """
     from ..io import read_store
     from ..scene import Scene
@@ -307,7 +391,25 @@ def job_scene(spec: Mapping, store_dir: str | os.PathLike, *, stats=None, progre
 
 
 def load_gradient_cache(path: str | os.PathLike, volume) -> np.ndarray:
-    """Memory-map a cached gradient and check it fits ``volume`` (shape (3, nz, ny, nx))."""
+    """Memory-map a cached gradient and check it fits ``volume``.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``.grad.npy`` written by :func:`gradient_stats`.
+    volume : Volume
+        The field it belongs to, data of shape (nz, ny, nx).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, nz, ny, nx), float32
+        Read-only memory map.
+
+    Raises
+    ------
+    ValueError
+        Naming the file, for another shape or dtype (a stale cache).
+    """
     g = np.load(path, mmap_mode="r")
     want = (3,) + tuple(volume.data.shape)
     if g.shape != want or g.dtype != np.float32:
@@ -415,9 +517,34 @@ def reference_job(spec: Mapping, store_dir: str | os.PathLike, out_png: str | os
                   out_json: str | os.PathLike | None = None) -> dict:
     """Render a job spec's frame through pyvista/VTK (:func:`volpipe.reference.reference_render`).
 
-    The same concrete scene as :func:`render_job` (overrides, keyframes, resolved
-    ranges, orbit camera). Writes the sRGB PNG over the scene background, the linear
-    premultiplied EXR and a JSON sidecar with the VTK timings and notes.
+    The same concrete scene as :func:`render_job` (overrides, keyframes, resolved ranges,
+    orbit camera). Writes the sRGB PNG over the scene background, the linear premultiplied
+    EXR and a JSON sidecar with the VTK timings and notes.
+
+    Parameters
+    ----------
+    spec : mapping
+        From :func:`volpipe.workflow.plan.job_spec`.
+    store_dir : path-like
+        The timestep's store entry.
+    out_png : path-like
+        sRGB 8-bit PNG.
+    mapper : str
+        VTK volume mapper (:data:`volpipe.reference.MAPPERS`).
+    repeats : int
+        Timed renders after the first; the median is reported.
+    out_exr : path-like, optional
+        Linear premultiplied float32 EXR.
+    stats : path-like, optional
+        The run's ``stats.json`` (for 'global' ranges).
+    out_json : path-like, optional
+        The sidecar.
+
+    Returns
+    -------
+    dict
+        The sidecar content: the reference metadata (``render_ms_median`` in milliseconds,
+        ``vtk_version``, ``notes``, ...) plus the job's provenance and ``job_s`` (seconds).
     """
     from ..io.images import write_exr, write_png
     from ..reference import reference_render
@@ -452,11 +579,32 @@ def transfer_figures(spec: Mapping, store_dir: str | os.PathLike, outputs: Mappi
                      ) -> dict:
     """The report's transfer-function figures for one job spec's timestep.
 
-    ``outputs``: ``{'tf:<field>': png}`` — the 1-D transfer function of that entry
-    over its field's histogram pooled over the run (``stats.json``; the log10
-    histogram for ``scale: log10``); ``{'tf2d:<field>': png}`` — the (value, |∇f|)
-    histogram of that timestep (``gradient_json[field]``, the gradients stage's JSON)
-    with the entry's Levoy / triangle widgets drawn over it.
+    Parameters
+    ----------
+    spec : mapping
+        From :func:`volpipe.workflow.plan.job_spec`.
+    store_dir : path-like
+        The timestep's store entry.
+    outputs : mapping of str to str
+        ``{'tf:<field>': png}`` — the 1-D transfer function of that entry over its field's
+        histogram pooled over the run (``stats.json``; the log10 histogram for ``scale:
+        log10``); ``{'tf2d:<field>': png}`` — the (value, |∇f|) histogram of that timestep
+        (``gradient_json[field]``) with the entry's Levoy / triangle widgets drawn over it.
+    stats : path-like
+        The run's ``stats.json``.
+    gradient_json : mapping of str to str, optional
+        Field → the gradients stage's JSON (needed for ``tf2d`` keys).
+
+    Returns
+    -------
+    dict
+        ``{'timestep', 'ranges', 'figures'}``: the ranges used and ``outputs``.
+
+    Raises
+    ------
+    ValueError
+        For a key of another form, a field without a transfer entry, or missing gradient
+        statistics.
     """
     from ..report.labels import field_label
     from ..report.tf2d_plot import plot_value_gradient
@@ -507,9 +655,25 @@ def transfer_figures(spec: Mapping, store_dir: str | os.PathLike, outputs: Mappi
 
 
 def colormap_figure(name: str, out_png: str | os.PathLike, out_json: str | os.PathLike) -> dict:
-    """Verify a colormap (:func:`volpipe.colormaps.verify`), draw its report figure and
-    write the verifier's numbers: ``{'name', 'kind', 'passed', 'summary', 'numbers'}``
-    where ``numbers`` flattens the normal-vision metrics and each CVD type's ΔE CV."""
+    """Verify a colormap (:func:`volpipe.colormaps.verify`), draw its report figure and write
+    the verifier's numbers.
+
+    Parameters
+    ----------
+    name : str
+        Colormap name.
+    out_png : path-like
+        The report figure.
+    out_json : path-like
+        The numbers (written atomically).
+
+    Returns
+    -------
+    dict
+        What is written to ``out_json``: ``{'name', 'kind', 'passed', 'failures', 'summary',
+        'numbers'}``, where ``numbers`` flattens the normal-vision metrics and each CVD
+        type's lightness monotonicity and ΔE CV.
+    """
     from ..colormaps import plot_report, verify
 
     rep = verify(name)
