@@ -3,6 +3,14 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe animate`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser(
         "animate", help="encode frames as MP4 (H.264, yuv420p) or GIF",
         description="Encode image files (all one size) in the given order with the ffmpeg that "
@@ -25,7 +33,26 @@ def register(subparsers) -> None:
 
 
 def frame_labels(frames, fmt):
-    """Labels from a format string with {timestep}, {index} and {name}."""
+    """Labels of frames from a format string.
+
+    Parameters
+    ----------
+    frames : sequence of path
+        Frame files, in animation order.
+    fmt : str
+        Format with ``{timestep}`` (from the file name; -1 when it has none), ``{index}``
+        (0-based position) and ``{name}`` (file stem).
+
+    Returns
+    -------
+    list of str
+        One label per frame.
+
+    Raises
+    ------
+    ValueError
+        Naming ``--label``, for a format that cannot be filled.
+    """
     from pathlib import Path
     from ..io._common import timestep_from_name
     out = []
@@ -43,6 +70,18 @@ def frame_labels(frames, fmt):
 
 
 def run(args) -> int:
+    """Run ``volpipe animate``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     import json
     from ..animate import write_animation
     labels = None

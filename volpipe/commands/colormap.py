@@ -29,6 +29,14 @@ _FORMATS = ("vtk-json", "paraview", "csv")
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe colormap`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser("colormap", help="verify, design and export perceptual colormaps",
                               description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="colormap_command", metavar="ACTION")

@@ -8,6 +8,14 @@ import sys
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe compare`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser(
         "compare", help="image-difference metrics (RMSE, PSNR, SSIM, CIEDE2000, FLIP) of two images",
         description="Compare image B (test) against image A (reference). PNG is read as sRGB "
@@ -43,12 +51,35 @@ def _parse_rgb(text: str) -> tuple[float, float, float]:
 
 
 def jsonable(metrics: dict) -> dict:
-    """Metrics with non-finite floats as strings (``"inf"``), for strict JSON."""
+    """Metrics with non-finite floats as strings (``"inf"``), for strict JSON.
+
+    Parameters
+    ----------
+    metrics : dict
+        :func:`volpipe.metrics.compare`'s result.
+
+    Returns
+    -------
+    dict
+        A copy; NaN and infinite floats replaced by their ``repr``.
+    """
     return {k: (repr(v) if isinstance(v, float) and not math.isfinite(v) else v)
             for k, v in metrics.items()}
 
 
 def run(args) -> int:
+    """Run ``volpipe compare``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     from volpipe.metrics import FLIP_DEFAULT_PPD, compare
 
     ppd = FLIP_DEFAULT_PPD if args.ppd is None else args.ppd

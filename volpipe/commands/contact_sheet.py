@@ -3,6 +3,14 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe contact-sheet`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser(
         "contact-sheet", help="a labelled grid image of frames (e.g. one scene over time)",
         description="Tile image files (all one size) left to right, top to bottom, with a caption "
@@ -24,6 +32,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    """Run ``volpipe contact-sheet``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     import json
     from ..contact_sheet import contact_sheet
     from .animate import frame_labels

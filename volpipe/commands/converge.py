@@ -5,6 +5,14 @@ from . import add_scene_input, add_set_option, load_scene
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe converge`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser(
         "converge", help="converged reference render (float64, step <= 1/16 voxel, supersampled)",
         description="Render INPUT with SCENE in float64 without early termination or jitter, "
@@ -24,6 +32,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    """Run ``volpipe converge``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0; 1 with ``--require-converged`` when the reference did not converge.
+    """
     import json
 
     from ..converge import converged_reference

@@ -4,6 +4,14 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe convert`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser(
         "convert", help="convert a timestep file into a volume store entry",
         description="Read the given fields of one timestep file (any format volpipe reads) and "
@@ -41,6 +49,18 @@ def _positive(text: str) -> int:
 
 
 def run(args) -> int:
+    """Run ``volpipe convert``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     from ..workflow.stages import convert_timestep
     if args.out and args.out_pos and args.out != args.out_pos:
         raise ValueError(f"OUT {args.out_pos!r} and --out {args.out!r}: expected one output")

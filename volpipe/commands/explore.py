@@ -5,6 +5,14 @@ import sys
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe explore`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser(
         "explore", help="interactive explorer in the browser (transfer functions, trackball, save scene)",
         description="Serve a local web app showing volpipe's ray-cast image of INPUT (a volume "
@@ -24,6 +32,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    """Run ``volpipe explore``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     from ..explore.app import Explorer, check_host, create_app, server_config
     from ..explore.security import new_token
     host = check_host(args.host, allow_remote=args.allow_remote)

@@ -8,6 +8,14 @@ from . import add_set_option, load_scene
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe figure`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser(
         "figure", help="compose renders, legends and labels into a PDF/SVG/PNG figure",
         description="Render each INPUT (volume file or volume-store entry) with SCENE.yaml and "
@@ -39,7 +47,24 @@ def register(subparsers) -> None:
 
 def figure_annotations(scene, *, label=None, scale_bar=None, box=None):
     """The scene's annotations (or, when it turns none on, label and scale bar), with the
-    command's flags applied."""
+    command's flags applied.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene (its ``annotations`` key).
+    label : bool, optional
+        ``--label`` / ``--no-label``: the scene's label text (else the default) or none;
+        ``None`` keeps the scene's.
+    scale_bar : bool, optional
+        Force the scale bar on or off; ``None`` keeps the scene's.
+    box : bool, optional
+        Force the box outline on or off; ``None`` keeps the scene's.
+
+    Returns
+    -------
+    volpipe.report.annotate.Annotations
+    """
     from dataclasses import replace
 
     from ..report.annotate import DEFAULT_LABEL, Annotations
@@ -57,6 +82,18 @@ def figure_annotations(scene, *, label=None, scale_bar=None, box=None):
 
 
 def run(args) -> int:
+    """Run ``volpipe figure``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     from ..io import read
     from ..render import render
     from pathlib import Path

@@ -12,6 +12,14 @@ BAR_WIDTH = 40
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe info`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser(
         "info", help="describe a volume file or store entry (grid, fields, ranges, histograms)",
         description="Print dims, spacing, origin and bounds (x, y, z order, world units), and per "
@@ -30,6 +38,13 @@ def register(subparsers) -> None:
 
 def describe(path, *, fields=None) -> dict:
     """Everything ``volpipe info`` reports, as a JSON-ready dict.
+
+    Parameters
+    ----------
+    path : path-like
+        A volume file of any supported format or a volume store entry.
+    fields : sequence of str, optional
+        Fields to describe (default all).
 
     Returns
     -------
@@ -94,7 +109,19 @@ def _num(v) -> str:
 
 
 def format_text(info: dict) -> str:
-    """Human-readable report of :func:`describe`'s result."""
+    """Human-readable report of :func:`describe`'s result.
+
+    Parameters
+    ----------
+    info : dict
+        :func:`describe`'s result.
+
+    Returns
+    -------
+    str
+        Grid lines (x, y, z order) then, per field, its statistics and a text histogram,
+        newline-separated.
+    """
     b = info["bounds"]
     lines = [f"{info['path']}  ({info['format']})"]
     if info["run"] is not None or info["timestep"] is not None:
@@ -132,7 +159,20 @@ def format_text(info: dict) -> str:
 
 
 def plot_histograms(info: dict, path) -> Path:
-    """Write a figure with one log-count histogram panel per field (Agg backend)."""
+    """Write a figure with one log-count histogram panel per field (Agg backend).
+
+    Parameters
+    ----------
+    info : dict
+        :func:`describe`'s result.
+    path : path-like
+        The figure file (atomically); its suffix picks the format (default PNG), 100 dpi.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -164,6 +204,18 @@ def plot_histograms(info: dict, path) -> Path:
 
 
 def run(args) -> int:
+    """Run ``volpipe info``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     import warnings
 
     with warnings.catch_warnings(record=True) as caught:

@@ -9,6 +9,14 @@ from . import add_scene_input, add_set_option, load_scene
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe reference`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     from volpipe.reference import MAPPERS
 
     p = subparsers.add_parser(
@@ -33,6 +41,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    """Run ``volpipe reference``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     from volpipe.io import read
     from volpipe.io._common import write_json
     from volpipe.io.images import write_exr, write_png

@@ -11,6 +11,14 @@ from . import add_scene_input, add_set_option, load_scene, parse_overrides  # no
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe render`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser(
         "render", help="render one timestep with a scene (PNG and/or EXR)",
         description="Ray-cast INPUT (any readable volume file or a volume-store entry) with the "
@@ -65,11 +73,35 @@ def _run_banded(args, scene, ts, load_s: float, t_start: float) -> int:
 
 
 def sidecar_path(out: str | None, exr: str | None) -> Path:
-    """The JSON sidecar of a render's outputs: beside the PNG (else the EXR), suffix .json."""
+    """The JSON sidecar of a render's outputs: beside the PNG (else the EXR), suffix .json.
+
+    Parameters
+    ----------
+    out : str or None
+        The ``--out`` PNG.
+    exr : str or None
+        The ``--exr`` EXR (used when ``out`` is None).
+
+    Returns
+    -------
+    Path
+    """
     return Path(out or exr).with_suffix(".json")
 
 
 def run(args) -> int:
+    """Run ``volpipe render``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     t_start = time.perf_counter()
     from .. import __version__
     from ..io import read

@@ -3,6 +3,14 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe report`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser(
         "report", help="write the HTML report page from a manifest of produced files",
         description="Lay out the images, animations, comparisons, metrics, timings and "
@@ -18,6 +26,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    """Run ``volpipe report``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     from volpipe.report import write_report
 
     write_report(args.manifest, args.out, base=args.base, embed=args.embed)

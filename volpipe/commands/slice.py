@@ -5,6 +5,14 @@ from . import add_scene_input, add_set_option, load_scene
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe slice`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser(
         "slice", help="axis- or view-aligned slice through a point, coloured by the scene's TF",
         description="Sample the first field of the scene's transfer on a plane through --point "
@@ -22,6 +30,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    """Run ``volpipe slice``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     from ..io import read
     from ..io.images import write_png
     from ..render.slices import slice_image

@@ -4,6 +4,14 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe stats`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser(
         "stats", help="pooled per-field statistics over store entries (a run's timesteps)",
         description="Global min/max/mean and NaN/Inf counts (exact, from the sidecars), percentiles "
@@ -21,6 +29,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    """Run ``volpipe stats``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     from ..workflow.stages import run_stats
     try:
         qs = [float(q) for q in args.percentiles.split(",") if q]

@@ -3,6 +3,14 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe sweep`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser("sweep", help="speed/accuracy sweeps (points, peers, reference, "
                               "collect, recommend)",
                               description="The jobs of a sweep config (configs/sweeps/*.yaml); "

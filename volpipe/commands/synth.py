@@ -13,6 +13,14 @@ from ..errors import UserError
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe synth`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     from ..synth import LAST_ID, MAX_RESOLUTION
     p = subparsers.add_parser(
         "synth", help="write synthetic asteroid-impact timesteps (.vti, contest layout)",
@@ -52,8 +60,25 @@ def _int_option(name: str, text: str, lo: int, hi: int | None = None) -> int:
 
 
 def parse_options(args) -> dict:
-    """Validate the CLI options; returns keyword arguments for :func:`volpipe.synth.write_run`
-    plus ``runs`` (list of run names). Raises UserError naming the option and value."""
+    """Validate the CLI options of ``volpipe synth``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options (``run``, ``resolution``, ``ids``, ``timesteps``, ``seed``,
+        ``fields``).
+
+    Returns
+    -------
+    dict
+        Keyword arguments for :func:`volpipe.synth.write_run` (``resolution``,
+        ``timesteps``, ``seed``, ``fields``) plus ``runs`` (list of run names).
+
+    Raises
+    ------
+    UserError
+        Naming the option and value.
+    """
     from ..synth import LAST_ID, MAX_RESOLUTION, RUNS, parse_fields
     if args.run == "both":
         runs = list(RUNS)
@@ -80,6 +105,18 @@ def parse_options(args) -> dict:
 
 
 def run(args) -> int:
+    """Run ``volpipe synth``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     from pathlib import Path
     from ..synth import write_run
     opts = parse_options(args)

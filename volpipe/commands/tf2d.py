@@ -10,6 +10,14 @@ __all__ = ["register", "run", "value_gradient_histogram", "scene_file_tf2d"]
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe tf2d-histogram`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser(
         "tf2d-histogram", help="2-D histogram of value vs |grad f| with the scene's 2-D TF widgets",
         description="Histogram of (value, gradient magnitude in world units) of one field, log10 "
@@ -30,8 +38,31 @@ def register(subparsers) -> None:
 
 
 def scene_file_tf2d(scene_path, field, grid):
-    """The 2-D transfer function of ``transfer.<field>`` in a scene file (may be empty);
-    the scene is validated as ``volpipe render`` would."""
+    """The 2-D transfer function of ``transfer.<field>`` in a scene file.
+
+    The scene is validated as ``volpipe render`` would.
+
+    Parameters
+    ----------
+    scene_path : path-like
+        The scene YAML.
+    field : str
+        A key of the scene's ``transfer``.
+    grid : Grid
+        The volume's grid (its smallest spacing is the default opacity unit, world units).
+
+    Returns
+    -------
+    TransferFunction2D
+        May be empty (no ``levoy`` or ``triangles`` in the entry).
+
+    Raises
+    ------
+    SceneError
+        For a scene the schema refuses.
+    ValueError
+        When the scene has no transfer entry for ``field``.
+    """
     from ..scene import Scene
     from ..render.transfer2d import scene_tf2d
     scene = Scene.from_yaml(scene_path)
@@ -42,6 +73,18 @@ def scene_file_tf2d(scene_path, field, grid):
 
 
 def run(args) -> int:
+    """Run ``volpipe tf2d-histogram``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     from ..io import read
     ts = read(args.input, fields=[args.field])
     vol = ts[args.field]

@@ -17,6 +17,14 @@ import sys
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe warmup`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     from ..commands import COMMANDS
     p = subparsers.add_parser(
         "warmup", help=COMMANDS["warmup"][1],
@@ -62,6 +70,18 @@ def _scenes(args) -> dict:
 
 
 def run(args) -> int:
+    """Run ``volpipe warmup``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options :func:`register` defines.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+    """
     from ..warmup import warmup
     if args.jobs < 1:
         raise ValueError(f"--jobs {args.jobs}: expected an integer >= 1")

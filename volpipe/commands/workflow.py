@@ -17,6 +17,14 @@ import sys
 
 
 def register(subparsers) -> None:
+    """Add the ``volpipe workflow`` subcommand and its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
+    ``func``.
+    """
     p = subparsers.add_parser("workflow", help="the Snakemake workflow: run, check, job steps",
                               description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="workflow_command", metavar="STEP")
