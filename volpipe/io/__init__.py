@@ -83,8 +83,25 @@ def detect_format(path: str | os.PathLike) -> str:
 
 
 def field_names(path: str | os.PathLike) -> list[str] | None:
-    """The fields of a ``.vti`` file or store entry, read from the header only;
-    ``None`` for the other formats (read them to find out)."""
+    """The fields of a ``.vti`` file or store entry, read from the header only.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``.vti`` file, a store entry directory, or another volume file.
+
+    Returns
+    -------
+    list of str or None
+        Field names in file order (for a ``k``-component ``.vti`` array ``name[0]`` ...
+        ``name[k-1]`` and ``name[mag]``); ``None`` for the other formats (read them to find
+        out).
+
+    Raises
+    ------
+    FormatError
+        For a malformed ``.vti`` header or store index.
+    """
     path = Path(path)
     if path.is_dir():
         from .store import load_index

@@ -40,6 +40,16 @@ _RUN_RE = re.compile(r"^y[A-Z]\d\d")
 def timestep_from_name(path: str | os.PathLike) -> int | None:
     """Timestep id from a name like ``pv_insitu_300x300x300_04566.vti`` (-> 4566).
 
+    Parameters
+    ----------
+    path : path-like
+        A file name or path; the digits after the stem's last ``_`` are the id.
+
+    Returns
+    -------
+    int or None
+        The id, or ``None`` when the stem does not end in ``_<digits>``.
+
     Examples
     --------
     >>> timestep_from_name("data/pv_insitu_300x300x300_04566.vti"), timestep_from_name("a.vti")
@@ -50,14 +60,39 @@ def timestep_from_name(path: str | os.PathLike) -> int | None:
 
 
 def run_from_path(path: str | os.PathLike) -> str | None:
-    """Run name from the parent directory when it looks like a contest run
-    (``yA31``, ``yB31_synth``, ...); ``None`` otherwise."""
+    """Run name from the parent directory when it looks like a contest run.
+
+    Parameters
+    ----------
+    path : path-like
+        A timestep file.
+
+    Returns
+    -------
+    str or None
+        The parent directory's name when it starts like ``yA31`` (``yA31``, ``yB31_synth``,
+        ...); ``None`` otherwise.
+    """
     parent = Path(path).resolve().parent.name
     return parent if _RUN_RE.match(parent) else None
 
 
 def select_names(available, wanted, *, path) -> list[str]:
     """The names of ``wanted`` (all of ``available`` when ``None``), checked.
+
+    Parameters
+    ----------
+    available : iterable of str
+        The fields the file has, in file order.
+    wanted : str, sequence of str or None
+        Requested fields (a str is split at commas); repeats are dropped, order kept.
+    path : path-like
+        The file, for the message.
+
+    Returns
+    -------
+    list of str
+        The selected names.
 
     Raises
     ------
@@ -77,9 +112,25 @@ def select_names(available, wanted, *, path) -> list[str]:
 
 
 def require_file(path: str | os.PathLike, *, what: str | None = None) -> Path:
-    """``path`` as a Path when it is a regular file; else a ``FileNotFoundError`` that says
-    why: missing, a directory, a dangling symlink or a symlink loop. Messages start with
-    ``what 'path'`` (``scene file '/a/s.yaml' not found``), or with the path alone."""
+    """``path`` as a Path when it is a regular file, else an error that says why.
+
+    Parameters
+    ----------
+    path : path-like
+        The file to check (symlinks are followed).
+    what : str, optional
+        What the file is; messages start with ``what 'path'`` (``scene file '/a/s.yaml' not
+        found``), or with the path alone.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    FileNotFoundError
+        For a missing file, a directory, a dangling symlink or a symlink loop.
+    """
     p = Path(path)
     name = f"{what} {str(p)!r}" if what else str(p)
     try:

@@ -202,6 +202,16 @@ def write_fld(timestep: Timestep, path: str | os.PathLike, *, dtype="float",
         Data type in the file; values are rounded and must fit it.
     trailer : bool
         Append the six float32 extents after the data, as AVS does.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        For another dtype, or (integer types) values that do not fit it or are not finite.
     """
     if dtype not in FLD_TYPES or dtype == "int":
         raise ValueError(f"dtype={dtype!r}, expected one of byte, short, integer, float, double")

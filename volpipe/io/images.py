@@ -109,9 +109,25 @@ def _quantise(v: np.ndarray, top: int, dtype) -> np.ndarray:
 def to_srgb8(rgba: np.ndarray, background=(0.0, 0.0, 0.0)) -> np.ndarray:
     """Premultiplied linear RGBA over a linear background → sRGB uint8.
 
-    (H, W, 3) for an opaque background; (H, W, 4) with straight alpha for a background
-    ``[r, g, b, a]`` with ``a < 1`` (see :func:`composite`). Computed in strips of rows:
-    float64 temporaries of one strip only.
+    Computed in strips of rows: float64 temporaries of one strip only.
+
+    Parameters
+    ----------
+    rgba : numpy.ndarray, shape (H, W, 4)
+        Linear premultiplied RGBA (the renderer's output), float.
+    background : sequence of 3 or 4 float
+        Linear ``[r, g, b]`` or ``[r, g, b, a]`` in [0, 1] (see :func:`composite`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (H, W, 3) or (H, W, 4), uint8
+        sRGB; (H, W, 3) for an opaque background, (H, W, 4) with straight alpha for a
+        background with ``a < 1``.
+
+    Raises
+    ------
+    ImageError
+        For a background that is not 3 or 4 values in [0, 1].
     """
     _, a_bg = _split_background(background)  # a bad background is an error before any work
     rgba = np.asarray(rgba)
@@ -148,11 +164,35 @@ def _oiio_name(path: Path):
 
 @contextlib.contextmanager
 def image_stream(path, width: int, height: int, channels, fmt: str, metadata: dict):
-    """Open an image file for writing in strips of rows; yields ``put(y0, y1, pixels)``
-    (pixels (y1 - y0, width, C) of dtype uint8, uint16 or float32 by ``fmt``).
+    """Open an image file for writing in strips of rows.
 
     The file is written to a temporary name and renamed when whole; metadata whose name
     holds a timing is left out and EXR files get no ``DateTime`` (reproducible bytes).
+
+    Parameters
+    ----------
+    path : path-like
+        Output file; OpenImageIO picks the format by its suffix.
+    width, height : int
+        Image size in pixels.
+    channels : sequence of str
+        Channel names (``("R", "G", "B", "A")``, ...); an ``A`` of an integer image is
+        written as straight alpha.
+    fmt : {'uint8', 'uint16', 'float'}
+        Pixel type in the file.
+    metadata : dict
+        Attributes for the file header (values written as str).
+
+    Yields
+    ------
+    callable
+        ``put(y0, y1, pixels)``: write rows ``y0:y1`` (pixels (y1 - y0, width, C) of
+        dtype uint8, uint16 or float32 by ``fmt``).
+
+    Raises
+    ------
+    ImageError
+        Naming the file, when OpenImageIO cannot open or write it.
     """
     import OpenImageIO as oiio
 
@@ -203,9 +243,30 @@ def _write(path, pixels, channels, fmt: str, metadata: dict, *, extra=None) -> P
 
 
 def png_pixels(rgba: np.ndarray, background) -> tuple[np.ndarray, tuple, str]:
-    """The PNG pixels of linear premultiplied RGBA over ``background``: (uint8 RGB, ("R",
-    "G", "B"), "uint8") for an opaque background, (uint16 straight-alpha RGBA, ("R", "G",
-    "B", "A"), "uint16") for a background with alpha < 1; computed in strips."""
+    """The PNG pixels of linear premultiplied RGBA over ``background``, computed in strips.
+
+    Parameters
+    ----------
+    rgba : numpy.ndarray, shape (H, W, 4)
+        Linear premultiplied RGBA, float.
+    background : sequence of 3 or 4 float
+        Linear ``[r, g, b]`` or ``[r, g, b, a]`` in [0, 1].
+
+    Returns
+    -------
+    pixels : numpy.ndarray, shape (H, W, 3) uint8 or (H, W, 4) uint16
+        sRGB for an opaque background; straight-alpha sRGB RGBA for a background with
+        alpha < 1.
+    channels : tuple of str
+        ``("R", "G", "B")`` or ``("R", "G", "B", "A")``.
+    fmt : str
+        ``"uint8"`` or ``"uint16"``.
+
+    Raises
+    ------
+    ImageError
+        For a background that is not 3 or 4 values in [0, 1].
+    """
     _, a_bg = _split_background(background)
     if a_bg >= 1.0:
         return to_srgb8(rgba, background), ("R", "G", "B"), "uint8"

@@ -65,12 +65,27 @@ def store_entry_path(root: str | os.PathLike, run: str | None, timestep: int | N
 
 
 def is_store_entry(path: str | os.PathLike) -> bool:
-    """True for a directory holding a complete entry (it has ``timestep.json``)."""
+    """True for a directory holding a complete entry (it has ``timestep.json``).
+
+    Parameters
+    ----------
+    path : path-like
+        A directory (or anything else: False).
+
+    Returns
+    -------
+    bool
+    """
     return (Path(path) / _INDEX).is_file()
 
 
 def compute_field_stats(data: np.ndarray) -> dict:
     """Statistics of the finite values of ``data`` for the sidecar.
+
+    Parameters
+    ----------
+    data : numpy.ndarray
+        One field's values, any shape (a store field is (nz, ny, nx)), float.
 
     Returns
     -------
@@ -167,9 +182,26 @@ def write_store(timestep: Timestep, directory: str | os.PathLike, *, source: str
 
 
 def load_index(directory: Path) -> dict:
-    """The parsed ``timestep.json`` of a store entry directory, its grid as a :class:`Grid`
-    (FileNotFoundError when the directory is missing, FormatError naming the file when the
-    index is missing or invalid)."""
+    """The parsed ``timestep.json`` of a store entry directory.
+
+    Parameters
+    ----------
+    directory : Path
+        The store entry.
+
+    Returns
+    -------
+    dict
+        The index (``store_version``, ``run``, ``timestep``, ``fields``, ``source``, ...),
+        its ``grid`` as a :class:`Grid`.
+
+    Raises
+    ------
+    FileNotFoundError
+        When the directory is missing.
+    FormatError
+        Naming the file, when the index is missing or invalid.
+    """
     if not directory.is_dir():
         raise FileNotFoundError(f"{directory}: no such store entry directory")
     index = directory / _INDEX

@@ -51,7 +51,23 @@ _MAX_RATIO = {"vtkZLibDataCompressor": 1032, "vtkLZMADataCompressor": 10_000}
 
 @dataclass(frozen=True)
 class VtiArray:
-    """Where one point-data array lives in a ``.vti`` file."""
+    """Where one point-data array lives in a ``.vti`` file.
+
+    Attributes
+    ----------
+    name : str
+        The ``DataArray`` name.
+    dtype : numpy.dtype
+        Element type, in the file's byte order.
+    components : int
+        ``NumberOfComponents`` (1 for a scalar field).
+    format : str
+        ``"appended"``, ``"binary"`` (base64 inline) or ``"ascii"``.
+    offset : int or None
+        Byte (raw) or character (base64) offset into the appended block.
+    text : str or None
+        Inline content for ``"binary"`` / ``"ascii"``.
+    """
 
     name: str
     dtype: np.dtype
@@ -63,7 +79,29 @@ class VtiArray:
 
 @dataclass(frozen=True)
 class VtiHeader:
-    """The parsed XML header of a ``.vti`` file (no array data)."""
+    """The parsed XML header of a ``.vti`` file (no array data).
+
+    Attributes
+    ----------
+    path : Path
+        The file.
+    grid : Grid
+        Dims, origin and spacing (x, y, z; world units).
+    byte_order : str
+        ``"<"`` or ``">"``.
+    header_dtype : numpy.dtype
+        Integer type of the block-size headers (``UInt32`` or ``UInt64``).
+    compressor : str or None
+        ``vtkZLibDataCompressor``, ``vtkLZMADataCompressor``, ... or ``None``.
+    arrays : dict of str to VtiArray
+        The point-data arrays by name, in file order.
+    appended_encoding : str or None
+        ``"raw"`` or ``"base64"`` for an ``AppendedData`` block.
+    appended_start : int or None
+        File byte offset of the first byte after the block's ``_``.
+    time : float or None
+        FieldData ``TimeValue`` (ascii), where the file has one.
+    """
 
     path: Path
     grid: Grid
@@ -140,6 +178,15 @@ def _read_head(path: Path) -> tuple[bytes, int | None]:
 
 def scan_vti(path: str | os.PathLike) -> VtiHeader:
     """Parse the header of a ``.vti`` file: grid, arrays and their location.
+
+    Parameters
+    ----------
+    path : path-like
+        The file; only the XML before the appended data is read.
+
+    Returns
+    -------
+    VtiHeader
 
     Raises
     ------
