@@ -17,8 +17,19 @@ from .errors import UserError  # noqa: F401 (re-exported: the type commands rais
 
 
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
-    """The parser; with ``argv``, only the command it names gets its full parser (and its
-    module imported), the others are listed by name and help. Without, all are built."""
+    """The ``volpipe`` argument parser.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The command line (without the program name). With it, only the command it names gets
+        its full parser (and its module imported); the others are listed by name and help.
+        Without, all are built.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     from .commands import COMMANDS
     parser = argparse.ArgumentParser(prog="volpipe", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"volpipe {__version__}")
@@ -33,6 +44,22 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``volpipe`` command line.
+
+    User errors (:class:`~volpipe.errors.UserError`, ValueError, KeyError, FileNotFoundError,
+    OSError) are printed as one line, ``volpipe <command>: error: <message>``, without a
+    traceback.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit status: the command's (0 on success), 2 for a user error or no command.
+    """
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(argv)
     args = parser.parse_args(argv)

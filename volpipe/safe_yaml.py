@@ -118,16 +118,21 @@ def load_yaml(text: str | bytes, *, source: str = "<yaml>"):
     Parameters
     ----------
     text : str or bytes
-        The document.
+        The document (bytes must be UTF-8).
     source : str
         What to call it in errors (a file name, ``--set render.step``, ``uploaded scene``).
+
+    Returns
+    -------
+    object
+        The document's value; ``None`` for an empty document.
 
     Raises
     ------
     YAMLInputError
         Syntax error, duplicate key, an alias expansion beyond :data:`MAX_NODES` nodes or a
-        recursive alias, a tag outside :data:`ALLOWED_TAGS`, or nesting too deep for the
-        parser; the message gives the line.
+        recursive alias, a tag outside :data:`ALLOWED_TAGS`, nesting too deep for the
+        parser, or bytes that are not UTF-8; the message gives the line.
     """
     if isinstance(text, bytes):
         try:
@@ -156,8 +161,27 @@ def load_yaml(text: str | bytes, *, source: str = "<yaml>"):
 
 
 def read_yaml(path, *, what: str = "file"):
-    """:func:`load_yaml` of a file; a missing file, a directory or a symlink loop is a
-    ``FileNotFoundError`` naming ``what`` and the path."""
+    """:func:`load_yaml` of a file.
+
+    Parameters
+    ----------
+    path : path-like
+        The YAML file.
+    what : str
+        What the file is (``'scene file'``), for messages.
+
+    Returns
+    -------
+    object
+        The document's value; ``None`` for an empty file.
+
+    Raises
+    ------
+    FileNotFoundError
+        Naming ``what`` and the path, for a missing file, a directory or a symlink loop.
+    YAMLInputError
+        As :func:`load_yaml`, naming the file.
+    """
     from .io._common import require_file
     p = require_file(path, what=what)
     return load_yaml(p.read_bytes(), source=str(p))

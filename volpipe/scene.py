@@ -29,7 +29,25 @@ __all__ = ["Scene", "SceneError", "load_schema", "absolute_file_paths", "referen
 
 
 def yaml_load(text: str, *, source: str = "<yaml>"):
-    """Parse YAML with volpipe's one safe loader (:func:`volpipe.safe_yaml.load_yaml`)."""
+    """Parse YAML with volpipe's one safe loader (:func:`volpipe.safe_yaml.load_yaml`).
+
+    Parameters
+    ----------
+    text : str
+        The document.
+    source : str
+        What to call it in errors (a file name, ``--set camera.azimuth``).
+
+    Returns
+    -------
+    object
+        Plain Python data; ``None`` for an empty document.
+
+    Raises
+    ------
+    YAMLInputError
+        For YAML the safe loader refuses (the message gives the source and line).
+    """
     from .safe_yaml import load_yaml
     return load_yaml(text, source=source)
 
@@ -401,6 +419,7 @@ class Scene:
     # -- accessors --------------------------------------------------------------------------
     @property
     def fields(self) -> list[str]:
+        """The fields the scene renders, in order (a copy of ``fields``)."""
         return list(self._d["fields"])
 
     camera = _section("camera", "The ``camera`` section (orbit or explicit form).")
@@ -418,6 +437,7 @@ class Scene:
 
     @property
     def name(self) -> str:
+        """The scene's ``name`` (``''`` when unset)."""
         return self._d.get("name", "")
 
     def to_dict(self) -> dict:

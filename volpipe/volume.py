@@ -97,7 +97,14 @@ class Grid:
         return nx * ny * nz
 
     def to_dict(self) -> dict:
-        """JSON-ready description (lists in x, y, z order)."""
+        """JSON-ready description of the grid.
+
+        Returns
+        -------
+        dict
+            ``dims``, ``origin``, ``spacing`` (lists in x, y, z order; world units) and
+            ``bounds`` ``[xmin, xmax, ymin, ymax, zmin, zmax]``.
+        """
         return {"dims": list(self.dims), "origin": list(self.origin),
                 "spacing": list(self.spacing), "bounds": list(self.bounds)}
 
@@ -123,7 +130,20 @@ class Grid:
         return cls(tuple(d["dims"]), tuple(d["origin"]), tuple(d["spacing"]))
 
     def allclose(self, other: "Grid", *, rtol: float = 1e-6) -> bool:
-        """Same dims and (to ``rtol`` of the extent) the same origin and spacing."""
+        """Same dims and (to ``rtol`` of the extent) the same origin and spacing.
+
+        Parameters
+        ----------
+        other : Grid
+            The grid to compare with.
+        rtol : float
+            Tolerance: origins may differ by ``rtol`` times the larger of the extent and the
+            spacing, spacings by ``rtol`` relative.
+
+        Returns
+        -------
+        bool
+        """
         if self.dims != other.dims:
             return False
         scale = max(max(self.extent), max(self.spacing))
@@ -166,7 +186,14 @@ class FieldStats:
         return self.nan + self.inf
 
     def to_dict(self) -> dict:
-        """JSON-ready mapping of the six statistics."""
+        """Mapping of the six statistics.
+
+        Returns
+        -------
+        dict
+            ``min``, ``max``, ``mean`` (float, NaN when no value is finite), ``finite``, ``nan``,
+            ``inf`` (int).
+        """
         return {"min": self.min, "max": self.max, "mean": self.mean,
                 "finite": self.finite, "nan": self.nan, "inf": self.inf}
 
