@@ -110,21 +110,43 @@ CAL_N = 64              # calibration grid (points per axis) for the v02 / v03 r
 
 # --------------------------------------------------------------------------- small helpers
 def contest_grid(resolution: int = 128) -> Grid:
-    """The contest grid with ``resolution`` points per axis (spacing differs per axis), cm."""
+    """The contest grid with ``resolution`` points per axis.
+
+    Parameters
+    ----------
+    resolution : int
+        Points per axis, 2 to :data:`MAX_RESOLUTION`.
+
+    Returns
+    -------
+    Grid
+        Spanning :data:`BOUNDS_CM` (world units: cm); the spacing differs per axis.
+
+    Raises
+    ------
+    ValueError
+        For a resolution that is not an integer in that range.
+    """
     n = _check_resolution(resolution)
     lo = np.array(BOUNDS_CM[0::2])
     hi = np.array(BOUNDS_CM[1::2])
     return Grid((n, n, n), tuple(lo), tuple((hi - lo) / (n - 1)))
 
 
-def _check_resolution(resolution) -> int:
+def _check_int(value, lo: int, hi: int, what: str) -> int:
+    """``value`` as an int when it is an integer in ``lo..hi``, else a ValueError naming
+    ``what``, the value and the range."""
     try:
-        n = int(resolution)
+        n = int(value)
     except (TypeError, ValueError):
-        raise ValueError(f"resolution must be an integer in 2..{MAX_RESOLUTION}, got {resolution!r}") from None
-    if n != resolution or not 2 <= n <= MAX_RESOLUTION:
-        raise ValueError(f"resolution must be an integer in 2..{MAX_RESOLUTION}, got {resolution!r}")
+        n = None
+    if n is None or n != value or not lo <= n <= hi:
+        raise ValueError(f"{what} must be an integer in {lo}..{hi}, got {value!r}")
     return n
+
+
+def _check_resolution(resolution) -> int:
+    return _check_int(resolution, 2, MAX_RESOLUTION, "resolution")
 
 
 def _check_run(run) -> str:
@@ -134,17 +156,27 @@ def _check_run(run) -> str:
 
 
 def _check_id(timestep_id) -> int:
-    try:
-        i = int(timestep_id)
-    except (TypeError, ValueError):
-        raise ValueError(f"timestep id must be an integer in 0..{LAST_ID}, got {timestep_id!r}") from None
-    if i != timestep_id or not 0 <= i <= LAST_ID:
-        raise ValueError(f"timestep id must be an integer in 0..{LAST_ID}, got {timestep_id!r}")
-    return i
+    return _check_int(timestep_id, 0, LAST_ID, "timestep id")
 
 
 def parse_fields(fields) -> tuple[str, ...]:
-    """Normalise a field selection: ``"all"``, ``"v02,v03"`` or a sequence of names."""
+    """Normalise a field selection.
+
+    Parameters
+    ----------
+    fields : str or sequence of str
+        ``"all"``, comma-separated names (``"v02,v03"``) or a sequence of names.
+
+    Returns
+    -------
+    tuple of str
+        The names without repeats, in the given order (``"all"``: :data:`ALL_FIELDS`).
+
+    Raises
+    ------
+    ValueError
+        For an empty selection or a name outside :data:`ALL_FIELDS`.
+    """
     if isinstance(fields, str):
         if fields.strip() == "all":
             return ALL_FIELDS
@@ -161,21 +193,47 @@ def parse_fields(fields) -> tuple[str, ...]:
 def timestep_ids(n: int) -> list[int]:
     """``n`` contest-like timestep ids spread evenly over ``0..49978`` (both ends included).
 
-    ``timestep_ids(1) == [0]``; for ``n >= 2`` the ids are ``round(linspace(0, 49978, n))``.
+    Parameters
+    ----------
+    n : int
+        Number of ids, 1 to ``LAST_ID + 1``.
+
+    Returns
+    -------
+    list of int
+        ``[0]`` for ``n == 1``; else ``round(linspace(0, 49978, n))``.
+
+    Raises
+    ------
+    ValueError
+        For ``n`` that is not an integer in that range.
     """
-    try:
-        k = int(n)
-    except (TypeError, ValueError):
-        raise ValueError(f"number of timesteps must be an integer in 1..{LAST_ID + 1}, got {n!r}") from None
-    if k != n or not 1 <= k <= LAST_ID + 1:
-        raise ValueError(f"number of timesteps must be an integer in 1..{LAST_ID + 1}, got {n!r}")
+    k = _check_int(n, 1, LAST_ID + 1, "number of timesteps")
     if k == 1:
         return [0]
     return [int(v) for v in np.rint(np.linspace(0, LAST_ID, k))]
 
 
 def file_name(resolution: int, timestep_id: int) -> str:
-    """The contest file name, e.g. ``pv_insitu_300x300x300_04566.vti``."""
+    """The contest file name of one timestep.
+
+    Parameters
+    ----------
+    resolution : int
+        Points per axis, 2 to :data:`MAX_RESOLUTION`.
+    timestep_id : int
+        Timestep id, 0 to :data:`LAST_ID`.
+
+    Returns
+    -------
+    str
+        e.g. ``pv_insitu_300x300x300_04566.vti``.
+
+    Raises
+    ------
+    ValueError
+        For a resolution or id out of range.
+    """
     n = _check_resolution(resolution)
     return f"pv_insitu_{n}x{n}x{n}_{_check_id(timestep_id):05d}.vti"
 
@@ -184,6 +242,16 @@ def lanl_target_fractions(timestep_id: int) -> tuple[float, float]:
     """LANL's yA31 (v02 > 0, v03 > 0) point fractions, linearly interpolated in id.
 
     After the last histogram (44009) the mean trend of the last three is continued.
+
+    Parameters
+    ----------
+    timestep_id : int
+        Timestep id.
+
+    Returns
+    -------
+    f02, f03 : float
+        Fractions (0 to 1) of grid points with ``v02 > 0`` and with ``v03 > 0``.
     """
     ids = np.array(sorted(LANL_FRACTIONS), float)
     f02 = np.array([LANL_FRACTIONS[int(i)][0] for i in ids])
@@ -918,10 +986,24 @@ def calibration_table(*, run: str = "yA31", resolution: int = 128, seed: int = 0
                       ids: Iterable[int] | None = None) -> list[dict]:
     """Measure the generator against LANL's yA31 histogram figures.
 
-    Returns one dict per id (default: the ids of :data:`LANL_FRACTIONS`) with the
-    measured fractions of points ``v02 > 0`` / ``v03 > 0`` (``f02``, ``f03``), LANL's
-    (``lanl02``, ``lanl03``), the share of ``v03 > 0`` points below 1e-4 (``v03_dilute``)
-    and the share of lofted water (0 < v02 < 0.99) below 0.01 (``v02_dilute``).
+    Parameters
+    ----------
+    run : str
+        One of :data:`RUNS`.
+    resolution : int
+        Points per axis of the generated grids.
+    seed : int
+        Generator seed.
+    ids : iterable of int, optional
+        Timestep ids; default those of :data:`LANL_FRACTIONS`.
+
+    Returns
+    -------
+    list of dict
+        One per id: ``id``, the measured fractions of points ``v02 > 0`` / ``v03 > 0``
+        (``f02``, ``f03``), LANL's (``lanl02``, ``lanl03``; NaN for other ids), the share of
+        ``v03 > 0`` points below 1e-4 (``v03_dilute``) and the share of lofted water
+        (0 < v02 < 0.99) below 0.01 (``v02_dilute``).
     """
     rows = []
     for tid in (sorted(LANL_FRACTIONS) if ids is None else ids):
@@ -938,7 +1020,18 @@ def calibration_table(*, run: str = "yA31", resolution: int = 128, seed: int = 0
 
 
 def calibration_markdown(rows: list[dict]) -> str:
-    """The rows of :func:`calibration_table` as a Markdown table (percent)."""
+    """The rows of :func:`calibration_table` as a Markdown table (percent).
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`calibration_table`'s result.
+
+    Returns
+    -------
+    str
+        Header, separator and one line per row; NaN shown as ``–``.
+    """
     out = ["| id | v02 > 0 synth | v02 > 0 LANL | v03 > 0 synth | v03 > 0 LANL | "
            "v03 > 0 below 1e-4 | lofted v02 below 0.01 |", "|---|---|---|---|---|---|---|"]
     pct = lambda v, d: "–" if v != v else f"{100 * v:.{d}f}%"  # noqa: E731
