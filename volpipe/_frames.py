@@ -16,10 +16,29 @@ __all__ = ["read_frame", "draw_label", "png_text", "append_below", "load_font"]
 
 
 def read_frame(path: str | os.PathLike, *, background=(0, 0, 0)) -> np.ndarray:
-    """An image file as a uint8 RGB array, shape (height, width, 3).
+    """An image file as 8-bit RGB.
 
-    An alpha channel is composited over ``background`` (sRGB 8-bit), which is
-    what a viewer shows for a PNG with transparency.
+    An alpha channel is composited over ``background`` (sRGB 8-bit), which is what a viewer
+    shows for a PNG with transparency.
+
+    Parameters
+    ----------
+    path : path-like
+        Any image Pillow reads (the renderer's sRGB PNGs).
+    background : sequence of 3 int
+        sRGB 8-bit colour, 0 to 255, under transparent pixels.
+
+    Returns
+    -------
+    numpy.ndarray, shape (height, width, 3), uint8
+        sRGB.
+
+    Raises
+    ------
+    FileNotFoundError
+        When the file does not exist.
+    ValueError
+        Naming the file, when it is not a readable image.
     """
     from PIL import Image, UnidentifiedImageError
     path = Path(path)
@@ -39,7 +58,17 @@ def read_frame(path: str | os.PathLike, *, background=(0, 0, 0)) -> np.ndarray:
 
 
 def load_font(size: int):
-    """PIL's default TrueType font at ``size`` pixels (its bitmap font where it has none)."""
+    """PIL's default TrueType font at ``size`` pixels (its bitmap font where it has none).
+
+    Parameters
+    ----------
+    size : int
+        Font height in pixels (ignored by the bitmap fallback of Pillow < 10.1).
+
+    Returns
+    -------
+    PIL.ImageFont.FreeTypeFont or PIL.ImageFont.ImageFont
+    """
     from PIL import ImageFont
     try:
         return ImageFont.load_default(size=size)
@@ -49,10 +78,27 @@ def load_font(size: int):
 
 def draw_label(rgb: np.ndarray, text: str, *, position: str = "top-left",
                size: int | None = None) -> np.ndarray:
-    """A copy of ``rgb`` (uint8, (h, w, 3)) with ``text`` burnt in.
+    """A copy of ``rgb`` with ``text`` burnt in (white, dark outline).
 
-    ``size`` is the font height in pixels (default about 1/18 of the image height,
-    at least 10).
+    Parameters
+    ----------
+    rgb : numpy.ndarray, shape (h, w, 3), uint8
+        The frame.
+    text : str
+        The label.
+    position : {'top-left', 'bottom-left'}
+        Corner the label sits in.
+    size : int, optional
+        Font height in pixels (default about 1/18 of the image height, at least 10).
+
+    Returns
+    -------
+    numpy.ndarray, shape (h, w, 3), uint8
+
+    Raises
+    ------
+    ValueError
+        For another position.
     """
     from PIL import Image, ImageDraw
     h, w = rgb.shape[:2]
@@ -74,7 +120,17 @@ def draw_label(rgb: np.ndarray, text: str, *, position: str = "top-left",
 
 
 def png_text(metadata: dict | None):
-    """Pillow ``PngInfo`` with one tEXt chunk per metadata item."""
+    """Pillow ``PngInfo`` with one tEXt chunk per metadata item.
+
+    Parameters
+    ----------
+    metadata : dict or None
+        Keys and values (written as str).
+
+    Returns
+    -------
+    PIL.PngImagePlugin.PngInfo
+    """
     from PIL.PngImagePlugin import PngInfo
     info = PngInfo()
     for k, v in (metadata or {}).items():
@@ -83,8 +139,20 @@ def png_text(metadata: dict | None):
 
 
 def append_below(rgb: np.ndarray, strip: np.ndarray) -> np.ndarray:
-    """``rgb`` (uint8 (h, w, 3)) with ``strip`` (uint8 (hs, ws, 3), e.g. a legend) resized
-    to width ``w`` (keeping its aspect, Lanczos) stacked under it."""
+    """``rgb`` with ``strip`` (e.g. a legend) stacked under it.
+
+    Parameters
+    ----------
+    rgb : numpy.ndarray, shape (h, w, 3), uint8
+        The frame.
+    strip : numpy.ndarray, shape (hs, ws, 3) or (hs, ws, 4), uint8
+        The image to append; resized to width ``w`` (keeping its aspect, Lanczos), alpha
+        dropped.
+
+    Returns
+    -------
+    numpy.ndarray, shape (h + hs * w / ws, w, 3), uint8
+    """
     from PIL import Image
     h, w = rgb.shape[:2]
     hs, ws = strip.shape[:2]

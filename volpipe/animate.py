@@ -26,7 +26,20 @@ Format = Literal["mp4", "gif"]
 
 
 def pad_even(rgb: np.ndarray) -> np.ndarray:
-    """Pad a (h, w, 3) frame to even height and width by repeating the last row/column."""
+    """Pad a frame to even height and width by repeating the last row/column.
+
+    H.264 with yuv420p needs even sizes.
+
+    Parameters
+    ----------
+    rgb : numpy.ndarray, shape (h, w, 3)
+        The frame, any dtype.
+
+    Returns
+    -------
+    numpy.ndarray, shape (h + h % 2, w + w % 2, 3)
+        ``rgb`` itself when both are already even.
+    """
     h, w = rgb.shape[:2]
     if h % 2 == 0 and w % 2 == 0:
         return rgb
@@ -141,10 +154,16 @@ def write_animation(frames: Sequence[str | os.PathLike], path: str | os.PathLike
 def probe(path: str | os.PathLike) -> dict:
     """Size, frame count, fps and codec of a video, decoded with the bundled ffmpeg.
 
+    Parameters
+    ----------
+    path : path-like
+        An MP4 or GIF (a GIF's frames and rate are read with Pillow).
+
     Returns
     -------
     dict
-        ``{'width', 'height', 'frames', 'fps', 'codec', 'pix_fmt'}``.
+        ``{'width', 'height', 'frames', 'fps', 'codec', 'pix_fmt'}``: size in pixels, frames
+        per second.
     """
     import imageio_ffmpeg
     reader = imageio_ffmpeg.read_frames(str(path))

@@ -20,7 +20,24 @@ __all__ = ["contact_sheet", "grid_shape"]
 
 
 def grid_shape(n: int, columns: int = 0) -> tuple[int, int]:
-    """``(rows, columns)`` for ``n`` tiles; ``columns=0`` picks about a square grid."""
+    """The rows and columns of a contact sheet of ``n`` tiles.
+
+    Parameters
+    ----------
+    n : int
+        Number of tiles, at least 1.
+    columns : int
+        Columns wanted (at most ``n`` are used); 0 picks ``ceil(sqrt(n))``, about a square.
+
+    Returns
+    -------
+    rows, columns : int
+
+    Raises
+    ------
+    ValueError
+        For ``n < 1`` or ``columns < 0``.
+    """
     if n < 1:
         raise ValueError(f"contact sheet: {n} tiles; expected at least 1")
     if columns < 0:

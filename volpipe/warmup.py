@@ -49,7 +49,25 @@ STANDARD: dict[str, dict] = {
 
 def standard_scenes(modes: Iterable[str] | None = None,
                     precisions: Sequence[str] = PRECISIONS) -> dict[str, dict]:
-    """``{"<mode>/<precision>": scene dict}`` for the standard modes (all, or ``modes``)."""
+    """The scene dicts ``volpipe warmup`` compiles.
+
+    Parameters
+    ----------
+    modes : iterable of str, optional
+        Keys of :data:`STANDARD` (default all).
+    precisions : sequence of str
+        Render precisions, among :data:`PRECISIONS`.
+
+    Returns
+    -------
+    dict of str to dict
+        ``{"<mode>/<precision>": scene dict}``, modes then precisions in the given order.
+
+    Raises
+    ------
+    ValueError
+        For an unknown mode or precision.
+    """
     modes = list(STANDARD) if modes is None else list(modes)
     bad = [m for m in modes if m not in STANDARD]
     if bad:
@@ -102,11 +120,25 @@ def warm_scene(scene_dict: Mapping, *, workdir: str | os.PathLike, source: str =
     ``workdir``, then with memory-mapped cached gradients (what the workflow's gradients
     stage hands the render jobs).
 
+    Parameters
+    ----------
+    scene_dict : mapping
+        A scene (its image size is replaced by the tiny one).
+    workdir : path-like
+        An existing directory for the store entry and gradient files.
+    source : str
+        What to call the scene in errors.
+
     Returns
     -------
     dict
         ``{"seconds": wall time, "compile_s": compile or cache-load time the renderer
-        reported, summed over the renders}``.
+        reported, summed over the renders}``, in seconds.
+
+    Raises
+    ------
+    SceneError
+        For a scene the schema refuses.
     """
     from .io import read_store, write_store
     from .render import api
@@ -135,7 +167,17 @@ def warm_scene(scene_dict: Mapping, *, workdir: str | os.PathLike, source: str =
 def warmup(scenes: Mapping[str, Mapping], *, progress=None) -> dict[str, dict]:
     """Render every scene of ``{name: scene dict}`` with :func:`warm_scene`.
 
-    ``progress(name, result)`` is called after each. Returns ``{name: result}``.
+    Parameters
+    ----------
+    scenes : mapping of str to mapping
+        Name → scene dict (e.g. :func:`standard_scenes`).
+    progress : callable, optional
+        ``progress(name, result)``, called after each scene.
+
+    Returns
+    -------
+    dict of str to dict
+        ``{name: result}`` of :func:`warm_scene`, in order.
     """
     out = {}
     with tempfile.TemporaryDirectory(prefix="volpipe-warmup-") as tmp:
