@@ -3,13 +3,12 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe animate`` subcommand and its options.
+    """Add ``volpipe animate`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``animate`` sets ``func``.
     """
     p = subparsers.add_parser(
         "animate", help="encode frames as MP4 (H.264, yuv420p) or GIF",
@@ -70,17 +69,17 @@ def frame_labels(frames, fmt):
 
 
 def run(args) -> int:
-    """Run ``volpipe animate``.
+    """Run ``volpipe animate``: encode frames as MP4 (H.264, yuv420p) or GIF.
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe animate`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe animate``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     import json
     from ..animate import write_animation

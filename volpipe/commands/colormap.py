@@ -29,13 +29,12 @@ _FORMATS = ("vtk-json", "paraview", "csv")
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe colormap`` subcommand and its options.
+    """Add ``volpipe colormap`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; each action sets ``func``.
     """
     p = subparsers.add_parser("colormap", help="verify, design and export perceptual colormaps",
                               description=__doc__.splitlines()[0])

@@ -8,13 +8,12 @@ import sys
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe compare`` subcommand and its options.
+    """Add ``volpipe compare`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``compare`` sets ``func``.
     """
     p = subparsers.add_parser(
         "compare", help="image-difference metrics (RMSE, PSNR, SSIM, CIEDE2000, FLIP) of two images",
@@ -68,17 +67,17 @@ def jsonable(metrics: dict) -> dict:
 
 
 def run(args) -> int:
-    """Run ``volpipe compare``.
+    """Run ``volpipe compare``: image-difference metrics (RMSE, PSNR, SSIM, CIEDE2000, FLIP) of two images.
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe compare`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe compare``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     from volpipe.metrics import FLIP_DEFAULT_PPD, compare
 

@@ -3,13 +3,12 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe contact-sheet`` subcommand and its options.
+    """Add ``volpipe contact-sheet`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``contact-sheet`` sets ``func``.
     """
     p = subparsers.add_parser(
         "contact-sheet", help="a labelled grid image of frames (e.g. one scene over time)",
@@ -32,17 +31,17 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run ``volpipe contact-sheet``.
+    """Run ``volpipe contact-sheet``: a labelled grid image of frames (e.g. one scene over time).
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe contact-sheet`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe contact-sheet``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     import json
     from ..contact_sheet import contact_sheet

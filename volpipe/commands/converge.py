@@ -5,13 +5,12 @@ from . import add_scene_input, add_set_option, load_scene
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe converge`` subcommand and its options.
+    """Add ``volpipe converge`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``converge`` sets ``func``.
     """
     p = subparsers.add_parser(
         "converge", help="converged reference render (float64, step <= 1/16 voxel, supersampled)",
@@ -32,17 +31,17 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run ``volpipe converge``.
+    """Run ``volpipe converge``: converged reference render (float64, step <= 1/16 voxel, supersampled).
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe converge`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0; 1 with ``--require-converged`` when the reference did not converge.
+        Exit status of ``volpipe converge``: 0; 1 with ``--require-converged`` when the reference did not converge.
     """
     import json
 

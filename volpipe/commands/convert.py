@@ -4,13 +4,12 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe convert`` subcommand and its options.
+    """Add ``volpipe convert`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``convert`` sets ``func``.
     """
     p = subparsers.add_parser(
         "convert", help="convert a timestep file into a volume store entry",
@@ -49,17 +48,17 @@ def _positive(text: str) -> int:
 
 
 def run(args) -> int:
-    """Run ``volpipe convert``.
+    """Run ``volpipe convert``: convert a timestep file into a volume store entry.
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe convert`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe convert``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     from ..workflow.stages import convert_timestep
     if args.out and args.out_pos and args.out != args.out_pos:

@@ -5,13 +5,12 @@ import sys
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe explore`` subcommand and its options.
+    """Add ``volpipe explore`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``explore`` sets ``func``.
     """
     p = subparsers.add_parser(
         "explore", help="interactive explorer in the browser (transfer functions, trackball, save scene)",
@@ -32,17 +31,17 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run ``volpipe explore``.
+    """Run ``volpipe explore``: interactive explorer in the browser (transfer functions, trackball, save scene).
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe explore`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe explore``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     from ..explore.app import Explorer, check_host, create_app, server_config
     from ..explore.security import new_token

@@ -8,13 +8,12 @@ from . import add_set_option, load_scene
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe figure`` subcommand and its options.
+    """Add ``volpipe figure`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``figure`` sets ``func``.
     """
     p = subparsers.add_parser(
         "figure", help="compose renders, legends and labels into a PDF/SVG/PNG figure",
@@ -82,17 +81,17 @@ def figure_annotations(scene, *, label=None, scale_bar=None, box=None):
 
 
 def run(args) -> int:
-    """Run ``volpipe figure``.
+    """Run ``volpipe figure``: compose renders, legends and labels into a PDF/SVG/PNG figure.
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe figure`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe figure``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     from ..io import read
     from ..render import render

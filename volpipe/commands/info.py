@@ -12,13 +12,12 @@ BAR_WIDTH = 40
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe info`` subcommand and its options.
+    """Add ``volpipe info`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``info`` sets ``func``.
     """
     p = subparsers.add_parser(
         "info", help="describe a volume file or store entry (grid, fields, ranges, histograms)",
@@ -204,17 +203,17 @@ def plot_histograms(info: dict, path) -> Path:
 
 
 def run(args) -> int:
-    """Run ``volpipe info``.
+    """Run ``volpipe info``: describe a volume file or store entry (grid, fields, ranges, histograms).
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe info`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe info``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     import warnings
 

@@ -9,13 +9,12 @@ from . import add_scene_input, add_set_option, load_scene
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe reference`` subcommand and its options.
+    """Add ``volpipe reference`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``reference`` sets ``func``.
     """
     from volpipe.reference import MAPPERS
 
@@ -41,17 +40,17 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run ``volpipe reference``.
+    """Run ``volpipe reference``: render a scene with pyvista/VTK (off-screen) for comparison.
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe reference`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe reference``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     from volpipe.io import read
     from volpipe.io._common import write_json

@@ -11,13 +11,12 @@ from . import add_scene_input, add_set_option, load_scene, parse_overrides  # no
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe render`` subcommand and its options.
+    """Add ``volpipe render`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``render`` sets ``func``.
     """
     p = subparsers.add_parser(
         "render", help="render one timestep with a scene (PNG and/or EXR)",
@@ -90,17 +89,17 @@ def sidecar_path(out: str | None, exr: str | None) -> Path:
 
 
 def run(args) -> int:
-    """Run ``volpipe render``.
+    """Run ``volpipe render``: render one timestep with a scene (PNG and/or EXR).
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe render`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe render``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     t_start = time.perf_counter()
     from .. import __version__

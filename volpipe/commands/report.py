@@ -3,13 +3,12 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe report`` subcommand and its options.
+    """Add ``volpipe report`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``report`` sets ``func``.
     """
     p = subparsers.add_parser(
         "report", help="write the HTML report page from a manifest of produced files",
@@ -26,17 +25,17 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run ``volpipe report``.
+    """Run ``volpipe report``: write the HTML report page from a manifest of produced files.
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe report`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe report``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     from volpipe.report import write_report
 

@@ -5,13 +5,12 @@ from . import add_scene_input, add_set_option, load_scene
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe slice`` subcommand and its options.
+    """Add ``volpipe slice`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``slice`` sets ``func``.
     """
     p = subparsers.add_parser(
         "slice", help="axis- or view-aligned slice through a point, coloured by the scene's TF",
@@ -30,17 +29,17 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run ``volpipe slice``.
+    """Run ``volpipe slice``: axis- or view-aligned slice through a point, coloured by the scene's TF.
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe slice`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe slice``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     from ..io import read
     from ..io.images import write_png

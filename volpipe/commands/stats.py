@@ -4,13 +4,12 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe stats`` subcommand and its options.
+    """Add ``volpipe stats`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``stats`` sets ``func``.
     """
     p = subparsers.add_parser(
         "stats", help="pooled per-field statistics over store entries (a run's timesteps)",
@@ -29,17 +28,17 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run ``volpipe stats``.
+    """Run ``volpipe stats``: pooled per-field statistics over store entries (a run's timesteps).
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe stats`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe stats``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     from ..workflow.stages import run_stats
     try:

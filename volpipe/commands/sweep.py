@@ -3,13 +3,12 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe sweep`` subcommand and its options.
+    """Add ``volpipe sweep`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``sweep`` sets ``func``.
     """
     p = subparsers.add_parser("sweep", help="speed/accuracy sweeps (points, peers, reference, "
                               "collect, recommend)",

@@ -13,13 +13,12 @@ from ..errors import UserError
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe synth`` subcommand and its options.
+    """Add ``volpipe synth`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``synth`` sets ``func``.
     """
     from ..synth import LAST_ID, MAX_RESOLUTION
     p = subparsers.add_parser(
@@ -105,17 +104,17 @@ def parse_options(args) -> dict:
 
 
 def run(args) -> int:
-    """Run ``volpipe synth``.
+    """Run ``volpipe synth``: write synthetic asteroid-impact timesteps (.vti, contest layout).
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe synth`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe synth``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     from pathlib import Path
     from ..synth import write_run

@@ -10,13 +10,12 @@ __all__ = ["register", "run", "value_gradient_histogram", "scene_file_tf2d"]
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe tf2d-histogram`` subcommand and its options.
+    """Add ``volpipe tf2d-histogram`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``tf2d-histogram`` sets ``func``.
     """
     p = subparsers.add_parser(
         "tf2d-histogram", help="2-D histogram of value vs |grad f| with the scene's 2-D TF widgets",
@@ -73,17 +72,17 @@ def scene_file_tf2d(scene_path, field, grid):
 
 
 def run(args) -> int:
-    """Run ``volpipe tf2d-histogram``.
+    """Run ``volpipe tf2d-histogram``: 2-D histogram of value vs |grad f| with the scene's 2-D TF widgets.
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe tf2d-histogram`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe tf2d-histogram``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     from ..io import read
     ts = read(args.input, fields=[args.field])

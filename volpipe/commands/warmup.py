@@ -17,13 +17,12 @@ import sys
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe warmup`` subcommand and its options.
+    """Add ``volpipe warmup`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; ``warmup`` sets ``func``.
     """
     from ..commands import COMMANDS
     p = subparsers.add_parser(
@@ -70,17 +69,17 @@ def _scenes(args) -> dict:
 
 
 def run(args) -> int:
-    """Run ``volpipe warmup``.
+    """Run ``volpipe warmup``: compile the renderer's standard modes into the Numba cache.
 
     Parameters
     ----------
     args : argparse.Namespace
-        The options :func:`register` defines.
+        The ``volpipe warmup`` options (:func:`register`).
 
     Returns
     -------
     int
-        Exit status: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
+        Exit status of ``volpipe warmup``: 0 (errors are raised, and :func:`volpipe.cli.main` prints them).
     """
     from ..warmup import warmup
     if args.jobs < 1:

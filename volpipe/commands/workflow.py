@@ -17,13 +17,12 @@ import sys
 
 
 def register(subparsers) -> None:
-    """Add the ``volpipe workflow`` subcommand and its options.
+    """Add ``volpipe workflow`` and its options to ``subparsers``.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The subcommand table of :func:`volpipe.cli.build_parser`; the parsers added set
-    ``func``.
+        Subcommand table of :func:`volpipe.cli.build_parser`; each step sets ``func``.
     """
     p = subparsers.add_parser("workflow", help="the Snakemake workflow: run, check, job steps",
                               description=__doc__.splitlines()[0])
