@@ -413,6 +413,7 @@ def read_mapping(path, *, what: str, error: type[Exception] = ValueError,
     Returns
     -------
     dict
+        The file's top-level mapping (``{}`` for an empty file with ``empty_is_mapping``).
 
     Raises
     ------
@@ -613,6 +614,7 @@ def apply_overrides(tree: Mapping, overrides: Mapping[str, Any], *,
     Returns
     -------
     dict
+        The new tree (a deep copy of ``tree``; override values are stored as given).
 
     Raises
     ------

@@ -235,6 +235,7 @@ class Scene:
         Returns
         -------
         Scene
+            Validated against the scene schema, defaults filled.
 
         Raises
         ------
@@ -261,6 +262,7 @@ class Scene:
         Returns
         -------
         Scene
+            Validated, defaults filled; its ``source`` is the file's path.
 
         Raises
         ------
@@ -545,6 +547,8 @@ class Scene:
         Returns
         -------
         dict of str to TransferFunction
+            Field name → its 1-D transfer function (default opacity unit: the grid's
+            smallest spacing).
 
         Raises
         ------

@@ -296,7 +296,7 @@ def write_mhd(timestep: Timestep, path: str | os.PathLike, *, dtype: str = "floa
     Returns
     -------
     Path
-        The header file written (atomically, with its data file).
+        ``path``: the ``.mha``, or the ``.mhd`` header (each file written atomically).
 
     Raises
     ------
@@ -543,16 +543,14 @@ def write_nrrd(timestep: Timestep, path: str | os.PathLike, *, dtype: str = "flo
     path : path-like
         ``.nrrd`` (one file) or ``.nhdr`` (header + data file).
     dtype : str
-        Voxel type (little-endian);
-        integer types round, and values outside their range or not finite are a
-        ValueError.
+        Voxel type, written little-endian; rounding and range as in :func:`write_mhd`.
     encoding : {'raw', 'gzip'}
         Data encoding.
 
     Returns
     -------
     Path
-        The header file written (atomically, with its data file).
+        ``path``: the ``.nrrd``, or the ``.nhdr`` header (each file written atomically).
 
     Raises
     ------
