@@ -382,11 +382,11 @@ def test_compare_timestep_selection_and_scene_overrides(tmp_path):
 
 def test_compare_timesteps_must_be_rendered(tmp_path):
     c = _cfg(tmp_path, compare={"timesteps": [12494, 5]})
-    with pytest.raises(ConfigError, match=r"scenes\.w\.compare\.timesteps.*\[5\] are not rendered"):
+    with pytest.raises(ConfigError, match=r"^scenes\.w\.compare\.timesteps: got timesteps \[5\] that "):
         plan.compare_ids(c, "w", "yA31")
     c = _cfg(tmp_path)
     c["compare"]["timesteps"] = [7]
-    with pytest.raises(ConfigError, match=r"'compare\.timesteps'.*\[7\].*expected some of"):
+    with pytest.raises(ConfigError, match=r"^compare\.timesteps: got timesteps \[7\] .*expected some of"):
         plan.compare_ids(c, "t", "yA31")
 
 
