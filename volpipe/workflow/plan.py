@@ -1171,8 +1171,8 @@ def gradient_cache_path(cfg: Mapping, run: str, tid: int, field: str) -> str:
     Returns
     -------
     str
-        ``<store_dir>/<field>.grad.npy``: a ``(3, nz, ny, nx)`` float32 array, per world
-        unit.
+        ``<store_dir>/<field>.grad.npy``: a ``(3, nz, ny, nx)`` float32 array, components
+        (x, y, z) in value units per world unit.
     """
     return store_file(cfg, run, tid, field, "grad.npy")
 
