@@ -3,7 +3,7 @@
 Renders one synthetic asteroid timestep (``volpipe.synth.generate``, yA31 id 24095, fields
 v02 / v03 / tev) at each ``--sizes`` resolution and ``--images`` size, with each scene of a
 suite (``bench/scenes.py``), through ``volpipe.render.api.render`` and through pyvista/VTK
-(``volpipe.reference.build_reference``: the same camera, transfer functions, opacity unit,
+(``volpipe.peers.vtkrender.build_vtk_scene``: the same camera, transfer functions, opacity unit,
 sample distance and image size; ``fixed_point`` is VTK's CPU caster, ``gpu`` its OpenGL one,
 EGL off-screen: Mesa llvmpipe, i.e. the CPU, where there is no GPU).
 
@@ -95,11 +95,11 @@ def _volpipe_summary(first, last, walls, kernels) -> dict:
 
 
 def _open_vtk(scene, ts, mapper):
-    """``(ReferenceScene, first frame s)`` or ``(None, error text)``: VTK may lack a GL
+    """``(VtkScene, first frame s)`` or ``(None, error text)``: VTK may lack a GL
     context here, which is reported, not hidden."""
-    from volpipe.reference import build_reference
+    from volpipe.peers.vtkrender import build_vtk_scene
     try:
-        ref = build_reference(scene, ts, mapper=mapper)
+        ref = build_vtk_scene(scene, ts, mapper=mapper)
     except Exception as exc:
         return None, f"{type(exc).__name__}: {exc}"
     try:

@@ -358,10 +358,10 @@ def run_peer(cfg: Mapping, peer_id: str, tid: int, ref_exr, out_json) -> dict:
            "image_size_used": scene.image["width"], "samples": None, "compile_s": None}
     t = time.perf_counter()
     if p["kind"] == "vtk":
-        from .reference import reference_render
+        from .peers.vtkrender import vtk_render
         sc = scene.with_overrides({"render.step": p["step"]})
         ts = load_timestep(cfg, tid, sc.fields)
-        r = reference_render(sc, ts, mapper=p["mapper"], repeats=cfg["repeats"])
+        r = vtk_render(sc, ts, mapper=p["mapper"], repeats=cfg["repeats"])
         rgba = np.asarray(r.rgba, dtype=np.float32)
         rec.update({"label": f"VTK {p['mapper']}", "step": p["step"], "step_used": p["step"],
                     "time_ms": r.metadata["render_ms_median"], "time_ms_all": r.metadata["render_ms"],

@@ -20,7 +20,7 @@ COMMANDS = {
     "explore": ("explore", "interactive explorer in the browser (transfer functions, trackball, "
                            "save scene)"),
     "info": ("info", "describe a volume file or store entry (grid, fields, ranges, histograms)"),
-    "reference": ("reference", "render a scene with pyvista/VTK (off-screen) for comparison"),
+    "reference": ("reference", "VTK render: the scene through pyvista/VTK (off-screen), for comparison"),
     "render": ("render", "render one timestep with a scene (PNG and/or EXR)"),
     "report": ("report", "write the HTML report page from a manifest of produced files"),
     "slice": ("slice", "axis- or view-aligned slice through a point, coloured by the scene's TF"),

@@ -7,10 +7,10 @@ from pathlib import Path
 
 
 def register(subparsers) -> None:
-    from volpipe.reference import MAPPERS
+    from volpipe.peers.vtkrender import MAPPERS
 
     p = subparsers.add_parser(
-        "reference", help="render a scene with pyvista/VTK (off-screen) for comparison",
+        "reference", help="VTK render: the scene through pyvista/VTK (off-screen), for comparison",
         description="Render INPUT with the scene SCENE.yaml through pyvista/VTK, with the same "
                     "camera, image size, transfer-function LUTs, opacity unit and sample "
                     "distance as volpipe render (see docs/compare.md). Writes an sRGB PNG "
@@ -37,7 +37,7 @@ def run(args) -> int:
     from volpipe.io import read
     from volpipe.io._common import write_json
     from volpipe.io.images import write_exr, write_png
-    from volpipe.reference import reference_render
+    from volpipe.peers.vtkrender import vtk_render
     from volpipe.scene import Scene
 
     if args.repeats < 1:
@@ -49,7 +49,7 @@ def run(args) -> int:
     if args.overrides:
         scene = scene.with_overrides(parse_overrides(args.overrides))
     ts = read(args.input, fields=scene.fields)
-    res = reference_render(scene, ts, mapper=args.mapper, repeats=args.repeats)
+    res = vtk_render(scene, ts, mapper=args.mapper, repeats=args.repeats)
     meta = dict(res.metadata, scene=scene.source, input=str(args.input))
     attrs = {"volpipe:reference_mapper": args.mapper,
              "volpipe:vtk_version": meta["vtk_version"],

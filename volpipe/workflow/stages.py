@@ -413,18 +413,18 @@ def reference_job(spec: Mapping, store_dir: str | os.PathLike, out_png: str | os
                   mapper: str = "gpu", repeats: int = 3, out_exr: str | os.PathLike | None = None,
                   stats: str | os.PathLike | None = None,
                   out_json: str | os.PathLike | None = None) -> dict:
-    """Render a job spec's frame through pyvista/VTK (:func:`volpipe.reference.reference_render`).
+    """Render a job spec's frame through pyvista/VTK (:func:`volpipe.peers.vtkrender.vtk_render`).
 
     The same concrete scene as :func:`render_job` (overrides, keyframes, resolved
     ranges, orbit camera). Writes the sRGB PNG over the scene background, the linear
     premultiplied EXR and a JSON sidecar with the VTK timings and notes.
     """
     from ..io.images import write_exr, write_png
-    from ..reference import reference_render
+    from ..peers.vtkrender import vtk_render
 
     t0 = time.perf_counter()
     scene, ts, used = job_scene(spec, store_dir, stats=stats)
-    res = reference_render(scene, ts, mapper=mapper, repeats=repeats)
+    res = vtk_render(scene, ts, mapper=mapper, repeats=repeats)
     meta = dict(res.metadata, scene_name=spec["scene_name"], run=spec["run"],
                 timestep=spec["timestep"], config=spec["config"], config_hash=spec["hash"],
                 ranges=used, input=str(store_dir))

@@ -1,6 +1,6 @@
-"""The same scene through pyvista/VTK: the reference volpipe's images are compared against.
+"""The VTK render: the same scene through pyvista/VTK, a peer volpipe's images are compared with.
 
-:func:`reference_render` builds, for a :class:`~volpipe.scene.Scene` and a
+:func:`vtk_render` builds, for a :class:`~volpipe.scene.Scene` and a
 :class:`~volpipe.volume.Timestep`, a pyvista off-screen plotter (EGL where
 ``VTK_DEFAULT_OPENGL_WINDOW=vtkEGLRenderWindow``; no display needed) whose VTK
 objects receive exactly what volpipe's renderer uses, and reads the image back:
@@ -46,12 +46,12 @@ from typing import Literal
 
 import numpy as np
 
-from .render.camera import Camera
-from .scene import Scene
-from .render.transfer import LUT_SIZE, TransferFunction
-from .volume import Timestep
+from ..render.camera import Camera
+from ..scene import Scene
+from ..render.transfer import LUT_SIZE, TransferFunction
+from ..volume import Timestep
 
-__all__ = ["reference_render", "build_reference", "ReferenceResult", "ReferenceScene",
+__all__ = ["vtk_render", "build_vtk_scene", "VtkResult", "VtkScene",
            "vtk_project", "MAPPERS"]
 
 Mapper = Literal["gpu", "fixed_point", "smart"]
@@ -60,7 +60,7 @@ _GPU_ONLY_MODES = ("average", "isosurface")
 
 
 @dataclass
-class ReferenceResult:
+class VtkResult:
     """One VTK render of a scene.
 
     Attributes
@@ -84,8 +84,8 @@ class ReferenceResult:
 
 
 @dataclass
-class ReferenceScene:
-    """The live pyvista/VTK objects of a reference render (for inspection and tests).
+class VtkScene:
+    """The live pyvista/VTK objects of a VTK render (for inspection and tests).
 
     Call :meth:`close` when done (frees the OpenGL context).
     """
@@ -245,7 +245,7 @@ def _shading(scene: Scene):
     """The scene's shading settings when it has any (``None``: unshaded).
 
     Looks for a ``scene.shading`` attribute (a :class:`~volpipe.render.shading.Shading` or its
-    dict) or a ``render.shading`` mapping, so the reference follows the scene schema as
+    dict) or a ``render.shading`` mapping, so the VTK render follows the scene schema as
     shading lands in it.
     """
     raw = getattr(scene, "shading", None)
@@ -256,7 +256,7 @@ def _shading(scene: Scene):
     if raw is None:
         return None
     if isinstance(raw, dict):
-        from .render.shading import Shading
+        from ..render.shading import Shading
         d = dict(raw)
         light = d.get("light")
         if isinstance(light, dict) and "direction" in light:
@@ -266,8 +266,8 @@ def _shading(scene: Scene):
     return None if raw.model == "none" else raw
 
 
-def build_reference(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
-                    camera: Camera | None = None) -> ReferenceScene:
+def build_vtk_scene(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
+                    camera: Camera | None = None) -> VtkScene:
     """The pyvista/VTK objects that render ``scene`` like volpipe does (not yet rendered).
 
     Parameters
@@ -294,13 +294,13 @@ def build_reference(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
 
     _check_mapper(mapper)
     if not isinstance(scene, Scene):
-        raise TypeError(f"reference: scene must be a volpipe.Scene, got {type(scene).__name__}")
+        raise TypeError(f"vtk render: scene must be a volpipe.Scene, got {type(scene).__name__}")
     if not isinstance(timestep, Timestep):
-        raise TypeError(f"reference: timestep must be a volpipe.Timestep, got "
+        raise TypeError(f"vtk render: timestep must be a volpipe.Timestep, got "
                         f"{type(timestep).__name__}")
     grid = timestep.grid
     if min(grid.dims) < 2:
-        raise ValueError(f"reference: grid dims {grid.dims} (x, y, z) need at least 2 points per "
+        raise ValueError(f"vtk render: grid dims {grid.dims} (x, y, z) need at least 2 points per "
                          f"axis (source: {timestep.source})")
     r, img = scene.render, scene.image
     mode = r["mode"]
@@ -312,11 +312,11 @@ def build_reference(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
                 or spec.get("color_scale") is not None:
             raise ValueError(f"transfer.{name}.color_field/color_range: colour from another field "
                              "or range has no equivalent in VTK's single-component volume "
-                             "rendering; the reference cannot reproduce it")
+                             "rendering; the VTK render cannot reproduce it")
     notes: list[str] = []
     tfs = scene.transfer_functions(grid)
     if mode != "composite" and len(tfs) > 1:
-        notes.append(f"mode {mode}: volpipe uses the first field only; so does the reference")
+        notes.append(f"mode {mode}: volpipe uses the first field only; so does the VTK render")
         tfs = dict(list(tfs.items())[:1])
     step_world = float(r["step"]) * grid.min_spacing
     n = int(img.get("supersample", 1))
@@ -390,23 +390,23 @@ def build_reference(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
                      "them one over the other, volpipe mixes them per sample")
     _set_camera(pl.renderer.GetActiveCamera(), cam)
     pl.renderer.ResetCameraClippingRange()
-    return ReferenceScene(pl, volumes, props, mappers, cam, width, height, n, notes)
+    return VtkScene(pl, volumes, props, mappers, cam, width, height, n, notes)
 
 
-def reference_render(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
-                     camera: Camera | None = None, repeats: int = 5) -> ReferenceResult:
+def vtk_render(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
+                     camera: Camera | None = None, repeats: int = 5) -> VtkResult:
     """Render ``scene`` with pyvista/VTK like volpipe renders it (see the module docstring).
 
     Parameters
     ----------
     scene, timestep, mapper, camera
-        As :func:`build_reference`.
+        As :func:`build_vtk_scene`.
     repeats : int
         Timed renders after the first (>= 1); their median is ``render_ms_median``.
 
     Returns
     -------
-    ReferenceResult
+    VtkResult
     """
     _headless_default()
     import pyvista as pv
@@ -414,7 +414,7 @@ def reference_render(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu"
 
     if not (isinstance(repeats, int) and repeats >= 1):
         raise ValueError(f"repeats: got {repeats!r}, expected an integer >= 1")
-    ref = build_reference(scene, timestep, mapper=mapper, camera=camera)
+    ref = build_vtk_scene(scene, timestep, mapper=mapper, camera=camera)
     try:
         first = ref.render()
         times = [ref.render() for _ in range(repeats)]
@@ -446,10 +446,10 @@ def reference_render(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu"
         }
     finally:
         ref.close()
-    return ReferenceResult(rgba, ref.camera, meta)
+    return VtkResult(rgba, ref.camera, meta)
 
 
-def vtk_project(ref: ReferenceScene, points) -> np.ndarray:
+def vtk_project(ref: VtkScene, points) -> np.ndarray:
     """Pixel coordinates ``(row, col)`` of world points as VTK projects them
     (``vtkCoordinate`` world → display), pixel centres at ``+0.5`` and row 0 at
     the top, in the units of the final (not supersampled) image.

@@ -1,4 +1,4 @@
-"""The pyvista/VTK reference: what VTK receives, and apples-to-apples checks against
+"""The VTK render (volpipe.peers.vtkrender): what VTK receives, and apples-to-apples checks against
 closed forms and volpipe's own renderer (VTK EGL renders at <= 64x64, 16^3 volumes)."""
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ pytest.importorskip("pyvista")
 
 import volpipe
 from volpipe import Grid, Scene, Timestep, Volume
-from volpipe.reference import build_reference, reference_render, vtk_project
+from volpipe.peers.vtkrender import build_vtk_scene, vtk_render, vtk_project
 from volpipe.render.transfer import LUT_SIZE
 
 # VTK writes 8 bits per channel into its framebuffer; readback is a multiple of 1/255.
@@ -87,7 +87,7 @@ def test_vtk_receives_volpipe_luts_unit_and_sample_distance():
     ts = _timestep(GRID, f=np.float32(0.0))
     tf = scene.transfer_functions(GRID)["f"]
     lut = tf.bake(LUT_SIZE)
-    ref = build_reference(scene, ts, mapper="gpu")
+    ref = build_vtk_scene(scene, ts, mapper="gpu")
     try:
         prop, mapper = ref.properties["f"], ref.mappers["f"]
         pwf, ctf = prop.GetScalarOpacity(), prop.GetRGBTransferFunction()
@@ -128,7 +128,7 @@ def test_weight_and_log_scale_reach_vtk():
     ts = Timestep({"f": Volume(values, GRID, name="f")})
     scene = _scene(CAMERAS["ortho-oblique"], transfer=transfer)
     tf = scene.transfer_functions(GRID)["f"]
-    ref = build_reference(scene, ts)
+    ref = build_vtk_scene(scene, ts)
     try:
         pwf = ref.properties["f"].GetScalarOpacity()
         from vtkmodules.util.numpy_support import vtk_to_numpy
@@ -151,7 +151,7 @@ def test_weight_and_log_scale_reach_vtk():
 @pytest.mark.parametrize("name", list(CAMERAS))
 def test_bounding_box_corners_project_to_the_same_pixels(name):
     scene = _scene(CAMERAS[name], size=(64, 48))
-    ref = build_reference(scene, _timestep(GRID, f=np.float32(0.5)))
+    ref = build_vtk_scene(scene, _timestep(GRID, f=np.float32(0.5)))
     try:
         b = GRID.bounds
         corners = np.array([[x, y, z] for x in b[0:2] for y in b[2:4] for z in b[4:6]])
@@ -171,7 +171,7 @@ def test_silhouette_is_the_same_in_both_renderers(name, mapper):
     cam = scene.camera_for(GRID)
     chord = exact_chords(cam, GRID, 64, 48)
     hit, miss = chord > 0.5, chord == 0
-    vtk_alpha = reference_render(scene, ts, mapper=mapper, repeats=1).rgba[..., 3]
+    vtk_alpha = vtk_render(scene, ts, mapper=mapper, repeats=1).rgba[..., 3]
     ours = volpipe.render(scene, ts).rgba[..., 3]
     assert hit.sum() > 200 and miss.sum() > 200
     assert np.all(vtk_alpha[hit] > 0)
@@ -208,7 +208,7 @@ def test_constant_field_gives_the_closed_form_transmittance(mapper, step):
     assert ours[inside] == pytest.approx(exact, abs=1e-5)
     if mapper == "fixed_point":
         inside &= ~_dilate(~inside)  # leave out the filtered-texture rim
-    got = reference_render(scene, ts, mapper=mapper, repeats=1).rgba[..., 3][inside]
+    got = vtk_render(scene, ts, mapper=mapper, repeats=1).rgba[..., 3][inside]
     # VTK: 8-bit readback, and its ray may take one sample more or fewer than the chord
     # holds (it does not integrate the last partial step at its length).
     ds = step * GRID.min_spacing
@@ -231,7 +231,7 @@ def test_oblique_transmittance_agrees_per_pixel(mapper):
     if mapper == "fixed_point":
         core &= ~_dilate(~core)  # the filtered-texture rim (see the silhouette test)
     assert ours[core] == pytest.approx(1 - (1 - a) ** (chord[core] / unit), abs=1e-5)
-    got = reference_render(scene, ts, mapper=mapper, repeats=1).rgba[..., 3]
+    got = vtk_render(scene, ts, mapper=mapper, repeats=1).rgba[..., 3]
     ds = 0.25 * unit
     cmin = cmax = chord
     if mapper == "fixed_point":  # filtered texture: a pixel mixes its neighbours' rays
@@ -264,7 +264,7 @@ def test_the_same_colour_ramp_appears_identical(mapper):
                                                                                slice(0, 64))
     xcol = ((np.arange(64) + 0.5) / 2 / 32)[cols]  # world x of each column / 32
     truth = tf.color_at(xcol)  # the LUT at each column's x
-    vtk_rgb = reference_render(scene, ts, mapper=mapper, repeats=1).rgba[rows, cols, :3]
+    vtk_rgb = vtk_render(scene, ts, mapper=mapper, repeats=1).rgba[rows, cols, :3]
     ours = volpipe.render(scene, ts).rgba[rows, cols, :3]
     assert ours == pytest.approx(np.broadcast_to(truth, ours.shape), abs=1e-5)
     from volpipe.metrics import compare
@@ -291,7 +291,7 @@ def test_two_fields_same_transmittance_different_colour_rule():
               "parallel_scale": 10.0}
     scene = _scene(camera, size=(32, 32), transfer=transfer, fields=("f", "g"),
                    render={"step": 1.0, "precision": "float64", "early_termination": 1.0})
-    res = reference_render(scene, ts, repeats=1)
+    res = vtk_render(scene, ts, repeats=1)
     assert res.metadata["volumes"] == 2 and any("separate" in n for n in res.metadata["notes"])
     px_vtk = res.rgba[16, 16]
     px_ours = volpipe.render(scene, ts).rgba[16, 16]
@@ -312,7 +312,7 @@ def test_two_fields_same_transmittance_different_colour_rule():
 # ------------------------------------------------------------ timing, errors, CLI
 
 def test_timings_are_reported():
-    res = reference_render(_scene(CAMERAS["ortho-oblique"], size=(32, 32)),
+    res = vtk_render(_scene(CAMERAS["ortho-oblique"], size=(32, 32)),
                            _timestep(GRID, f=np.float32(0.5)), repeats=3)
     meta = res.metadata
     assert len(meta["render_ms"]) == 3 and all(t > 0 for t in meta["render_ms"])
@@ -326,18 +326,18 @@ def test_what_vtk_cannot_do_is_refused():
     ts = _timestep(GRID, f=np.float32(0.5), g=np.float32(0.2))
     scene = _scene(CAMERAS["ortho-oblique"], render={"mode": "average"})
     with pytest.raises(ValueError, match="'average' is not available in VTK's fixed_point"):
-        build_reference(scene, ts, mapper="fixed_point")
+        build_vtk_scene(scene, ts, mapper="fixed_point")
     with pytest.raises(ValueError, match="mapper: got 'cuda'"):
-        build_reference(scene, ts, mapper="cuda")
+        build_vtk_scene(scene, ts, mapper="cuda")
     other = _scene(CAMERAS["ortho-oblique"], fields=("f", "g"),
                    transfer={"f": {"range": [0, 1], "color_field": "g"}})
     with pytest.raises(ValueError, match="transfer.f.color_field"):
-        build_reference(other, ts)
+        build_vtk_scene(other, ts)
     with pytest.raises(ValueError, match="repeats"):
-        reference_render(scene, ts, repeats=0)
+        vtk_render(scene, ts, repeats=0)
     flat = Grid((16, 16, 1))
     with pytest.raises(ValueError, match="at least 2 points"):
-        build_reference(scene, Timestep({"f": Volume(np.zeros(flat.shape), flat, name="f")}))
+        build_vtk_scene(scene, Timestep({"f": Volume(np.zeros(flat.shape), flat, name="f")}))
 
 
 def test_cli_writes_png_exr_and_json(tmp_path, capsys):
@@ -383,7 +383,7 @@ def test_shading_parameters_reach_vtk():
     scene = ShadedScene(base.to_dict())
     z = np.linspace(0, 1, GRID.shape[0], dtype=np.float32)[:, None, None]
     ts = _timestep(GRID, f=z)
-    ref = build_reference(scene, ts)
+    ref = build_vtk_scene(scene, ts)
     try:
         prop = ref.properties["f"]
         assert prop.GetShade() == 1
@@ -396,7 +396,7 @@ def test_shading_parameters_reach_vtk():
         assert ref.read_rgba()[..., 3].max() > 0
     finally:
         ref.close()
-    plain = build_reference(base, ts)
+    plain = build_vtk_scene(base, ts)
     try:
         assert plain.properties["f"].GetShade() == 0
     finally:
