@@ -319,13 +319,27 @@ def _timed(fn, repeats: int, warmup: int):
     return res, times, first
 
 
+def _by_id(items, item_id: str, what: str) -> dict:
+    """The point or peer (``what``) of ``items`` whose ``id`` is ``item_id``."""
+    found = {p["id"]: p for p in items}
+    if item_id not in found:
+        raise SweepError(f"sweep {what} {item_id!r} is not in the sweep; it has {sorted(found)}")
+    return found[item_id]
+
+
+def _scored(rec: dict, ref_exr, rgba: np.ndarray, background, started: float, out_json) -> dict:
+    """``rec`` with the errors of ``rgba`` against the reference in ``ref_exr`` and the
+    job's start and end times, written to ``out_json``."""
+    rec.update(_score(_read_reference(ref_exr), rgba, background))
+    rec.update(started_unix=started, finished_unix=time.time())
+    write_record(out_json, rec)
+    return rec
+
+
 def run_point(cfg: Mapping, point_id: str, tid: int, ref_exr, out_json) -> dict:
     """Time and score one volpipe point; writes and returns its record."""
     from .render import render
-    pts = {p["id"]: p for p in points(cfg)}
-    if point_id not in pts:
-        raise SweepError(f"sweep point {point_id!r} is not in the sweep; it has {sorted(pts)}")
-    p = pts[point_id]
+    p = _by_id(points(cfg), point_id, "point")
     started = time.time()
     scene = point_scene(cfg, p)
     ts = load_timestep(cfg, tid, scene.fields)
@@ -340,18 +354,12 @@ def run_point(cfg: Mapping, point_id: str, tid: int, ref_exr, out_json) -> dict:
            "kernel_ms_median": None, "compile_s": first.stats["compile_s"],
            "samples": int(res.stats["samples"]), "rays": int(res.stats["rays"]),
            "wall_s": wall, "scene_hash": scene.hash(), "notes": []}
-    rec.update(_score(_read_reference(ref_exr), res.rgba, scene.image["background"][:3]))
-    rec.update(started_unix=started, finished_unix=time.time())
-    write_record(out_json, rec)
-    return rec
+    return _scored(rec, ref_exr, res.rgba, scene.image["background"][:3], started, out_json)
 
 
 def run_peer(cfg: Mapping, peer_id: str, tid: int, ref_exr, out_json) -> dict:
     """Time and score one peer render (VTK through pyvista, or yt)."""
-    pmap = {p["id"]: p for p in peers(cfg)}
-    if peer_id not in pmap:
-        raise SweepError(f"sweep peer {peer_id!r} is not in the sweep; it has {sorted(pmap)}")
-    p = pmap[peer_id]
+    p = _by_id(peers(cfg), peer_id, "peer")
     started = time.time()
     scene = base_scene(cfg)
     rec = {"kind": p["kind"], "id": peer_id, "timestep": int(tid), **{n: None for n in SETTINGS},
@@ -385,10 +393,7 @@ def run_peer(cfg: Mapping, peer_id: str, tid: int, ref_exr, out_json) -> dict:
                     "time_ms_all": r["render_ms"], "first_render_ms": r["first_render_ms"],
                     "setup_s": r["setup_s"], "notes": r["notes"], "yt_version": r["yt_version"]})
     rec["wall_s"] = time.perf_counter() - t
-    rec.update(_score(_read_reference(ref_exr), rgba, scene.image["background"]))
-    rec.update(started_unix=started, finished_unix=time.time())
-    write_record(out_json, rec)
-    return rec
+    return _scored(rec, ref_exr, rgba, scene.image["background"], started, out_json)
 
 
 # --------------------------------------------------------------------------- analysis

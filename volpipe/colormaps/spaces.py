@@ -65,6 +65,22 @@ def xyz_to_linear(xyz: np.ndarray) -> np.ndarray:
     return np.asarray(xyz, dtype=np.float64) @ _M_XYZ_TO_RGB.T
 
 
+#: colour-science's conversion XYZ → space, its inverse, and their extra arguments.
+_CONVERSIONS = {"CAM16UCS": ("XYZ_to_CAM16UCS", "CAM16UCS_to_XYZ", ()),
+                "CIELab": ("XYZ_to_Lab", "Lab_to_XYZ", (_WHITE_XY,)),
+                "Oklab": ("XYZ_to_Oklab", "Oklab_to_XYZ", ())}
+
+
+def _colour(space: str, values: np.ndarray, *, inverse: bool) -> np.ndarray:
+    """colour-science's XYZ → ``space`` (``inverse``: ``space`` → XYZ) of ``values``, with
+    its floating-point and usage warnings silenced (out-of-gamut inputs are expected)."""
+    import colour
+
+    forward, backward, extra = _CONVERSIONS[space]
+    with np.errstate(all="ignore"), colour.utilities.suppress_warnings(colour_usage_warnings=True):
+        return getattr(colour, backward if inverse else forward)(values, *extra)
+
+
 def linear_to_space(rgb: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
     """Convert linear sRGB to a perceptual space.
 
@@ -81,19 +97,12 @@ def linear_to_space(rgb: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
         (J', a', b'), (L*, a*, b*) or (L, a, b) in colour-science's reference scale
         (see the module docstring).
     """
-    import colour
-
     check_space(space)
     xyz = linear_to_xyz(np.maximum(np.asarray(rgb, dtype=np.float64), 0.0))
-    with np.errstate(all="ignore"), colour.utilities.suppress_warnings(colour_usage_warnings=True):
-        if space == "CAM16UCS":
-            out = colour.XYZ_to_CAM16UCS(xyz)
-            # Black gives J' ~ 1e-22 and round-off noise; make it exactly neutral zero.
-            out = np.where(xyz[..., 1:2] <= 0.0, 0.0, out)
-        elif space == "CIELab":
-            out = colour.XYZ_to_Lab(xyz, _WHITE_XY)
-        else:
-            out = colour.XYZ_to_Oklab(xyz)
+    out = _colour(space, xyz, inverse=False)
+    if space == "CAM16UCS":
+        # Black gives J' ~ 1e-22 and round-off noise; make it exactly neutral zero.
+        out = np.where(xyz[..., 1:2] <= 0.0, 0.0, out)
     return np.asarray(out, dtype=np.float64)
 
 
@@ -112,18 +121,11 @@ def space_to_linear(jab: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
         Linear sRGB; values outside [0, 1] mean the colour is outside the sRGB gamut.
         Colours CAM16 cannot represent come back as NaN (treated as out of gamut).
     """
-    import colour
-
     check_space(space)
     jab = np.asarray(jab, dtype=np.float64)
-    with np.errstate(all="ignore"), colour.utilities.suppress_warnings(colour_usage_warnings=True):
-        if space == "CAM16UCS":
-            xyz = colour.CAM16UCS_to_XYZ(jab)
-            xyz = np.where(jab[..., 0:1] <= 0.0, 0.0, xyz)
-        elif space == "CIELab":
-            xyz = colour.Lab_to_XYZ(jab, _WHITE_XY)
-        else:
-            xyz = colour.Oklab_to_XYZ(jab)
+    xyz = _colour(space, jab, inverse=True)
+    if space == "CAM16UCS":
+        xyz = np.where(jab[..., 0:1] <= 0.0, 0.0, xyz)
     return xyz_to_linear(xyz)
 
 
