@@ -52,6 +52,24 @@ __all__ = ["lut", "lut_srgb", "names", "linear_to_srgb", "srgb_to_linear", "PREF
 
 
 def plot_report(report, path):
-    """Draw a verifier report to a PNG (see :func:`volpipe.colormaps.plot.plot_report`)."""
+    """Draw a verifier report to a PNG (:func:`volpipe.colormaps.plot.plot_report`).
+
+    Parameters
+    ----------
+    report : volpipe.colormaps.verifier.Report
+        What :func:`verify` returned.
+    path : str or os.PathLike
+        A ``.png`` file, written atomically.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        ``path`` does not end in ``.png``.
+    """
     from .plot import plot_report as _plot
     return _plot(report, path)

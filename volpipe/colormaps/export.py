@@ -8,7 +8,7 @@ Colour spaces, stated once:
   in whatever values its nodes hold**; VTK applies no transfer curve to them. A VTK scene
   that composites these values and whose output is then sRGB-encoded (as volpipe's PNG
   writer does) reproduces volpipe's colours only if the nodes are **linear** — hence
-  ``to_vtk_ctf(..., space="linear")`` (the default). The pyvista reference must pass this
+  ``to_vtk_ctf(..., space="linear")`` (the default). The VTK render must pass this
   CTF itself (``volume.prop.SetColor(ctf)`` / ``vtkVolumeProperty.SetColor``) with
   ``n`` equal to the renderer's LUT size, and not ``cmap="volpipe:…"``: pyvista builds its
   lookup table from the matplotlib colormap's sRGB-encoded values, which VTK would then
@@ -48,10 +48,31 @@ def _range(scalar_range) -> tuple[float, float]:
 
 def ctf_nodes(name: str, n: int = 256, *, space: NodeSpace = "linear",
               scalar_range=(0.0, 1.0)) -> np.ndarray:
-    """Nodes (x, r, g, b) of the colour transfer function, shape (n, 4).
+    """Nodes (x, r, g, b) of the colour transfer function.
 
     Node i sits at x = low + i / (n − 1) · (high − low) and holds entry i of
     ``lut(name, n)`` (``space="linear"``) or ``lut_srgb(name, n)`` (``"srgb"``).
+
+    Parameters
+    ----------
+    name : str
+        Colormap name (see :func:`volpipe.colormaps.names`).
+    n : int, default 256
+        Nodes.
+    space : {"linear", "srgb"}, default "linear"
+        Linear sRGB or sRGB-encoded node colours.
+    scalar_range : (float, float), default (0, 1)
+        Data values of the first and last node (finite, low < high).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 4), float64
+        x, then r, g, b in [0, 1].
+
+    Raises
+    ------
+    ValueError
+        An unknown ``space`` or a bad ``scalar_range``.
     """
     lo, hi = _range(scalar_range)
     rgb = _table(name, n, space)
@@ -92,7 +113,19 @@ def to_vtk_ctf(name: str, n: int = 256, *, space: NodeSpace = "linear", scalar_r
 
 def to_vtk_json(name: str, n: int = 256, *, space: NodeSpace = "linear",
                 scalar_range=(0.0, 1.0)) -> str:
-    """The CTF's nodes as JSON: ``{"name", "space", "color_space": "RGB", "nodes": [[x,r,g,b],…]}``."""
+    """The colour transfer function's nodes as JSON.
+
+    Parameters
+    ----------
+    name, n, space, scalar_range
+        As :func:`ctf_nodes`.
+
+    Returns
+    -------
+    str
+        ``{"name", "space", "color_space": "RGB", "interpolation", "n",
+        "nodes": [[x, r, g, b], ...]}``, indented.
+    """
     nodes = ctf_nodes(name, n, space=space, scalar_range=scalar_range)
     return json.dumps({"name": name, "space": space, "color_space": "RGB",
                        "interpolation": "linear in node values", "n": len(nodes),
@@ -106,6 +139,19 @@ def to_paraview_json(name: str, n: int = 256, *, space: NodeSpace = "srgb",
     ParaView treats ``RGBPoints`` as display values and interpolates them in RGB, so the
     default writes sRGB-encoded nodes; pass ``space="linear"`` only for pipelines that
     encode their output themselves.
+
+    Parameters
+    ----------
+    name, n, scalar_range
+        As :func:`ctf_nodes`.
+    space : {"srgb", "linear"}, default "srgb"
+        Values of the ``RGBPoints``.
+
+    Returns
+    -------
+    str
+        A JSON list holding one preset (``Name``, ``ColorSpace: RGB``, ``RGBPoints`` as
+        flat x, r, g, b, ``NanColor`` magenta).
     """
     nodes = ctf_nodes(name, n, space=space, scalar_range=scalar_range)
     preset = {"Name": name, "Creator": "volpipe", "ColorSpace": "RGB",
@@ -156,7 +202,21 @@ def transfer_preset(tf, name: str, *, n: int = 256) -> dict:
 
 
 def to_csv(name: str, n: int = 256) -> str:
-    """CSV with a header: ``x,r_linear,g_linear,b_linear,r_srgb,g_srgb,b_srgb``."""
+    """A colormap as CSV text, in both linear and encoded sRGB.
+
+    Parameters
+    ----------
+    name : str
+        Colormap name.
+    n : int, default 256
+        Rows.
+
+    Returns
+    -------
+    str
+        A header ``x,r_linear,g_linear,b_linear,r_srgb,g_srgb,b_srgb`` and ``n`` rows, x
+        evenly spaced in [0, 1], 9 decimals.
+    """
     lin, srgb = lut(name, n), lut_srgb(name, n)
     x = np.linspace(0.0, 1.0, n)
     rows = ["x,r_linear,g_linear,b_linear,r_srgb,g_srgb,b_srgb"]
@@ -169,7 +229,17 @@ def register_matplotlib(n: int = 256) -> list[str]:
 
     ``import volpipe`` already does this (see :mod:`volpipe.colormaps.mpl`); call it
     again for another table size. Afterwards ``matplotlib.colormaps["volpipe:water"]``
-    and ``cmap="volpipe:water"`` work. Returns the registered names.
+    and ``cmap="volpipe:water"`` work.
+
+    Parameters
+    ----------
+    n : int, default 256
+        Entries of each registered ``ListedColormap``.
+
+    Returns
+    -------
+    list of str
+        The registered names (``volpipe:<map>`` and ``volpipe:<map>_r``).
     """
     from .mpl import register
     return register(n)

@@ -40,7 +40,18 @@ _XYZ2RGB = np.array([[3.2406, -1.5372, -0.4986], [-0.9689, 1.8758, 0.0415], [0.0
 
 # -- colour conversions (VTK's vtkMath constants, so results match VTK to round-off) -----------
 def rgb_to_lab(rgb) -> np.ndarray:
-    """sRGB-encoded (..., 3) → CIELab (..., 3) with VTK's constants (vtkMath::RGBToLab)."""
+    """sRGB-encoded RGB → CIELab with VTK's constants (vtkMath::RGBToLab).
+
+    Parameters
+    ----------
+    rgb : array_like, shape (..., 3)
+        sRGB-encoded values in [0, 1].
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3), float64
+        L* in [0, 100], a*, b*, against VTK's white (0.9505, 1, 1.089).
+    """
     c = np.asarray(rgb, dtype=np.float64)
     lin = np.where(c > 0.04045, ((np.maximum(c, 0.04045) + 0.055) / 1.055) ** 2.4, c / 12.92)
     v = (lin @ _RGB2XYZ.T) / _WHITE
@@ -50,8 +61,19 @@ def rgb_to_lab(rgb) -> np.ndarray:
 
 
 def lab_to_rgb(lab) -> np.ndarray:
-    """CIELab (..., 3) → sRGB-encoded (..., 3) as vtkMath::LabToRGB: out-of-gamut colours are
-    scaled down by their largest channel and negative channels set to 0."""
+    """CIELab → sRGB-encoded RGB as vtkMath::LabToRGB.
+
+    Parameters
+    ----------
+    lab : array_like, shape (..., 3)
+        L* in [0, 100], a*, b* (VTK's white point).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3), float64
+        sRGB-encoded values in [0, 1]: out-of-gamut colours are scaled down by their
+        largest channel and negative channels set to 0.
+    """
     lab = np.asarray(lab, dtype=np.float64)
     fy = (lab[..., 0] + 16.0) / 116.0
     f = np.stack([lab[..., 1] / 500.0 + fy, fy, fy - lab[..., 2] / 200.0], axis=-1)
@@ -66,7 +88,18 @@ def lab_to_rgb(lab) -> np.ndarray:
 
 
 def rgb_to_hsv(rgb) -> np.ndarray:
-    """RGB (..., 3) → HSV (..., 3), hue in [0, 1) (vtkMath::RGBToHSV; grey has hue 0)."""
+    """RGB → HSV as vtkMath::RGBToHSV.
+
+    Parameters
+    ----------
+    rgb : array_like, shape (..., 3)
+        Values in [0, 1] (whatever encoding; HSV is taken of the numbers as given).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3), float64
+        Hue in [0, 1) (grey has hue 0), saturation and value in [0, 1].
+    """
     c = np.asarray(rgb, dtype=np.float64)
     r, g, b = c[..., 0], c[..., 1], c[..., 2]
     cmax, cmin = c.max(axis=-1), c.min(axis=-1)
@@ -80,7 +113,18 @@ def rgb_to_hsv(rgb) -> np.ndarray:
 
 
 def hsv_to_rgb(hsv) -> np.ndarray:
-    """HSV (..., 3) → RGB (..., 3), the sextant rule of vtkMath::HSVToRGB."""
+    """HSV → RGB, the sextant rule of vtkMath::HSVToRGB.
+
+    Parameters
+    ----------
+    hsv : array_like, shape (..., 3)
+        Hue in [0, 1], saturation and value in [0, 1].
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3), float64
+        RGB in [0, 1].
+    """
     hsv = np.asarray(hsv, dtype=np.float64)
     h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
     six = 1.0 / 6.0

@@ -28,7 +28,19 @@ class LutFileError(ValueError):
 
 @dataclass(frozen=True)
 class LutFile:
-    """A read LUT file: ``srgb`` (n, 3) sRGB-encoded in [0, 1], the range used and why."""
+    """A read LUT file.
+
+    Attributes
+    ----------
+    srgb : numpy.ndarray, shape (n, 3), float64
+        The rows as sRGB-encoded values in [0, 1], read-only; n >= 2.
+    values : {"0-1", "0-255"}
+        The range the file's numbers were read in.
+    note : str
+        Which range was chosen and why (for logs and the CLI).
+    file : str
+        The path read.
+    """
 
     srgb: np.ndarray
     values: str          # "0-1" or "0-255"
@@ -87,6 +99,17 @@ def read_lut_file(path, *, values: str = "auto") -> LutFile:
         A ``.csv`` or ``.txt`` file of r, g, b rows.
     values : {"auto", "0-1", "0-255"}
         The range the numbers are in; "auto" detects it (see the module docstring).
+
+    Returns
+    -------
+    LutFile
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    LutFileError
+        A bad ``values`` or a file that is not rows of r, g, b (names the file and line).
     """
     if values not in VALUE_RANGES:
         raise LutFileError(f"values: got {values!r}, expected one of {list(VALUE_RANGES)}")

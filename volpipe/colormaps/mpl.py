@@ -48,9 +48,20 @@ def _lazy_class():
 
 
 def register(n: int = N_ENTRIES) -> list[str]:
-    """Register volpipe's maps (and ``_r`` reverses) with matplotlib; returns the names.
+    """Register volpipe's maps (and ``_r`` reverses) with matplotlib.
 
-    Registering again replaces the entries silently. Imports matplotlib.
+    Registering again replaces the entries silently. Imports matplotlib; each map's table
+    is computed on its first use, not here.
+
+    Parameters
+    ----------
+    n : int, default N_ENTRIES
+        Entries of each ``ListedColormap`` (sRGB-encoded, from :func:`lut_srgb`).
+
+    Returns
+    -------
+    list of str
+        The registered names (``volpipe:<map>``, ``volpipe:<map>_r``).
     """
     import matplotlib
 

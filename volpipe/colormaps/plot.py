@@ -18,6 +18,23 @@ def plot_report(report: Report, path: str | os.PathLike) -> Path:
 
     Top: the map and its three CVD simulations as swatches. Middle: CAM16-UCS J' along the
     map. Bottom: neighbour ΔE' along the map. Each curve for normal vision and each CVD.
+
+    Parameters
+    ----------
+    report : Report
+        What :func:`volpipe.colormaps.verifier.verify` returned (its ``curves``).
+    path : str or os.PathLike
+        A ``.png`` file.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        ``path`` does not end in ``.png``.
     """
     import matplotlib
     matplotlib.use("Agg", force=False)

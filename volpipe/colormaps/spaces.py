@@ -49,19 +49,57 @@ _WHITE_XY = np.array([0.3127, 0.3290])
 
 
 def check_space(space: str) -> str:
-    """Return ``space`` if it is one of :data:`SPACES`, else raise a ValueError naming them."""
+    """Check a colour-space name.
+
+    Parameters
+    ----------
+    space : str
+        The name to check.
+
+    Returns
+    -------
+    str
+        ``space`` itself, if it is one of :data:`SPACES`.
+
+    Raises
+    ------
+    ValueError
+        ``space`` is not one of :data:`SPACES` (the message names them).
+    """
     if space not in SPACES:
         raise ValueError(f"unknown colour space {space!r}; expected one of {', '.join(SPACES)}")
     return space
 
 
 def linear_to_xyz(rgb: np.ndarray) -> np.ndarray:
-    """Linear sRGB (..., 3) → CIE XYZ (..., 3), D65, Y of white = 1."""
+    """Linear sRGB → CIE XYZ (D65, Y of white = 1), the IEC 61966-2-1 matrix.
+
+    Parameters
+    ----------
+    rgb : array_like, shape (..., 3)
+        Linear sRGB, nominally in [0, 1] (not clipped).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3), float64
+        CIE XYZ; white (1, 1, 1) has Y = 1.
+    """
     return np.asarray(rgb, dtype=np.float64) @ _M_RGB_TO_XYZ.T
 
 
 def xyz_to_linear(xyz: np.ndarray) -> np.ndarray:
-    """CIE XYZ (..., 3), Y of white = 1 → linear sRGB (..., 3), unclipped."""
+    """CIE XYZ (D65, Y of white = 1) → linear sRGB, unclipped.
+
+    Parameters
+    ----------
+    xyz : array_like, shape (..., 3)
+        CIE XYZ with Y of the sRGB white = 1.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3), float64
+        Linear sRGB; values outside [0, 1] are out of the sRGB gamut.
+    """
     return np.asarray(xyz, dtype=np.float64) @ _M_XYZ_TO_RGB.T
 
 
@@ -130,12 +168,37 @@ def space_to_linear(jab: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
 
 
 def srgb_to_space(srgb: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
-    """Encoded sRGB (..., 3) in [0, 1] → perceptual coordinates (..., 3)."""
+    """Encoded sRGB → perceptual coordinates (:func:`linear_to_space` of the decoded values).
+
+    Parameters
+    ----------
+    srgb : array_like, shape (..., 3)
+        sRGB-encoded (IEC 61966-2-1 transfer curve) values in [0, 1].
+    space : {"CAM16UCS", "CIELab", "Oklab"}
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3), float64
+        Coordinates in ``space`` (reference scale).
+    """
     return linear_to_space(srgb_to_linear(srgb), space)
 
 
 def space_to_srgb(jab: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
-    """Perceptual coordinates (..., 3) → encoded sRGB (..., 3), unclipped (sign kept)."""
+    """Perceptual coordinates → encoded sRGB, unclipped.
+
+    Parameters
+    ----------
+    jab : array_like, shape (..., 3)
+        Coordinates in ``space`` (reference scale).
+    space : {"CAM16UCS", "CIELab", "Oklab"}
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3), float64
+        sRGB-encoded values; out-of-gamut components stay outside [0, 1], with the sRGB
+        curve applied to their magnitude and their sign kept.
+    """
     lin = space_to_linear(jab, space)
     return np.sign(lin) * linear_to_srgb(np.abs(lin))
 
@@ -149,10 +212,22 @@ def _neutral_table(space: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def neutral_ab(lightness: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
-    """(a, b) of the sRGB grey with the given lightness, shape (..., 2).
+    """(a, b) of the sRGB grey with the given lightness.
 
     The grey axis of the space under its viewing conditions: (0, 0) for CIELab with a D65
-    white and (to ~1e-4) Oklab, but a small lightness-dependent offset in CAM16-UCS.
+    white and (to ~1e-4) Oklab, but a small lightness-dependent offset in CAM16-UCS,
+    interpolated in a table of 4097 greys.
+
+    Parameters
+    ----------
+    lightness : array_like, shape (...)
+        J' (CAM16-UCS, 0–100), L* (CIELab, 0–100) or L (Oklab, 0–1).
+    space : {"CAM16UCS", "CIELab", "Oklab"}
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 2), float64
+        (a, b) of the neutral axis at each lightness.
     """
     j, ab = _neutral_table(check_space(space))
     lightness = np.asarray(lightness, dtype=np.float64)
@@ -160,7 +235,20 @@ def neutral_ab(lightness: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
 
 
 def jab_to_jch(jab: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
-    """(J, a, b) → (J, C, h°) with chroma and hue measured about the neutral axis."""
+    """(J, a, b) → (J, C, h) with chroma and hue measured about the neutral axis.
+
+    Parameters
+    ----------
+    jab : array_like, shape (..., 3)
+        Coordinates in ``space`` (reference scale).
+    space : {"CAM16UCS", "CIELab", "Oklab"}
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3), float64
+        Lightness, chroma (distance from :func:`neutral_ab` in the a–b plane) and hue in
+        degrees, [0, 360).
+    """
     jab = np.asarray(jab, dtype=np.float64)
     d = jab[..., 1:] - neutral_ab(jab[..., 0], space)
     c = np.hypot(d[..., 0], d[..., 1])
@@ -169,7 +257,19 @@ def jab_to_jch(jab: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
 
 
 def jch_to_jab(jch: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
-    """Inverse of :func:`jab_to_jch`."""
+    """Inverse of :func:`jab_to_jch`: (J, C, h) about the neutral axis → (J, a, b).
+
+    Parameters
+    ----------
+    jch : array_like, shape (..., 3)
+        Lightness, chroma and hue in degrees, in ``space``'s units.
+    space : {"CAM16UCS", "CIELab", "Oklab"}
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3), float64
+        Coordinates in ``space`` (reference scale).
+    """
     jch = np.asarray(jch, dtype=np.float64)
     n = neutral_ab(jch[..., 0], space)
     hr = np.radians(jch[..., 2])
@@ -178,5 +278,16 @@ def jch_to_jab(jch: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
 
 
 def delta_e(jab1: np.ndarray, jab2: np.ndarray) -> np.ndarray:
-    """Euclidean colour difference in a uniform space (CAM16-UCS ΔE', ΔE*ab, ΔE_ok)."""
+    """Euclidean colour difference in a uniform space (CAM16-UCS ΔE', ΔE*ab, ΔE_ok).
+
+    Parameters
+    ----------
+    jab1, jab2 : array_like, shape (..., 3)
+        Coordinates in the same space (broadcast against each other).
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+        The distance along the last axis.
+    """
     return np.linalg.norm(np.asarray(jab1) - np.asarray(jab2), axis=-1)

@@ -38,19 +38,54 @@ __all__ = ["SAMPLES", "TOLERANCE", "TABLE_DIR", "design_record", "design_table",
 
 
 def design_record(spec) -> dict:
-    """The design a table is made from: control points and designer options (JSON data)."""
+    """The design a table is made from: control points and designer options (JSON data).
+
+    Parameters
+    ----------
+    spec : volpipe.colormaps.maps.MapSpec
+        The map.
+
+    Returns
+    -------
+    dict
+        ``{"points": [[J', C', h], ...], "options": {...}, "n": SAMPLES}``, exactly as
+        it round-trips through JSON (the form compared with a table's ``# design:`` line).
+    """
     return json.loads(json.dumps({"points": [list(p) for p in spec.points],
                                   "options": spec.design_kwargs, "n": SAMPLES}))
 
 
 def design_table(spec) -> np.ndarray:
-    """Design a map's sRGB-encoded table now, shape (SAMPLES, 3) (seconds)."""
+    """Design a map's table now (takes seconds).
+
+    Parameters
+    ----------
+    spec : volpipe.colormaps.maps.MapSpec
+        The map.
+
+    Returns
+    -------
+    numpy.ndarray, shape (SAMPLES, 3), float64
+        sRGB-encoded entries in [0, 1].
+    """
     from .designer import design
     return design(spec.points, n=SAMPLES, **spec.design_kwargs).srgb
 
 
 def read_table(path: str | os.PathLike) -> tuple[np.ndarray, dict]:
-    """Read one table file: ``(srgb (n, 3) float64, design record)``.
+    """Read one table file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A CSV as :func:`write_table` writes it.
+
+    Returns
+    -------
+    srgb : numpy.ndarray, shape (n, 3), float64
+        sRGB-encoded entries in [0, 1].
+    record : dict
+        The design record of its ``# design:`` line (see :func:`design_record`).
 
     Raises
     ------
@@ -86,8 +121,22 @@ def read_table(path: str | os.PathLike) -> tuple[np.ndarray, dict]:
 
 
 def write_table(name: str, spec, directory: str | os.PathLike = TABLE_DIR) -> Path:
-    """Design map ``name`` (a :class:`~volpipe.colormaps.maps.MapSpec`) and write its table
-    (atomically) to ``directory/<name>.csv``; returns the path."""
+    """Design a map and write its table (atomically) to ``directory/<name>.csv``.
+
+    Parameters
+    ----------
+    name : str
+        The map's name (the file's stem).
+    spec : volpipe.colormaps.maps.MapSpec
+        The map.
+    directory : str or os.PathLike, default TABLE_DIR
+        Created if missing.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     from ..io._common import atomic_path
     srgb = design_table(spec)
     out = Path(directory) / f"{name}.csv"
@@ -103,7 +152,24 @@ def write_table(name: str, spec, directory: str | os.PathLike = TABLE_DIR) -> Pa
 
 
 def write_tables(names=None, directory: str | os.PathLike = TABLE_DIR) -> list[Path]:
-    """Write the tables of volpipe's maps (all, or those in ``names``); returns the paths."""
+    """Write the tables of volpipe's maps (:data:`volpipe.colormaps.maps.MAPS`).
+
+    Parameters
+    ----------
+    names : iterable of str, optional
+        The maps to write; all when empty or None.
+    directory : str or os.PathLike, default TABLE_DIR
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, in the order of ``names``.
+
+    Raises
+    ------
+    ValueError
+        A name that is not a volpipe map (the message lists them).
+    """
     from .maps import MAPS
     names = list(MAPS) if not names else list(names)
     unknown = [n for n in names if n not in MAPS]
@@ -113,8 +179,28 @@ def write_tables(names=None, directory: str | os.PathLike = TABLE_DIR) -> list[P
 
 
 def load_table(name: str, spec, directory: str | os.PathLike = TABLE_DIR) -> np.ndarray:
-    """The sRGB-encoded table of map ``name``: the shipped one when it records the map's
-    current design, else designed now (with a warning). Shape (SAMPLES, 3), read-only."""
+    """The table of map ``name``: the shipped one when it records the map's current design,
+    else designed now (with a warning naming the command that refreshes it).
+
+    Parameters
+    ----------
+    name : str
+        The map's name.
+    spec : volpipe.colormaps.maps.MapSpec
+        Its current design.
+    directory : str or os.PathLike, default TABLE_DIR
+        Where the tables are looked for.
+
+    Returns
+    -------
+    numpy.ndarray, shape (SAMPLES, 3), float64
+        sRGB-encoded entries in [0, 1], read-only.
+
+    Raises
+    ------
+    ValueError
+        The file exists but is not a table (see :func:`read_table`).
+    """
     path = Path(directory) / f"{name}.csv"
     why = None
     if path.is_file():
