@@ -47,6 +47,10 @@ class Design:
     gamut_reduced : ndarray (n,) bool
         Entries whose chroma had to be reduced to fit sRGB.
     space : str
+        The perceptual space designed in ({"CAM16UCS", "CIELab", "Oklab"}).
+    params : dict
+        The design's inputs, JSON-ready: ``space``, ``lightness``, ``hue``, ``chroma``,
+        ``positions`` (of the control points, 0–1) and ``points`` (their (J, C, h)).
     """
 
     linear: np.ndarray
@@ -103,7 +107,22 @@ def gamut_map(jch: np.ndarray, space: Space = "CAM16UCS") -> tuple[np.ndarray, n
 
 def max_chroma(lightness: np.ndarray, hue: np.ndarray, space: Space = "CAM16UCS",
                *, upper: float | None = None) -> np.ndarray:
-    """Largest in-gamut chroma at the given lightness and hue (broadcast), by bisection."""
+    """Largest in-gamut chroma at the given lightness and hue, by bisection.
+
+    Parameters
+    ----------
+    lightness, hue : array_like
+        Lightness in the space's units and hue in degrees (broadcast against each other).
+    space : {"CAM16UCS", "CIELab", "Oklab"}
+    upper : float, optional
+        The chroma the bisection starts from (default twice the white's lightness, beyond
+        any sRGB colour).
+
+    Returns
+    -------
+    numpy.ndarray, float64
+        Chroma about the neutral axis, the broadcast shape of the inputs.
+    """
     lightness, hue = np.broadcast_arrays(np.asarray(lightness, float), np.asarray(hue, float))
     big = upper if upper is not None else 2.0 * LIGHTNESS_SCALE[check_space(space)]
     jch = np.stack([lightness, np.full(lightness.shape, big), hue], axis=-1)

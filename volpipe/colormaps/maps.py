@@ -16,16 +16,32 @@ from dataclasses import dataclass, field
 
 @dataclass(frozen=True)
 class MapSpec:
-    """One volpipe map: control points, designer options, verifier kind and rationale."""
+    """One volpipe map: control points, designer options, verifier kind and rationale.
+
+    Attributes
+    ----------
+    points : tuple of (float, float, float)
+        CAM16-UCS control points (J' 0–100, chroma about the neutral axis, hue in degrees).
+    kind : {"sequential", "diverging", "isoluminant"}
+        Selects the verifier's checks.
+    field : str
+        The quantity it is meant for.
+    why : str
+        One sentence: why it suits its field.
+    options : dict
+        Keyword arguments for :func:`volpipe.colormaps.designer.design`.
+    """
 
     points: tuple
-    kind: str                      # "sequential" | "diverging" | "isoluminant"
-    field: str                     # the quantity it is meant for
-    why: str                       # one sentence: why it suits its field
+    kind: str
+    field: str
+    why: str
     options: dict = field(default_factory=dict)
 
     @property
     def design_kwargs(self) -> dict:
+        """``options`` for :func:`~volpipe.colormaps.designer.design`, with the control points'
+        positions proportional to their J' when the lightness is linear."""
         kw = dict(self.options)
         if kw.get("lightness", "linear") == "linear" and "positions" not in kw:
             j = [p[0] for p in self.points]

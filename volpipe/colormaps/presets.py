@@ -153,7 +153,26 @@ def _read_cached(path: str, mtime_ns: int, size: int) -> tuple[Preset, ...]:
 
 
 def parse_presets(text: str, *, source: str = "(text)") -> list[Preset]:
-    """The presets in the JSON text of a preset file; ``source`` names it in errors."""
+    """The presets in the JSON text of a ParaView preset file, checked.
+
+    Parameters
+    ----------
+    text : str
+        The file's text: one preset (a JSON object) or a list of them.
+    source : str, default "(text)"
+        Names the text in errors (the file's path).
+
+    Returns
+    -------
+    list of Preset
+        In file order (at least one).
+
+    Raises
+    ------
+    PresetError
+        Empty or invalid JSON, or a preset with bad keys (names ``source``, the preset and
+        the key).
+    """
     path = source
     if not text.strip():
         raise PresetError(f"{path}: empty file; expected a ParaView preset (a JSON object) or a "
@@ -173,7 +192,25 @@ def parse_presets(text: str, *, source: str = "(text)") -> list[Preset]:
 
 
 def read_presets(path) -> list[Preset]:
-    """Every preset of a ParaView preset file, checked (cached on the file's mtime and size)."""
+    """Every preset of a ParaView preset file, checked (cached on the file's mtime and size).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A ParaView preset JSON file.
+
+    Returns
+    -------
+    list of Preset
+        In file order.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    PresetError
+        Not a file, or not a valid preset file (see :func:`parse_presets`).
+    """
     p = os.fspath(path)
     try:
         st = os.stat(p)
@@ -185,8 +222,28 @@ def read_presets(path) -> list[Preset]:
 
 
 def find_preset(path, name: str | None = None, *, presets=None) -> Preset:
-    """The preset called ``name`` in a file (``None``: the file's only preset); ``presets``:
-    already-parsed presets of that file (``path`` then only names it in errors)."""
+    """The preset called ``name`` in a ParaView preset file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The preset file (read unless ``presets`` is given; then it only names the file in
+        errors).
+    name : str, optional
+        The preset's ``Name``; ``None`` takes the file's only preset.
+    presets : list of Preset, optional
+        Already-parsed presets of that file.
+
+    Returns
+    -------
+    Preset
+
+    Raises
+    ------
+    PresetError
+        No preset of that name (the message lists the file's names and the closest ones),
+        or no name given for a file holding several.
+    """
     presets = read_presets(path) if presets is None else presets
     names = [p.name for p in presets]
     if name is None:
@@ -206,8 +263,34 @@ def preset_dict(name: str, *, rgb_points=None, space: str = "rgb", opacity_point
                 comment: str | None = None) -> dict:
     """A ParaView preset as a JSON-ready dict (write a list of these to a ``.json`` file).
 
-    ``rgb_points`` (n, 4) x, r, g, b (sRGB-encoded); ``opacity_points`` (m, 2) x, y or (m, 4)
-    x, y, midpoint, sharpness; ``space`` one of volpipe's names (``COLOR_SPACES`` values).
+    Parameters
+    ----------
+    name : str
+        The preset's ``Name``.
+    rgb_points : array_like, shape (n, 4), optional
+        x, r, g, b with sRGB-encoded colours in [0, 1] (``RGBPoints``).
+    space : str, default "rgb"
+        Colour interpolation space, one of volpipe's names (:data:`COLOR_SPACES` values).
+    opacity_points : array_like, shape (m, 2) or (m, 4), optional
+        x, y, or x, y, midpoint, sharpness (``Points``; midpoint 0.5 and sharpness 0 added
+        to pairs).
+    nan_color, below_color, above_color : sequence of 3 floats, optional
+        sRGB-encoded colours for NaN and for values below / above the range (the latter two
+        also set ``UseBelowRangeColor`` / ``UseAboveRangeColor``).
+    nan_opacity : float, optional
+        ``NanOpacity``.
+    comment : str, optional
+        ``Comment``.
+
+    Returns
+    -------
+    dict
+        ``{"Name", "Creator": "volpipe", "ColorSpace", ...}`` with floats only.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``space``.
     """
     inverse = {v: k for k, v in COLOR_SPACES.items()}
     if space not in inverse:

@@ -37,6 +37,16 @@ def names(source: str = "volpipe") -> list[str]:
         registered with matplotlib (reversed ``_r`` forms included, and colorcet's and
         cmocean's once imported); ``"colorcet"`` / ``"cmocean"``: that package's names
         (``cet_…`` / ``cmo.…``; importing it); ``"all"``: volpipe's and matplotlib's.
+
+    Returns
+    -------
+    list of str
+        Names :func:`lut` accepts (volpipe's in design order, the others sorted).
+
+    Raises
+    ------
+    ValueError
+        An unknown ``source``, or colorcet / cmocean not installed.
     """
     if source in ("colorcet", "cmocean"):
         prefix = {v: k for k, v in PACKAGES.items()}[source]
@@ -142,7 +152,25 @@ def _matplotlib_srgb(name: str, n: int) -> np.ndarray | None:
 
 
 def lut_srgb(name: str, n: int = 1024) -> np.ndarray:
-    """Like :func:`lut` but sRGB-encoded (what a PNG or matplotlib shows), shape (n, 3)."""
+    """Lookup table of a colormap, sRGB-encoded (what a PNG or matplotlib shows).
+
+    Parameters
+    ----------
+    name : str
+        As :func:`lut`.
+    n : int, default 1024
+        Number of entries (>= 2); entry i is the colour at i / (n − 1).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 3), float64
+        sRGB-encoded values in [0, 1].
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (the message lists volpipe's maps) or a bad ``n``.
+    """
     if not isinstance(name, str) or not name:
         raise ValueError(f"colormap name must be a non-empty string, got {name!r}")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
