@@ -59,10 +59,23 @@ class SpecError(ValueError):
 class ColorNodes:
     """A colour transfer function: nodes, interpolation space and special colours.
 
-    ``x`` (n,) positions, placed on a transfer function's range as ``placement`` says
-    (:data:`PLACEMENTS`); ``rgb`` (n, 3) sRGB-encoded; ``midpoint`` / ``sharpness`` (n,); ``nan_color``,
-    ``below_color``, ``above_color`` sRGB (3,) tuples or None; ``description`` one line
-    saying where it came from.
+    Attributes
+    ----------
+    x : numpy.ndarray, shape (n,), float64
+        Node positions, non-decreasing, placed on a transfer function's range as
+        ``placement`` says.
+    rgb : numpy.ndarray, shape (n, 3), float64
+        Node colours, sRGB-encoded in [0, 1].
+    space : {"rgb", "hsv", "lab", "diverging", "step"}, default "rgb"
+        Interpolation space (:data:`volpipe.colormaps.interp.SPACES`).
+    midpoint, sharpness : numpy.ndarray, shape (n,), optional
+        VTK's per-segment midpoint and sharpness (None: 0.5 and 0).
+    placement : {"data", "relative", "rescale"}, default "relative"
+        How ``x`` sits on a range (:data:`PLACEMENTS`, :func:`place`).
+    nan_color, below_color, above_color : tuple of 3 floats, optional
+        sRGB-encoded colours for NaN and for values below / above the range.
+    description : str
+        One line saying where it came from.
     """
 
     x: np.ndarray
@@ -77,19 +90,54 @@ class ColorNodes:
     description: str = ""
 
     def srgb(self, q) -> np.ndarray:
-        """sRGB-encoded colours at positions q (units of ``x``), shape q.shape + (3,)."""
+        """sRGB-encoded colours at positions ``q``, interpolated as VTK does.
+
+        Parameters
+        ----------
+        q : array_like
+            Positions in the units of ``x`` (clamped to the end nodes).
+
+        Returns
+        -------
+        numpy.ndarray, shape q.shape + (3,), float64
+            sRGB-encoded colours in [0, 1].
+        """
         return color_function(self.x, self.rgb, q, space=self.space, midpoint=self.midpoint,
                               sharpness=self.sharpness)
 
     def table(self, n: int) -> np.ndarray:
-        """(n, 3) sRGB table from the first node to the last."""
+        """The colours at ``n`` evenly spaced positions from the first node to the last.
+
+        Parameters
+        ----------
+        n : int
+            Entries (>= 2).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, 3), float64
+            sRGB-encoded colours in [0, 1].
+        """
         return self.srgb(np.linspace(self.x[0], self.x[-1], n))
 
 
 @dataclass(frozen=True)
 class OpacityNodes:
-    """A piecewise opacity function: ``x`` (n,), ``y`` (n,) in [0, 1], midpoint, sharpness;
-    ``placement`` as for :class:`ColorNodes`."""
+    """A piecewise opacity function (VTK's ``vtkPiecewiseFunction``); call it with positions.
+
+    Attributes
+    ----------
+    x : numpy.ndarray, shape (n,), float64
+        Node positions, non-decreasing.
+    y : numpy.ndarray, shape (n,), float64
+        Opacity at the nodes, in [0, 1].
+    midpoint, sharpness : numpy.ndarray, shape (n,), float64
+        VTK's per-segment midpoint and sharpness.
+    placement : {"data", "relative", "rescale"}, default "data"
+        As for :class:`ColorNodes`.
+    description : str
+        One line saying where it came from.
+    """
 
     x: np.ndarray
     y: np.ndarray
@@ -103,7 +151,19 @@ class OpacityNodes:
 
 
 def resolve_path(file, base_dir=None) -> str:
-    """An absolute path: ``file`` as is if absolute, else under ``base_dir`` (default: cwd)."""
+    """An absolute, normalised path for a colormap / opacity file.
+
+    Parameters
+    ----------
+    file : str or os.PathLike
+        The file as written (``~`` expanded).
+    base_dir : str or os.PathLike, optional
+        What a relative ``file`` is under (default: the working directory).
+
+    Returns
+    -------
+    str
+    """
     p = Path(os.path.expanduser(os.fspath(file)))
     if not p.is_absolute():
         p = Path(base_dir if base_dir is not None else os.getcwd()) / p
@@ -111,7 +171,18 @@ def resolve_path(file, base_dir=None) -> str:
 
 
 def spec_files(spec) -> list[str]:
-    """The file a colormap / opacity mapping refers to ([] for names and points)."""
+    """The file a colormap / opacity mapping refers to.
+
+    Parameters
+    ----------
+    spec : str or Mapping
+        A scene's ``colormap`` or ``opacity`` value.
+
+    Returns
+    -------
+    list of str
+        ``[spec["file"]]`` as written, or ``[]`` for names and points.
+    """
     if isinstance(spec, Mapping) and isinstance(spec.get("file"), str):
         return [spec["file"]]
     return []
@@ -187,6 +258,27 @@ def place(x, placement: str, lo: float, hi: float, s=None) -> np.ndarray:
     ``data``: ``s(x)``; ``relative``: ``lo + x (hi − lo)``; ``rescale``: the nodes' own span
     mapped onto [lo, hi], measured in the scale's units where ``s(x)`` is finite for every
     node (else linearly in x, e.g. a preset spanning zero put on a log10 range).
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        Node positions (data values, or fractions for ``relative``).
+    placement : {"data", "relative", "rescale"}
+        See :data:`PLACEMENTS`.
+    lo, hi : float
+        The range in scale units (data values, or decades for ``scale: log10``).
+    s : callable, optional
+        Data value → scale units (default: identity).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,), float64
+        Positions in scale units.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``placement``.
     """
     x = np.asarray(x, dtype=np.float64)
     s = (lambda v: v) if s is None else s
@@ -218,6 +310,19 @@ def _preset(spec: Mapping, path: str, key: str):
 
 def resolve_colormap(spec: Mapping, *, base_dir=None, key: str = "colormap") -> ColorNodes:
     """The :class:`ColorNodes` of a colormap mapping (see the module docstring).
+
+    Parameters
+    ----------
+    spec : Mapping
+        ``{points, ...}``, ``{file: preset.json, ...}`` or ``{file: lut.csv, ...}``.
+    base_dir : str or os.PathLike, optional
+        What a relative file is under (the scene file's directory; default cwd).
+    key : str, default "colormap"
+        The key path errors name.
+
+    Returns
+    -------
+    ColorNodes
 
     Raises
     ------
@@ -262,7 +367,20 @@ def resolve_colormap(spec: Mapping, *, base_dir=None, key: str = "colormap") -> 
 
 
 def preset_colors(pr, *, rescale: bool = True) -> ColorNodes:
-    """The :class:`ColorNodes` of a :class:`~volpipe.colormaps.presets.Preset`'s RGBPoints."""
+    """The :class:`ColorNodes` of a preset's ``RGBPoints``.
+
+    Parameters
+    ----------
+    pr : volpipe.colormaps.presets.Preset
+        A preset with ``rgb_points``.
+    rescale : bool, default True
+        Place the nodes' span onto the range (ParaView applying a preset), else take x as
+        data values.
+
+    Returns
+    -------
+    ColorNodes
+    """
     a = pr.rgb_points
     return ColorNodes(x=a[:, 0], rgb=a[:, 1:4], space=pr.space,
                       placement="rescale" if rescale else "data", nan_color=pr.nan_color,
@@ -272,7 +390,19 @@ def preset_colors(pr, *, rescale: bool = True) -> ColorNodes:
 
 
 def preset_opacity(pr, *, rescale: bool = True) -> OpacityNodes:
-    """The :class:`OpacityNodes` of a :class:`~volpipe.colormaps.presets.Preset`'s Points."""
+    """The :class:`OpacityNodes` of a preset's ``Points``.
+
+    Parameters
+    ----------
+    pr : volpipe.colormaps.presets.Preset
+        A preset with ``opacity_points``.
+    rescale : bool, default True
+        As for :func:`preset_colors`.
+
+    Returns
+    -------
+    OpacityNodes
+    """
     a = pr.opacity_points
     return OpacityNodes(x=a[:, 0], y=a[:, 1], midpoint=a[:, 2], sharpness=a[:, 3],
                         placement="rescale" if rescale else "data",
@@ -280,7 +410,28 @@ def preset_opacity(pr, *, rescale: bool = True) -> OpacityNodes:
 
 
 def resolve_opacity(spec: Mapping, *, base_dir=None, key: str = "opacity") -> OpacityNodes:
-    """The :class:`OpacityNodes` of an opacity mapping (see the module docstring)."""
+    """The :class:`OpacityNodes` of an opacity mapping (see the module docstring).
+
+    Parameters
+    ----------
+    spec : Mapping
+        ``{points: [[x, y], ...], relative}`` or ``{file: preset.json, name, rescale}``.
+    base_dir : str or os.PathLike, optional
+        What a relative file is under (default cwd).
+    key : str, default "opacity"
+        The key path errors name.
+
+    Returns
+    -------
+    OpacityNodes
+
+    Raises
+    ------
+    SpecError
+        Naming ``key`` (and the file and preset for preset errors).
+    FileNotFoundError
+        For a missing file.
+    """
     if not isinstance(spec, Mapping):
         raise SpecError(f"{key}: got {spec!r}, expected control points or a mapping")
     form = _keys(spec, key, OPACITY_KEYS, "a ParaView preset .json")
@@ -304,6 +455,25 @@ def lut_srgb(spec, n: int = 1024, *, base_dir=None) -> np.ndarray:
 
     A name goes to :func:`volpipe.colormaps.registry.lut_srgb`; a mapping is sampled at n
     positions from its first node to its last (its own x span, data values or relative).
+
+    Parameters
+    ----------
+    spec : str or Mapping
+        A colormap name or mapping.
+    n : int, default 1024
+        Entries (>= 2).
+    base_dir : str or os.PathLike, optional
+        What a relative file is under.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 3), float64
+        sRGB-encoded colours in [0, 1].
+
+    Raises
+    ------
+    ValueError
+        An unknown name, a bad ``n`` or a bad mapping (:class:`SpecError`).
     """
     if isinstance(spec, str):
         from .registry import lut_srgb as by_name
@@ -314,6 +484,17 @@ def lut_srgb(spec, n: int = 1024, *, base_dir=None) -> np.ndarray:
 
 
 def lut(spec, n: int = 1024, *, base_dir=None) -> np.ndarray:
-    """Linear-RGB (n, 3) table of any colormap form a scene accepts (see :func:`lut_srgb`)."""
+    """Linear-RGB table of any colormap form a scene accepts (see :func:`lut_srgb`).
+
+    Parameters
+    ----------
+    spec, n, base_dir
+        As :func:`lut_srgb`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 3), float64
+        Linear sRGB in [0, 1].
+    """
     from ._srgb import srgb_to_linear
     return srgb_to_linear(lut_srgb(spec, n, base_dir=base_dir))

@@ -65,19 +65,57 @@ MONOTONE_EPS = 0.0
 
 @dataclass
 class Check:
+    """One decisive check of a verifier :class:`Report`.
+
+    Attributes
+    ----------
+    name : str
+        The metric checked (``lightness_monotone``, ``deltaE_cv``, ...).
+    value : float
+        Its measured value.
+    limit : str
+        The threshold as text (``"<= 0.25"``).
+    passed : bool
+        Whether ``value`` meets ``limit``.
+    """
+
     name: str
     value: float
     limit: str
     passed: bool
 
     def as_dict(self) -> dict:
+        """The check as JSON-ready data.
+
+        Returns
+        -------
+        dict
+            ``{"name", "value", "limit", "passed"}`` (a non-finite value as None).
+        """
         return {"name": self.name, "value": _num(self.value), "limit": self.limit,
                 "passed": bool(self.passed)}
 
 
 @dataclass
 class Report:
-    """Result of :func:`verify`. ``metrics`` holds every number; ``checks`` the decisive ones."""
+    """Result of :func:`verify`. ``metrics`` holds every number; ``checks`` the decisive ones.
+
+    Attributes
+    ----------
+    name : str
+        The colormap's name.
+    kind : {"sequential", "diverging", "isoluminant"}
+        The design kind checked (selects :data:`THRESHOLDS`).
+    n : int
+        Entries sampled.
+    metrics : dict
+        ``{"normal" or a CVD type: {metric: value}}``, J' in CAM16-UCS units, ΔE' CAM16-UCS.
+    checks : list of Check
+        The decisive checks.
+    curves : dict
+        ``{"normal" or a CVD type: {"linear": (n, 3) linear sRGB, curve: (n,) or (n − 1,)
+        arrays}}`` for the figure.
+    """
 
     name: str
     kind: str
@@ -88,20 +126,46 @@ class Report:
 
     @property
     def passed(self) -> bool:
+        """Whether every check passed."""
         return all(c.passed for c in self.checks)
 
     def failures(self) -> list[str]:
+        """The names of the failed checks.
+
+        Returns
+        -------
+        list of str
+        """
         return [c.name for c in self.checks if not c.passed]
 
     def as_dict(self) -> dict:
+        """The report as JSON-ready data (without the curves).
+
+        Returns
+        -------
+        dict
+            ``{"name", "kind", "n", "passed", "metrics", "checks", "thresholds"}``.
+        """
         return {"name": self.name, "kind": self.kind, "n": self.n, "passed": self.passed,
                 "metrics": _jsonable(self.metrics), "checks": [c.as_dict() for c in self.checks],
                 "thresholds": THRESHOLDS[self.kind]}
 
     def to_json(self) -> str:
+        """:meth:`as_dict` as indented JSON.
+
+        Returns
+        -------
+        str
+        """
         return json.dumps(self.as_dict(), indent=2, allow_nan=False)
 
     def summary(self) -> str:
+        """A few lines for a terminal: verdict, J' range and monotony, ΔE' uniformity, CVD.
+
+        Returns
+        -------
+        str
+        """
         m = self.metrics["normal"]
         lines = [f"{self.name} ({self.kind}, n={self.n}): {'PASS' if self.passed else 'FAIL'}",
                  f"  J' {m['lightness_min']:.1f}..{m['lightness_max']:.1f}, monotone "
@@ -220,6 +284,15 @@ def default_kind(name: str) -> str:
     alias (``cet_CET_D1A`` is ``diverging_bwr_20_95_c54``, ``cet_CET_I1`` is
     ``isoluminant_cgo_70_c39``); a cmocean name is diverging for balance, delta, curl,
     diff and tarn. Everything else (matplotlib's maps included) is checked as sequential.
+
+    Parameters
+    ----------
+    name : str
+        A colormap name (anything else is "sequential").
+
+    Returns
+    -------
+    {"sequential", "diverging", "isoluminant"}
     """
     from .maps import MAPS
     from .registry import PREFIX
@@ -361,8 +434,22 @@ def _checks(metrics: dict, kind: str) -> list[Check]:
 
 
 def comparison_table(reports: list[Report], *, markdown: bool = False) -> str:
-    """One row per report: kind, J' range, monotone, ΔE' mean/cv/max-min, length, greyscale,
-    and for each CVD the length ratio and the smallest step relative to the normal mean."""
+    """A table comparing verifier reports, one row per report.
+
+    Columns: kind, J' range, monotone, ΔE' mean/cv/max-min, length, greyscale, and for each
+    CVD the length ratio and the smallest step relative to the normal mean, then the verdict.
+
+    Parameters
+    ----------
+    reports : list of Report
+        What :func:`verify` returned.
+    markdown : bool, default False
+        A Markdown table instead of space-aligned columns.
+
+    Returns
+    -------
+    str
+    """
     head = ["map", "kind", "J' range", "J' monotone", "ΔE' mean", "ΔE' cv", "ΔE' max/min",
             "length", "grey monotone", "prot len / min", "deut len / min", "trit len / min",
             "verdict"]
