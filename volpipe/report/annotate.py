@@ -43,6 +43,7 @@ class Annotations:
     label : str or None
         A format string with ``{run}``, ``{scene}``, ``{timestep}`` and ``{time}``; None: no label.
     scale_bar : bool
+        A scale bar at the focal point.
     box : bool
         The grid's box outline with axis labels.
     world_unit : str or None
@@ -56,12 +57,30 @@ class Annotations:
 
     @property
     def any(self) -> bool:
+        """Whether anything is drawn (a label, a scale bar or the box)."""
         return bool(self.label) or self.scale_bar or self.box
 
     @classmethod
     def from_config(cls, d, *, key: str = "annotations") -> "Annotations":
-        """From a mapping ``{label: bool | str, scale_bar, box, world_unit}``: ``label: true``
-        means :data:`DEFAULT_LABEL`."""
+        """From a mapping ``{label: bool | str, scale_bar, box, world_unit}``.
+
+        Parameters
+        ----------
+        d : Mapping or None
+            The scene's ``annotations``; ``label: true`` means :data:`DEFAULT_LABEL`,
+            missing keys are off (``world_unit`` defaults to ``"cm"``).
+        key : str, default "annotations"
+            The key path errors name.
+
+        Returns
+        -------
+        Annotations
+
+        Raises
+        ------
+        ValueError
+            A ``label`` that is neither a boolean nor a string.
+        """
         d = dict(d or {})
         lab = d.get("label", False)
         if lab is True:
@@ -76,10 +95,37 @@ class Annotations:
 
 def frame_label(fmt: str, *, run=None, timestep=None, time=None, scene: str = "",
                 key: str = "annotations.label") -> str:
-    """Format a label; ``{time}`` is the simulation time (``""`` when unknown) and, with
-    the default label, `` · t = … s`` is appended only where the data has a time (VTK's
-    ``TimeValue`` carries no unit; simulation codes such as xRAGE and volpipe's
-    generator write seconds)."""
+    """Format a frame label.
+
+    ``{time}`` is the simulation time (``""`` when unknown) and, with the default label,
+    `` · t = … s`` is appended only where the data has a time (VTK's ``TimeValue`` carries
+    no unit; simulation codes such as xRAGE and volpipe's generator write seconds).
+
+    Parameters
+    ----------
+    fmt : str
+        A format string with ``{run}``, ``{scene}``, ``{timestep}`` and ``{time}``.
+    run : str, optional
+        The run's name.
+    timestep : int, optional
+        The timestep id.
+    time : float, optional
+        Simulation time, seconds (4 significant digits).
+    scene : str, default ""
+        The scene's name.
+    key : str, default "annotations.label"
+        The key path errors name.
+
+    Returns
+    -------
+    str
+        The label, stripped.
+
+    Raises
+    ------
+    ValueError
+        ``fmt`` names another field or is not a valid format string.
+    """
     tt = "" if time is None else f"{float(time):.4g}"
     try:
         text = fmt.format(run=run or "", timestep="" if timestep is None else timestep,
@@ -111,6 +157,31 @@ def scale_bar(camera: Camera, width: int, height: int, *, world_unit: str | None
 
     The bar is the longest 1-2-5 length whose image at the focal point is at most
     ``fraction`` of the frame width.
+
+    Parameters
+    ----------
+    camera : Camera
+        The scene camera.
+    width, height : int
+        Frame size, pixels.
+    world_unit : str or None, default "cm"
+        The grid's length unit; a known length unit gives km, m, cm or mm text.
+    fraction : float, default 0.2
+        Largest bar length as a fraction of the frame width.
+
+    Returns
+    -------
+    length : float
+        World units.
+    pixels : float
+        Its length in the image, pixels.
+    text : str
+        E.g. ``"10 km"``.
+
+    Raises
+    ------
+    ValueError
+        The focal point does not project into the image.
     """
     fp = np.asarray(camera.focal_point, dtype=np.float64)
     r = np.asarray(camera.right)
@@ -124,6 +195,15 @@ def scale_bar(camera: Camera, width: int, height: int, *, world_unit: str | None
 
 def box_edges(grid: Grid, camera: Camera, width: int, height: int):
     """The 12 edges of the grid's box in pixel coordinates.
+
+    Parameters
+    ----------
+    grid : Grid
+        Its bounds (world units) are the box.
+    camera : Camera
+        The scene camera.
+    width, height : int
+        Frame size, pixels.
 
     Returns
     -------
@@ -253,11 +333,33 @@ def _display_length_range(bounds, world_unit: str | None) -> tuple[str, str]:
 
 def annotate_image(image: np.ndarray, ann: Annotations, *, camera: Camera | None = None,
                    grid: Grid | None = None, label: str | None = None) -> np.ndarray:
-    """A copy of an sRGB uint8 frame (H, W, 3 | 4) with ``ann`` drawn in.
+    """A copy of an sRGB frame with ``ann`` drawn in.
 
     Text is about 1/30 of the frame height (at least 9 pixels). Pixels the annotations
     do not touch are unchanged; on a straight-alpha RGBA frame the drawn pixels become
     opaque.
+
+    Parameters
+    ----------
+    image : numpy.ndarray, shape (h, w, 3) or (h, w, 4), uint8
+        sRGB-encoded frame (RGBA: straight alpha).
+    ann : Annotations
+        What to draw.
+    camera : Camera, optional
+        Needed for the scale bar and the box.
+    grid : Grid, optional
+        Needed for the box.
+    label : str, optional
+        The formatted label (see :func:`frame_label`).
+
+    Returns
+    -------
+    numpy.ndarray, shape and dtype of ``image``
+
+    Raises
+    ------
+    ValueError
+        ``image`` is not a uint8 (h, w, 3 | 4) array.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure

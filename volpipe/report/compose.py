@@ -66,10 +66,24 @@ def _same(a, b) -> bool:
 
 
 def split_legends(panels) -> tuple[list, list]:
-    """``(shared, own)``: the legends every panel has alike (1-D histograms summed over the
-    panels), and per panel the rest. Panels of one scene have their legends in the same
-    order; a legend is shared when it is the same in every panel (same transfer function:
-    fixed or global ranges, no keyframe on it)."""
+    """The legends every panel has alike, and per panel the rest.
+
+    Panels of one scene have their legends in the same order; a legend is shared when it is
+    the same in every panel (same transfer function: fixed or global ranges, no keyframe on
+    it). A shared legend's 1-D histogram is the sum of the panels' histograms.
+
+    Parameters
+    ----------
+    panels : sequence of Panel
+        At least one.
+
+    Returns
+    -------
+    shared : list of LegendData or ValueGradient
+    own : list of list
+        Per panel, its legends that are not shared (all of them when the panels have
+        different numbers of legends).
+    """
     first = panels[0].legends
     if any(len(p.legends) != len(first) for p in panels):
         return [], [list(p.legends) for p in panels]
@@ -87,7 +101,16 @@ def split_legends(panels) -> tuple[list, list]:
 
 
 def shared_legends(panels) -> list | None:
-    """The legends when all of them are shared (:func:`split_legends`), else None."""
+    """The legends when all of them are shared (:func:`split_legends`), else None.
+
+    Parameters
+    ----------
+    panels : sequence of Panel
+
+    Returns
+    -------
+    list or None
+    """
     shared, own = split_legends(panels)
     return None if any(own) else shared
 
@@ -115,8 +138,20 @@ def write_figure(panels, path: str | os.PathLike, *, annotations: Annotations | 
     columns : int, optional
         Panels per row (default all in one row).
     title : str, optional
+        Text above all panels.
     fontsize : float
         Points, for labels and legends.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        A suffix other than .pdf/.svg/.png, no panels, ``width_mm`` below 20 or ``dpi``
+        outside [30, 2400].
     """
     import matplotlib
     matplotlib.use("Agg", force=False)
@@ -233,6 +268,18 @@ def scene_panels(scene, items, *, annotations: Annotations | None = None, histog
         Draw each legend over its field's histogram at that timestep.
     world_unit : str, optional
         Default: ``annotations.world_unit``.
+    scene_name : str, optional
+        ``{scene}`` in the label (default: the scene's ``name``).
+
+    Returns
+    -------
+    list of Panel
+        One per item, the render composited over the scene background (sRGB uint8).
+
+    Raises
+    ------
+    ValueError
+        A list of scenes of another length than ``items``.
     """
     from ..io.images import composite
 
@@ -262,7 +309,22 @@ def scene_legends(scene, ts, *, world_unit: str | None = "cm", histogram: bool =
     transfer function, a :class:`ValueGradient`. An entry coloured by another field
     (``color_field`` / ``color_range``) gets a grey opacity legend and a colour-only legend
     of that field's ramp. Modes other than composite show the first entry only (the one they
-    classify); an isosurface shows its colour ramp (alpha is 1)."""
+    classify); an isosurface shows its colour ramp (alpha is 1).
+
+    Parameters
+    ----------
+    scene : Scene
+    ts : Timestep
+        Holds the scene's fields (their histograms and units).
+    world_unit : str or None, default "cm"
+        The grid's length unit (for the opacity-per-length axis).
+    histogram : bool, default True
+        Draw each 1-D legend over its field's histogram.
+
+    Returns
+    -------
+    list of LegendData or ValueGradient
+    """
     from ..render.transfer2d import scene_tf2d
     grid = ts.grid
     t2 = scene_tf2d(scene, grid)
@@ -298,7 +360,29 @@ def scene_legends(scene, ts, *, world_unit: str | None = "cm", histogram: bool =
 
 def write_legends(legends, path: str | os.PathLike, *, width_px: int = 512,
                   background=(255, 255, 255)) -> Path:
-    """The legends stacked in one PNG ``width_px`` wide (to append below frames)."""
+    """The legends stacked in one PNG (to append below frames); atomic.
+
+    Parameters
+    ----------
+    legends : sequence of LegendData or ValueGradient
+        At least one.
+    path : str or os.PathLike
+        The PNG.
+    width_px : int, default 512
+        Image width, pixels; the layout (and text) scales with it.
+    background : tuple of 3 ints, default (255, 255, 255)
+        sRGB 0–255.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        No legends.
+    """
     import matplotlib
     matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure

@@ -30,7 +30,19 @@ def plot_transfer_function(tf: TransferFunction, path: str | os.PathLike, *,
         Histogram counts (n,) and bin edges (n + 1,) in data units, or in log10
         units when ``binning == "log10"`` (the store's sidecar ``histogram``).
     binning : {"linear", "log10"}
+        How ``edges`` are given.
     title : str, optional
+        Text above the plot.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path`` (written atomically; the suffix picks the format).
+
+    Raises
+    ------
+    ValueError
+        A bad ``binning`` or suffix, or ``counts`` / ``edges`` of mismatched shapes.
     """
     import matplotlib
 

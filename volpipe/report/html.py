@@ -137,8 +137,24 @@ def _scene_id(sc: dict) -> str:
 
 def render_html(manifest: dict, page: str | os.PathLike, *, provenance: dict,
                 embed: bool = False) -> str:
-    """The HTML text of the report page for a checked manifest (see
-    :func:`volpipe.report.manifest.check_manifest`)."""
+    """The HTML text of the report page for a checked manifest.
+
+    Parameters
+    ----------
+    manifest : dict
+        What :func:`volpipe.report.manifest.check_manifest` returned.
+    page : str or os.PathLike
+        Where the page will be written: media paths are made relative to its folder.
+    provenance : dict
+        What :func:`volpipe.report.provenance.gather` returned (shown in a table).
+    embed : bool, default False
+        Inline every image and video as a data URI (one self-contained file).
+
+    Returns
+    -------
+    str
+        The whole page (UTF-8 HTML5, one inline stylesheet).
+    """
     media = _Media(Path(page), embed)
     title = manifest["title"]
     cfg = manifest["config"]

@@ -48,12 +48,24 @@ class FieldLabel(tuple):
 
     @property
     def text(self) -> str:
+        """What an axis shows: ``field, name [unit]`` (name and unit where known)."""
         head = f"{self.field}, {self.name}" if self.name and self.name != self.field else self.field
         return f"{head} [{self.unit}]" if self.unit else head
 
 
 def pretty_unit(unit: str) -> str:
-    """A unit string as printed (``ubar`` → ``µbar``); unknown strings are kept."""
+    """A unit string as printed (``ubar`` → ``µbar``, ``g/cm^3`` → ``g/cm³``).
+
+    Parameters
+    ----------
+    unit : str
+        A unit as a file states it (None and ``""`` give ``""``).
+
+    Returns
+    -------
+    str
+        The printed form; unknown strings are kept (stripped).
+    """
     u = str(unit or "").strip()
     return _PRETTY.get(u, u)
 
@@ -69,6 +81,11 @@ def field_label(field: str, *, file_unit: str = "", entry=None) -> FieldLabel:
         The unit the file states (:attr:`volpipe.Volume.units`; ``""`` when none).
     entry : mapping, optional
         The scene's ``transfer.<field>`` entry; its ``label`` and ``unit`` win.
+
+    Returns
+    -------
+    FieldLabel
+        The contest fields' names and units are known; others get an empty name.
     """
     entry = entry or {}
     name, unit = CONTEST_FIELDS.get(field, ("", ""))
@@ -82,7 +99,22 @@ def field_label(field: str, *, file_unit: str = "", entry=None) -> FieldLabel:
 
 
 def nice_length(target: float) -> float:
-    """The largest 1, 2 or 5 × 10^k not above ``target`` (> 0)."""
+    """The largest 1, 2 or 5 × 10^k not above ``target``.
+
+    Parameters
+    ----------
+    target : float
+        Finite, > 0.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        ``target`` is not a finite number > 0.
+    """
     if not (target > 0 and math.isfinite(target)):
         raise ValueError(f"length {target!r}: expected a finite number > 0")
     k = math.floor(math.log10(target))
@@ -93,8 +125,21 @@ def nice_length(target: float) -> float:
 
 
 def length_text(length: float, world_unit: str | None) -> str:
-    """A world length for a reader: in m or km when the world unit is a length unit
-    (``length_text(9375, "cm")`` → ``'93.8 m'``), else ``'9.38e3 world units'``."""
+    """A world length for a reader, 3 significant digits.
+
+    Parameters
+    ----------
+    length : float
+        World units.
+    world_unit : str or None
+        The grid's unit; a length unit (:data:`LENGTH_UNITS`) converts to km, m, cm or mm.
+
+    Returns
+    -------
+    str
+        ``length_text(9375, "cm")`` → ``'93.8 m'``; an unknown unit:
+        ``'9.38e+03 world units'``.
+    """
     if world_unit in LENGTH_UNITS:
         metres = length * LENGTH_UNITS[world_unit]
         for name, f in (("km", 1e3), ("m", 1.0), ("cm", 1e-2), ("mm", 1e-3)):
