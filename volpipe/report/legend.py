@@ -71,13 +71,36 @@ class LegendData:
     histogram: tuple | None = None
 
     def with_histogram(self, counts, edges) -> "LegendData":
-        """A copy drawn over a histogram (counts (n,), edges (n + 1,) in data units)."""
+        """A copy drawn over a histogram.
+
+        Parameters
+        ----------
+        counts : array_like, shape (n,)
+            Counts per bin.
+        edges : array_like, shape (n + 1,)
+            Bin edges, data units.
+
+        Returns
+        -------
+        LegendData
+        """
         from dataclasses import replace
         return replace(self, histogram=(np.asarray(counts, dtype=np.float64),
                                         np.asarray(edges, dtype=np.float64)))
 
     def same_as(self, other: "LegendData") -> bool:
-        """Whether two legends show the same thing (so a figure can share one)."""
+        """Whether two legends show the same thing (so a figure can share one).
+
+        Parameters
+        ----------
+        other : LegendData
+
+        Returns
+        -------
+        bool
+            Same label, range, scale, opacity unit, colours and opacities (histograms
+            are not compared).
+        """
         return (self.label == other.label and self.range == other.range
                 and self.scale == other.scale and self.opacity_unit == other.opacity_unit
                 and (self.opacity is None) == (other.opacity is None)
@@ -102,6 +125,19 @@ def legend_ticks(lo: float, hi: float, scale: str, *, n: int = 5) -> np.ndarray:
     Linear: matplotlib's MaxNLocator steps (1, 2, 2.5, 5 × 10^k); log10: whole decades
     (or 1-2-5 steps within one decade). Interior ticks closer than 12 % of the axis to
     an end are dropped so labels do not collide.
+
+    Parameters
+    ----------
+    lo, hi : float
+        The axis range, data units (> 0 for log10).
+    scale : {"linear", "log10"}
+    n : int, default 5
+        About how many ticks.
+
+    Returns
+    -------
+    numpy.ndarray, shape (k,), float64
+        Increasing, first ``lo`` and last ``hi``.
     """
     from matplotlib.ticker import LogLocator, MaxNLocator
     if scale == "log10":
@@ -141,6 +177,11 @@ def legend_data(tf: TransferFunction, label: FieldLabel, *, world_unit: str | No
         The scene's ``render.mode``: opacity is per unit length only when compositing; MIP,
         MinIP and average use the raw opacity of one value as alpha (docs/renderer.md), and
         the axis says so.
+
+    Returns
+    -------
+    LegendData
+        Without a histogram (see :meth:`LegendData.with_histogram`).
     """
     from ..colormaps import linear_to_srgb
     lo, hi = tf.range
@@ -163,8 +204,19 @@ def legend_data(tf: TransferFunction, label: FieldLabel, *, world_unit: str | No
 
 
 def opacity_axis_top(opacity) -> float:
-    """Top of a legend's opacity axis: the smallest of 1, 2, 2.5, 5 × 10^k at or above the
-    curve's maximum (1 when it reaches 1; 1 for an all-zero curve)."""
+    """Top of a legend's opacity axis.
+
+    Parameters
+    ----------
+    opacity : array_like
+        The opacity curve, values in [0, 1].
+
+    Returns
+    -------
+    float
+        The smallest of 1, 2, 2.5, 5 × 10^k at or above the curve's maximum, at most 1
+        (1 for an empty or all-zero curve).
+    """
     m = float(np.max(opacity)) if np.size(opacity) else 0.0
     if not m > 0:
         return 1.0
@@ -176,8 +228,22 @@ def opacity_axis_top(opacity) -> float:
 
 
 def field_histogram(tf: TransferFunction, values, *, bins: int = 96):
-    """``(counts, edges)`` of the finite ``values`` inside the transfer function's range,
-    bins equal in its scale (log-spaced for log10), edges in data units."""
+    """Histogram of the finite ``values`` inside the transfer function's range.
+
+    Parameters
+    ----------
+    tf : TransferFunction
+        Its range and scale set the bins: equal in its scale (log-spaced for log10).
+    values : array_like
+        The field's values, any shape.
+    bins : int, default 96
+
+    Returns
+    -------
+    counts : numpy.ndarray, shape (bins,), float64
+    edges : numpy.ndarray, shape (bins + 1,), float64
+        Data units, first and last exactly the range.
+    """
     edges = tf.value_at(np.linspace(0.0, 1.0, int(bins) + 1))
     edges[0], edges[-1] = tf.range
     v = np.asarray(values).ravel()

@@ -54,7 +54,25 @@ class ManifestError(ValueError):
 
 
 def read_manifest_data(path: str | os.PathLike):
-    """The raw (unchecked) content of a manifest file, JSON or YAML."""
+    """The raw (unchecked) content of a manifest file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A ``.json`` file, else read as (volpipe's safe) YAML.
+
+    Returns
+    -------
+    object
+        The parsed document (a dict for a valid manifest).
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    ManifestError
+        The file does not parse (the message carries the parser's position).
+    """
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"report manifest {str(p)!r} not found")
@@ -69,8 +87,27 @@ def read_manifest_data(path: str | os.PathLike):
 
 
 def load_manifest(path: str | os.PathLike, *, base: str | os.PathLike | None = None) -> dict:
-    """Read and check a manifest file; relative paths start at ``base`` (default: the
-    file's directory)."""
+    """Read and check a manifest file (:func:`read_manifest_data`, :func:`check_manifest`).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The manifest (JSON or YAML).
+    base : str or os.PathLike, optional
+        Where relative paths start (default: the file's directory).
+
+    Returns
+    -------
+    dict
+        As :func:`check_manifest`.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such manifest.
+    ManifestError
+        As :func:`check_manifest`, prefixed with the file.
+    """
     p = Path(path)
     return check_manifest(read_manifest_data(p), base=p.parent if base is None else base,
                           source=str(p))
@@ -163,6 +200,15 @@ def _notes(v, where: str, base: Path) -> list[str]:
 
 def check_manifest(data: Any, *, base: str | os.PathLike = ".", source: str | None = None) -> dict:
     """Validate a manifest and resolve its paths against ``base``.
+
+    Parameters
+    ----------
+    data : object
+        The parsed manifest (see the module docstring for its keys).
+    base : str or os.PathLike, default "."
+        Where relative paths start.
+    source : str, optional
+        Names the manifest in errors (default ``"manifest"``).
 
     Returns
     -------

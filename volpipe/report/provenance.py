@@ -17,7 +17,20 @@ PACKAGES = ("volpipe", "numpy", "numba", "vtk", "pyvista", "colour-science", "Op
 
 
 def file_sha256(path: str | os.PathLike, *, length: int = 16) -> str:
-    """First ``length`` hex digits of the SHA-256 of a file's bytes."""
+    """The SHA-256 of a file's bytes, shortened.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (read in 1 MiB chunks).
+    length : int, default 16
+        Hex digits kept.
+
+    Returns
+    -------
+    str
+        The first ``length`` hex digits.
+    """
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
@@ -42,7 +55,20 @@ def _git_commit(where: Path) -> str | None:
 
 
 def gather(*, config_path: str | os.PathLike | None = None) -> dict:
-    """``{key: str}`` describing where and with what a report was made."""
+    """Where and with what a report was made.
+
+    Parameters
+    ----------
+    config_path : str or os.PathLike, optional
+        The workflow config; its hash is included when it is a file.
+
+    Returns
+    -------
+    dict of str to str
+        UTC date, machine, system, Python, the versions of :data:`PACKAGES`, VTK's render
+        window and runtime version, the git commit (when in a checkout) and
+        ``config sha256``.
+    """
     info = {
         "date (UTC)": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S"),
         "machine": f"{platform.node()} ({platform.machine()}, {os.cpu_count()} CPUs)",

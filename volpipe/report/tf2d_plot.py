@@ -63,7 +63,23 @@ def value_gradient_histogram(volume, *, bins=(256, 256), value_range=None, gradi
 
 @dataclass(frozen=True)
 class ValueGradient:
-    """A 2-D transfer function's legend: the (value, |∇f|) histogram and the widgets."""
+    """A 2-D transfer function's legend: the (value, |∇f|) histogram and the widgets.
+
+    Attributes
+    ----------
+    counts : numpy.ndarray, shape (nv, ng), int64
+        Grid points per (value, |∇f|) bin.
+    value_edges : numpy.ndarray, shape (nv + 1,)
+        Data units.
+    gradient_edges : numpy.ndarray, shape (ng + 1,)
+        Data units per world unit.
+    tf2d : TransferFunction2D
+        Its ``levoy`` and ``triangles`` widgets are drawn.
+    label : FieldLabel
+        Axis names and units.
+    unit_length : str, default "world unit"
+        The length |∇f| is per (``"cm"``).
+    """
 
     counts: np.ndarray
     value_edges: np.ndarray
@@ -73,12 +89,31 @@ class ValueGradient:
     unit_length: str = "world unit"
 
     def same_as(self, other) -> bool:
+        """Whether two legends show the same thing (so a figure can share one).
+
+        Parameters
+        ----------
+        other : object
+
+        Returns
+        -------
+        bool
+            Same label, 2-D transfer function, counts and edges.
+        """
         return (isinstance(other, ValueGradient) and self.label == other.label
                 and self.tf2d == other.tf2d and np.array_equal(self.counts, other.counts)
                 and np.array_equal(self.value_edges, other.value_edges)
                 and np.array_equal(self.gradient_edges, other.gradient_edges))
 
     def draw(self, ax, *, fontsize: float = 7.0) -> None:
+        """Draw into ``ax`` (:func:`draw_value_gradient`, with a colour bar).
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes
+        fontsize : float, default 7
+            Points.
+        """
         draw_value_gradient(ax, self.counts, self.value_edges, self.gradient_edges,
                             tf2d=self.tf2d, label=self.label, unit_length=self.unit_length,
                             fontsize=fontsize)
@@ -86,7 +121,32 @@ class ValueGradient:
 
 def value_gradient(volume, tf2d, label: FieldLabel, *, value_range=None, bins=(128, 96),
                    unit_length: str = "world unit") -> ValueGradient:
-    """The :class:`ValueGradient` legend of one field's 2-D transfer function."""
+    """The :class:`ValueGradient` legend of one field's 2-D transfer function.
+
+    Parameters
+    ----------
+    volume : Volume
+        The field (its (value, |∇f|) histogram, :func:`value_gradient_histogram`).
+    tf2d : TransferFunction2D
+        The field's 2-D transfer function.
+    label : FieldLabel
+        Axis names and units.
+    value_range : (float, float), optional
+        The value axis, data units (default the finite min and max).
+    bins : (int, int), default (128, 96)
+        Bins along value and |∇f|.
+    unit_length : str, default "world unit"
+        The length |∇f| is per.
+
+    Returns
+    -------
+    ValueGradient
+
+    Raises
+    ------
+    ValueError
+        Fewer than 2 bins, or a field without finite values.
+    """
     counts, ve, ge = value_gradient_histogram(volume, bins=bins, value_range=value_range)
     return ValueGradient(counts, ve, ge, tf2d, label, unit_length)
 
@@ -113,12 +173,15 @@ def draw_value_gradient(ax, counts, value_edges, gradient_edges, *, tf2d=None,
         Axis names and units.
     unit_length : str
         The length |∇f| is per (``"cm"``).
+    fontsize : float, default 8
+        Points.
     colorbar : bool
         Add a log10(count) colour bar beside ``ax``.
 
     Returns
     -------
-    The image artist.
+    matplotlib.image.AxesImage
+        The histogram's image.
     """
     from matplotlib.patches import Polygon
 
@@ -175,7 +238,27 @@ def draw_value_gradient(ax, counts, value_edges, gradient_edges, *, tf2d=None,
 def plot_value_gradient(counts, value_edges, gradient_edges, path: str | os.PathLike, *,
                         tf2d=None, label: FieldLabel | None = None,
                         unit_length: str = "world unit") -> Path:
-    """:func:`draw_value_gradient` as a figure file (PNG, PDF or SVG by suffix); atomic."""
+    """:func:`draw_value_gradient` as a figure file (PNG, PDF or SVG by suffix); atomic.
+
+    Parameters
+    ----------
+    counts, value_edges, gradient_edges
+        As :func:`draw_value_gradient`.
+    path : str or os.PathLike
+        The figure (its folder is created).
+    tf2d, label, unit_length
+        As :func:`draw_value_gradient`.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        A suffix other than .png, .pdf or .svg.
+    """
     import matplotlib
     matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure
