@@ -88,6 +88,23 @@ class VtkScene:
     """The live pyvista/VTK objects of a VTK render (for inspection and tests).
 
     Call :meth:`close` when done (frees the OpenGL context).
+
+    Attributes
+    ----------
+    plotter : pyvista.Plotter
+        Off-screen, ``width × supersample`` by ``height × supersample`` pixels.
+    volumes : list of vtkVolume
+        One per transfer entry rendered.
+    properties, mappers : dict
+        ``{field: vtkVolumeProperty}`` and ``{field: vtkVolumeMapper}``.
+    camera : Camera
+        The camera VTK was given.
+    width, height : int
+        The final image's size, pixels.
+    supersample : int
+        Rendered n× larger and box-filtered by :meth:`read_rgba`.
+    notes : list of str
+        Where VTK differs from volpipe.
     """
 
     plotter: object
@@ -102,21 +119,35 @@ class VtkScene:
 
     @property
     def render_window(self):
+        """The plotter's ``vtkRenderWindow``."""
         return self.plotter.render_window
 
     @property
     def renderer(self):
+        """The plotter's ``vtkRenderer``."""
         return self.plotter.renderer
 
     def render(self) -> float:
-        """Render once (explicitly: a screenshot alone does not re-render); seconds taken."""
+        """Render once (explicitly: a screenshot alone does not re-render).
+
+        Returns
+        -------
+        float
+            Seconds taken (wall clock).
+        """
         t = time.perf_counter()
         self.render_window.Render()
         return time.perf_counter() - t
 
     def read_rgba(self) -> np.ndarray:
-        """The framebuffer as (height, width, 4) float32, row 0 at the top, box-filtered
-        down by the supersampling factor."""
+        """The framebuffer, box-filtered down by the supersampling factor.
+
+        Returns
+        -------
+        numpy.ndarray, shape (height, width, 4), float32
+            Linear RGB premultiplied by alpha, and alpha, in multiples of 1/255 (before
+            the box filter); row 0 at the top.
+        """
         from vtkmodules.util.numpy_support import vtk_to_numpy
         import vtk
 
@@ -130,6 +161,7 @@ class VtkScene:
         return np.ascontiguousarray(rgba, dtype=np.float32)
 
     def close(self) -> None:
+        """Close the plotter (frees the OpenGL context)."""
         self.plotter.close()
 
 
@@ -273,6 +305,7 @@ def build_vtk_scene(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
     Parameters
     ----------
     scene : Scene
+        The scene rendered (camera, image, render settings, transfer functions).
     timestep : Timestep
         Holds every field of the scene's transfer functions.
     mapper : {"gpu", "fixed_point", "smart"}
@@ -281,8 +314,16 @@ def build_vtk_scene(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
     camera : Camera, optional
         Overrides the scene's camera.
 
+    Returns
+    -------
+    VtkScene
+        Call its :meth:`~VtkScene.close` when done.
+
     Raises
     ------
+    TypeError
+        ``scene`` is not a :class:`~volpipe.scene.Scene` or ``timestep`` not a
+        :class:`~volpipe.volume.Timestep`.
     ValueError
         A scene feature VTK cannot reproduce (``color_field``, average or
         isosurface with the fixed-point mapper), a bad mapper name, a grid
@@ -407,6 +448,11 @@ def vtk_render(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
     Returns
     -------
     VtkResult
+
+    Raises
+    ------
+    ValueError
+        As :func:`build_vtk_scene`, or ``repeats`` < 1.
     """
     _headless_default()
     import pyvista as pv
@@ -414,53 +460,57 @@ def vtk_render(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
 
     if not (isinstance(repeats, int) and repeats >= 1):
         raise ValueError(f"repeats: got {repeats!r}, expected an integer >= 1")
-    ref = build_vtk_scene(scene, timestep, mapper=mapper, camera=camera)
+    vs = build_vtk_scene(scene, timestep, mapper=mapper, camera=camera)
     try:
-        first = ref.render()
-        times = [ref.render() for _ in range(repeats)]
-        rgba = ref.read_rgba()
+        first = vs.render()
+        times = [vs.render() for _ in range(repeats)]
+        rgba = vs.read_rgba()
         grid = timestep.grid
         meta = {
             "mapper": mapper,
-            "mapper_class": type(next(iter(ref.mappers.values()))).__name__,
+            "mapper_class": type(next(iter(vs.mappers.values()))).__name__,
             "vtk_version": vtk.vtkVersion.GetVTKVersion(),
             "pyvista_version": pv.__version__,
-            "render_window": type(ref.render_window).__name__,
+            "render_window": type(vs.render_window).__name__,
             "first_render_ms": first * 1e3,
             "render_ms": [t * 1e3 for t in times],
             "render_ms_median": float(np.median(times) * 1e3),
-            "sample_distance": float(next(iter(ref.mappers.values())).GetSampleDistance()),
+            "sample_distance": float(next(iter(vs.mappers.values())).GetSampleDistance()),
             "opacity_unit": {k: float(p.GetScalarOpacityUnitDistance())
-                             for k, p in ref.properties.items()},
+                             for k, p in vs.properties.items()},
             "jitter": bool(scene.render["jitter"]) and mapper != "fixed_point",
             "mode": scene.render["mode"],
-            "width": ref.width, "height": ref.height, "supersample": ref.supersample,
-            "volumes": len(ref.volumes),
-            "camera": ref.camera.to_dict(),
+            "width": vs.width, "height": vs.height, "supersample": vs.supersample,
+            "volumes": len(vs.volumes),
+            "camera": vs.camera.to_dict(),
             "scene_hash": scene.hash(),
             "timestep": timestep.timestep,
             "source": None if timestep.source is None else str(timestep.source),
             "grid": grid.to_dict(),
             "readback": "8-bit linear RGBA, premultiplied, black transparent background",
-            "notes": list(ref.notes),
+            "notes": list(vs.notes),
         }
     finally:
-        ref.close()
-    return VtkResult(rgba, ref.camera, meta)
+        vs.close()
+    return VtkResult(rgba, vs.camera, meta)
 
 
-def vtk_project(ref: VtkScene, points) -> np.ndarray:
+def vtk_project(vs: VtkScene, points) -> np.ndarray:
     """Pixel coordinates ``(row, col)`` of world points as VTK projects them
     (``vtkCoordinate`` world → display), pixel centres at ``+0.5`` and row 0 at
     the top, in the units of the final (not supersampled) image.
 
     Parameters
     ----------
+    vs : VtkScene
+        A built VTK render (its renderer's camera).
     points : array_like, shape (N, 3)
+        World points.
 
     Returns
     -------
-    ndarray, shape (N, 2)
+    ndarray, shape (N, 2), float64
+        (row, col) in pixels of the final image.
     """
     import vtk
 
@@ -468,10 +518,10 @@ def vtk_project(ref: VtkScene, points) -> np.ndarray:
     coord = vtk.vtkCoordinate()
     coord.SetCoordinateSystemToWorld()
     out = np.empty((len(pts), 2))
-    h = ref.height * ref.supersample
+    h = vs.height * vs.supersample
     for i, p in enumerate(pts):
         coord.SetValue(*p)
-        x, y = coord.GetComputedDoubleDisplayValue(ref.renderer)
+        x, y = coord.GetComputedDoubleDisplayValue(vs.renderer)
         # VTK display: origin at the bottom-left corner of the window.
-        out[i] = ((h - y) / ref.supersample, x / ref.supersample)
+        out[i] = ((h - y) / vs.supersample, x / vs.supersample)
     return out

@@ -54,7 +54,12 @@ __all__ = ["yt_render", "available"]
 
 
 def available() -> bool:
-    """Whether yt can be imported."""
+    """Whether yt can be imported.
+
+    Returns
+    -------
+    bool
+    """
     try:
         import yt  # noqa: F401
     except ImportError:
