@@ -44,7 +44,25 @@ USER_ERRORS = (ExploreError, SceneError, ValueError, KeyError, FileNotFoundError
 
 
 def check_host(host: str, *, allow_remote: bool) -> str:
-    """``host`` if it is a loopback name, or if ``allow_remote``; else an error."""
+    """Check the address the explorer binds to.
+
+    Parameters
+    ----------
+    host : str
+        The ``--host`` value.
+    allow_remote : bool
+        Accept a host that is not a loopback name (:data:`LOCAL_HOSTS`).
+
+    Returns
+    -------
+    str
+        ``host``.
+
+    Raises
+    ------
+    ExploreError
+        A non-loopback ``host`` without ``allow_remote``.
+    """
     if host in LOCAL_HOSTS or allow_remote:
         return host
     raise ExploreError(f"--host {host!r}: the explorer serves your data directory and binds to "
@@ -53,7 +71,19 @@ def check_host(host: str, *, allow_remote: bool) -> str:
 
 
 def scene_yaml(scene_dict: dict, *, input_name: str | None = None) -> str:
-    """The YAML text of a scene (exact floats; a header says how to render it)."""
+    """The YAML text of a scene (exact floats; a header says how to render it).
+
+    Parameters
+    ----------
+    scene_dict : dict
+        A scene as plain data.
+    input_name : str, optional
+        The data file the header's ``volpipe render`` line names.
+
+    Returns
+    -------
+    str
+    """
     import yaml
     head = "# volpipe scene written by `volpipe explore`\n"
     if input_name:
@@ -78,7 +108,21 @@ def _colormaps() -> dict:
 
 
 class Explorer:
-    """What the app serves: the data directory and the start state."""
+    """What the app serves: the data directory and the start state.
+
+    Parameters
+    ----------
+    input : str or os.PathLike
+        A timestep file or a directory of them (:class:`~volpipe.explore.data.DataDir`).
+    scene_path : str or os.PathLike, optional
+        A scene YAML to start from; default: ``v02`` (else the first field) with a default
+        transfer function.
+
+    Raises
+    ------
+    ExploreError
+        The scene reads fields the first timestep does not have, or a bad ``input``.
+    """
 
     def __init__(self, input, *, scene_path=None) -> None:
         self.data = DataDir(input)
@@ -102,18 +146,50 @@ class Explorer:
         self.voxel = grid.min_spacing
 
     def info(self) -> dict:
+        """What the page loads first: input, timesteps, fields, colormaps (64 sRGB 0–255
+        triples each), renderer capabilities, the start state and the voxel size (world
+        units).
+
+        Returns
+        -------
+        dict
+        """
         return {"input": self.input.name, "root": str(self.data.root),
                 "timesteps": self.data.timestep_labels(), "fields": self.data.fields(0),
                 "colormaps": self.colormaps, "capabilities": self.caps, "state": self.start,
                 "voxel": self.voxel}
 
     def file_name(self, i: int) -> str:
+        """The path of timestep ``i`` relative to the data root.
+
+        Parameters
+        ----------
+        i : int
+            Timestep index (checked).
+
+        Returns
+        -------
+        str
+        """
         return self.data.relative(self.data.files[self.data.index(i)])
 
 
 def create_app(explorer: Explorer, *, token: str, hosts=()):
-    """The Starlette app serving ``explorer``, behind :class:`~volpipe.explore.security.Guard`
-    (``token``: the session token; ``hosts``: names accepted beside the loopback ones)."""
+    """The Starlette app serving ``explorer``, behind :class:`~volpipe.explore.security.Guard`.
+
+    Parameters
+    ----------
+    explorer : Explorer
+    token : str
+        The session token every request must carry.
+    hosts : iterable of str
+        ``Host`` names accepted beside the loopback ones.
+
+    Returns
+    -------
+    volpipe.explore.security.Guard
+        An ASGI app.
+    """
     from starlette.applications import Starlette
     from starlette.concurrency import run_in_threadpool
     from starlette.requests import Request
@@ -282,7 +358,21 @@ def create_app(explorer: Explorer, *, token: str, hosts=()):
 
 def server_config(app, *, host: str, port: int):
     """uvicorn's config for the explorer: a second of grace on shutdown (SIGTERM ends the
-    server within 2 s even with a render running; the render thread is a daemon)."""
+    server within 2 s even with a render running; the render thread is a daemon).
+
+    Parameters
+    ----------
+    app : ASGI app
+        What :func:`create_app` returned.
+    host : str
+        Bind address.
+    port : int
+        TCP port (0: a free one).
+
+    Returns
+    -------
+    uvicorn.Config
+    """
     import uvicorn
     return uvicorn.Config(app, host=host, port=port, log_level="warning", ws="websockets-sansio",
                           lifespan="off", timeout_graceful_shutdown=1)
@@ -294,6 +384,16 @@ class ExplorerServer:
     ``with ExplorerServer(explorer) as srv: srv.url`` — port 0 picks a free port.
     ``srv.url`` is the base address, ``srv.token`` the session token and
     ``srv.page_url`` the address with ``?token=`` that a browser opens.
+
+    Parameters
+    ----------
+    explorer : Explorer
+    host : str, default "127.0.0.1"
+        Bind address.
+    port : int, default 0
+        TCP port; 0 picks a free one (``srv.port`` once started).
+    token : str, optional
+        Session token (default: a new random one).
     """
 
     def __init__(self, explorer: Explorer, *, host: str = "127.0.0.1", port: int = 0,

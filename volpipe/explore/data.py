@@ -89,10 +89,27 @@ class DataDir:
     def safe_path(self, rel: str, *, must_exist: bool = False, suffixes=(".yaml", ".yml")) -> Path:
         """Resolve a path from the UI; it must lie inside :attr:`root`.
 
-        Relative paths are taken relative to the root. Raises :class:`ExploreError`
-        for paths outside the root (``..``, absolute paths elsewhere, links that
-        lead out), for a suffix not in ``suffixes`` and, with ``must_exist``, for a
-        missing file.
+        Relative paths are taken relative to the root.
+
+        Parameters
+        ----------
+        rel : str
+            The path as the UI sent it (``~`` expanded).
+        must_exist : bool, default False
+            Require an existing file.
+        suffixes : tuple of str, default (".yaml", ".yml")
+            Accepted suffixes (lower case); empty accepts any.
+
+        Returns
+        -------
+        pathlib.Path
+            The resolved path, inside :attr:`root`.
+
+        Raises
+        ------
+        ExploreError
+            A path outside the root (``..``, absolute paths elsewhere, links that lead
+            out), a suffix not in ``suffixes`` and, with ``must_exist``, a missing file.
         """
         if not isinstance(rel, str) or not rel.strip() or "\x00" in rel:
             raise ExploreError(f"path: got {rel!r}, expected a file name inside {self.root}")
@@ -110,6 +127,17 @@ class DataDir:
         return q
 
     def relative(self, path: Path) -> str:
+        """``path`` relative to :attr:`root`, as text.
+
+        Parameters
+        ----------
+        path : pathlib.Path
+            A path inside the root.
+
+        Returns
+        -------
+        str
+        """
         return str(Path(path).relative_to(self.root))
 
     # -- timesteps --------------------------------------------------------------------------
@@ -117,6 +145,22 @@ class DataDir:
         return len(self.files)
 
     def index(self, i) -> int:
+        """Check a timestep index.
+
+        Parameters
+        ----------
+        i : int
+            An index into :attr:`files`.
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        ExploreError
+            Not an integer, or out of range.
+        """
         if isinstance(i, bool) or not isinstance(i, (int, np.integer)):
             raise ExploreError(f"timestep: got {i!r}, expected an index 0..{len(self) - 1}")
         if not 0 <= int(i) < len(self):
@@ -124,10 +168,27 @@ class DataDir:
         return int(i)
 
     def timestep_labels(self) -> list[dict]:
+        """The timesteps for the UI's list.
+
+        Returns
+        -------
+        list of dict
+            ``{"index", "name" (file name), "id" (timestep id from the name, or None)}``.
+        """
         return [{"index": k, "name": f.name, "id": _timestep_id(f)} for k, f in enumerate(self.files)]
 
     def fields(self, i: int = 0) -> list[str]:
-        """Field names of timestep ``i`` (from the header where the format allows)."""
+        """Field names of timestep ``i`` (from the header where the format allows).
+
+        Parameters
+        ----------
+        i : int, default 0
+            Timestep index.
+
+        Returns
+        -------
+        list of str
+        """
         i = self.index(i)
         if i not in self._fields:
             names = field_names(self.files[i])
@@ -137,7 +198,25 @@ class DataDir:
         return self._fields[i]
 
     def load(self, i: int, fields) -> Timestep:
-        """Timestep ``i`` with (at least) ``fields``; only missing fields are read."""
+        """Timestep ``i`` with ``fields``; only fields not yet cached are read.
+
+        Parameters
+        ----------
+        i : int
+            Timestep index.
+        fields : iterable of str
+            Field names (duplicates ignored).
+
+        Returns
+        -------
+        Timestep
+            Holding exactly ``fields``.
+
+        Raises
+        ------
+        ExploreError
+            A bad index, or fields the timestep does not have.
+        """
         i = self.index(i)
         want = list(dict.fromkeys(fields))
         have = self.fields(i)
@@ -167,6 +246,22 @@ class DataDir:
     # -- histograms -------------------------------------------------------------------------
     def histogram(self, i: int, field: str, *, scale: str = "linear", bins: int = 256,
                   value_range=None) -> dict:
+        """:func:`histogram_1d` of a field of timestep ``i`` (cached).
+
+        Parameters
+        ----------
+        i : int
+            Timestep index.
+        field : str
+            Field name.
+        scale, bins, value_range
+            As :func:`histogram_1d`.
+
+        Returns
+        -------
+        dict
+            As :func:`histogram_1d`.
+        """
         key = ("1d", self.index(i), field, scale, bins,
                None if value_range is None else tuple(value_range))
         if key not in self._hist:
@@ -178,6 +273,22 @@ class DataDir:
         return self._hist[key]
 
     def histogram2d(self, i: int, field: str, *, bins: int = 128) -> dict:
+        """:func:`histogram_2d` of a field of timestep ``i`` (cached).
+
+        Parameters
+        ----------
+        i : int
+            Timestep index.
+        field : str
+            Field name.
+        bins : int, default 128
+            Bins per axis (2..1024).
+
+        Returns
+        -------
+        dict
+            As :func:`histogram_2d`.
+        """
         key = ("2d", self.index(i), field, bins)
         if key not in self._hist:
             ts = self.load(i, [field])
@@ -207,6 +318,8 @@ def histogram_1d(data, *, scale: str = "linear", bins: int = 256, name: str = "f
         Bin edges uniform in the value or in log10 of it (then only values > 0 count).
     bins : int
         Number of bins (2..4096).
+    name : str, default "field"
+        The field's name, in ``field`` and the messages.
     value_range : (lo, hi), optional
         Bin over this range of values (the transfer function's) instead of the data's
         finite range; ``lo < hi``, both > 0 for log10. Values outside are not counted.
@@ -219,6 +332,11 @@ def histogram_1d(data, *, scale: str = "linear", bins: int = 256, name: str = "f
         (smallest value > 0 or null), ``finite``, ``total``, and ``message`` (null, or
         why the histogram is empty: no finite values, a constant field, no positive
         values for log10).
+
+    Raises
+    ------
+    ExploreError
+        A bad ``scale``, ``bins`` or ``value_range``.
     """
     if scale not in ("linear", "log10"):
         raise ExploreError(f"scale: got {scale!r}, expected one of ['linear', 'log10']")
@@ -273,9 +391,29 @@ def histogram_2d(volume, *, bins: int = 128, name: str | None = None) -> dict:
     """Histogram of (value, |∇f|) over the grid points for the 2-D editor.
 
     |∇f| is :func:`volpipe.render.gradient.gradient_magnitude` (value units per world
-    unit, the 2-D transfer function's gradient axis). Returns ``value_edges``,
-    ``gradient_edges`` (both bins + 1), ``log_counts`` as a list of ``bins`` rows
-    (one per value bin) of ``bins`` gradient columns, ``gradient_max`` and ``message``.
+    unit, the 2-D transfer function's gradient axis).
+
+    Parameters
+    ----------
+    volume : Volume
+        The field.
+    bins : int, default 128
+        Bins per axis (2..1024).
+    name : str, optional
+        The field's name (default ``volume.name``).
+
+    Returns
+    -------
+    dict
+        ``field``, ``value_edges``, ``gradient_edges`` (both bins + 1 values),
+        ``log_counts`` (log10(1 + count), a list of ``bins`` rows, one per value bin, of
+        ``bins`` gradient columns), ``gradient_max`` (the 99.9th percentile of |∇f|, where
+        the axis stops) and ``message`` (null, or why it is empty or degenerate).
+
+    Raises
+    ------
+    ExploreError
+        A bad ``bins``.
     """
     from ..render.gradient import gradient_magnitude
     name = name or getattr(volume, "name", "field")

@@ -39,7 +39,20 @@ MIN_SCALE, MAX_SCALE = 1.0 / 8.0, 1.0
 
 
 def encode_png(result, *, compress: int = 1) -> bytes:
-    """PNG bytes of a render: ``to_srgb8`` over the scene background (+ bbox overlay)."""
+    """PNG bytes of a render: sRGB 8-bit over the scene background (+ bbox overlay).
+
+    Parameters
+    ----------
+    result : RenderResult
+        A render (its ``rgba`` linear premultiplied, ``scene``, ``grid``, ``camera``).
+    compress : int, default 1
+        zlib level 0–9 (1: fast, for interactive frames).
+
+    Returns
+    -------
+    bytes
+        RGB PNG, or RGBA where the background is transparent.
+    """
     from PIL import Image
 
     from ..io.images import to_srgb8
@@ -54,7 +67,27 @@ def encode_png(result, *, compress: int = 1) -> bytes:
 
 
 def preview_scene(scene_dict: dict, scale: float, *, min_step: float = PREVIEW_MIN_STEP) -> Scene:
-    """The scene at ``scale`` × the resolution, step at least ``min_step`` voxels."""
+    """The preview of a scene: ``scale`` × the resolution, step at least ``min_step`` voxels.
+
+    Parameters
+    ----------
+    scene_dict : dict
+        The full scene as plain data.
+    scale : float
+        Image size factor (the width at least 8 pixels and at most the scene's; the aspect
+        ratio kept), no supersampling.
+    min_step : float, default PREVIEW_MIN_STEP
+        Smallest step, voxels.
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    SceneError
+        ``scene_dict`` is not a valid scene.
+    """
     d = {k: (dict(v) if isinstance(v, dict) else v) for k, v in scene_dict.items()}
     w, h = d["image"]["width"], d["image"]["height"]
     pw = max(8, int(round(w * scale)))
@@ -89,13 +122,26 @@ class FrameWorker:
         self._thread.start()
 
     def submit(self, request: dict) -> None:
-        """Queue a request ``{id, state, interactive}``; replaces any not yet started."""
+        """Queue a request; it replaces any not yet started.
+
+        Parameters
+        ----------
+        request : dict
+            ``{id, state, interactive}``: the UI state to render and whether it is a
+            preview (during a drag) or the full-quality frame.
+        """
         with self._cond:
             self._pending = request
             self._cond.notify()
 
     def close(self, *, timeout: float = 30.0) -> None:
-        """Stop: no new pass starts; wait up to ``timeout`` s for the current one."""
+        """Stop: no new pass starts; wait for the current one.
+
+        Parameters
+        ----------
+        timeout : float, default 30
+            Seconds to wait for the render thread (0: do not wait).
+        """
         with self._cond:
             self._closed = True
             self._cond.notify()

@@ -28,6 +28,28 @@ def _turn(cam: dict, degrees: float) -> dict:
 
 def measure(resolution: int = 128, *, frames: int = 40, width: int = 384, run: str = "yA31",
             timestep_id: int = 24095) -> dict:
+    """Play a trackball drag against a live explorer and time it (see the module docstring).
+
+    Parameters
+    ----------
+    resolution : int, default 128
+        Edge of the synthetic timestep, grid points.
+    frames : int, default 40
+        Preview requests in the drag (3° of turn each).
+    width : int, default 384
+        Full image width = height, pixels.
+    run : str, default "yA31"
+        Synthetic run name.
+    timestep_id : int, default 24095
+        Synthetic timestep id.
+
+    Returns
+    -------
+    dict
+        ``previews_per_s`` (wall clock), ``steady_previews_per_s`` (second half),
+        ``preview_size``, ``preview_step`` (voxels), ``preview_render_ms`` (median),
+        ``final_s`` and ``final_render_s`` (the full-quality frame), and the inputs.
+    """
     from websockets.sync.client import connect
 
     from .. import synth
@@ -75,6 +97,19 @@ def measure(resolution: int = 128, *, frames: int = 40, width: int = 384, run: s
 
 
 def main(argv=None) -> int:
+    """The command line: ``python -m volpipe.explore.measure [--resolution N] [--frames N]
+    [--width PX]``; prints :func:`measure`'s numbers.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--resolution", type=int, default=128)
     p.add_argument("--frames", type=int, default=40)

@@ -37,7 +37,24 @@ OPACITY_SAMPLES = 256
 
 
 def layer_colormap(cmap, where: str):
-    """A layer's colormap as the scene gets it: a name, or an inline mapping (no ``file``)."""
+    """A layer's colormap as the scene gets it: a name, or an inline mapping (no ``file``).
+
+    Parameters
+    ----------
+    cmap : str or Mapping or None
+        The layer's colormap from the browser (None or ``""``: viridis).
+    where : str
+        The layer's key path, for errors.
+
+    Returns
+    -------
+    str or dict
+
+    Raises
+    ------
+    ExploreError
+        A mapping with a ``file`` (the browser may not name files).
+    """
     if isinstance(cmap, Mapping):
         if "file" in cmap:
             raise ExploreError(f"{where}.colormap: file references are not taken from the browser; "
@@ -78,8 +95,26 @@ def _inline(nodes, range_, scale) -> dict:
 
 
 def inline_colormap(spec, *, range, scale: str = "linear"):
-    """A scene colormap with a file reference replaced by the same nodes inline (names and
-    point mappings come back as they are): the colours on ``range`` are unchanged."""
+    """A scene colormap with a file reference replaced by the same nodes inline.
+
+    Parameters
+    ----------
+    spec : str or Mapping
+        A scene's ``colormap``; names and point mappings come back as they are.
+    range : (float, float)
+        The transfer function's range, data units: the colours on it are unchanged.
+    scale : {"linear", "log10"}, default "linear"
+
+    Returns
+    -------
+    str or dict
+        ``spec``, or ``{points, space, relative, ...}``.
+
+    Raises
+    ------
+    SpecError, FileNotFoundError
+        The file cannot be read as a colormap.
+    """
     if not isinstance(spec, Mapping) or "file" not in spec:
         return spec
     from ..colormaps.sources import resolve_colormap
@@ -101,7 +136,25 @@ def _points(nodes, range_, scale) -> list[list[float]]:
 
 
 def layer_points(entry: Mapping) -> list[list[float]] | None:
-    """A transfer entry's opacity mapping as layer points (None for a list of points)."""
+    """A transfer entry's opacity mapping as the layer editor's points.
+
+    Parameters
+    ----------
+    entry : Mapping
+        A scene's ``transfer.<field>`` entry.
+
+    Returns
+    -------
+    list of [float, float] or None
+        ``[[value, opacity], ...]`` (data units): the nodes where every midpoint /
+        sharpness is VTK's default, else :data:`OPACITY_SAMPLES` samples; None when the
+        opacity is not a mapping.
+
+    Raises
+    ------
+    ExploreError
+        An opacity mapping that cannot be resolved.
+    """
     op = entry.get("opacity")
     if not isinstance(op, Mapping):
         return None
@@ -114,7 +167,25 @@ def layer_points(entry: Mapping) -> list[list[float]] | None:
 
 
 def colorbar(entry: Mapping, n: int = 64) -> list[list[int]]:
-    """n sRGB triples (0-255) of an entry's colours over its range (the UI's colour bar)."""
+    """An entry's colours over its range, for the UI's colour bar.
+
+    Parameters
+    ----------
+    entry : Mapping
+        A transfer entry (``range``, ``scale``, ``colormap`` / ``color``).
+    n : int, default 64
+        Samples, evenly spaced in the scale's units.
+
+    Returns
+    -------
+    list of [int, int, int]
+        sRGB 0–255.
+
+    Raises
+    ------
+    ExploreError
+        An entry that is not a valid transfer function.
+    """
     from ..colormaps import linear_to_srgb
     tf = _tf(entry, "colormap")
     rgb = tf.color_at(np.linspace(0.0, 1.0, n))
@@ -125,8 +196,27 @@ def confined_scene(d, data, *, source: str, base_dir=None):
     """``Scene.from_dict`` for a scene from the browser or the data directory, refusing
     preset / LUT files outside the data directory (before any is read).
 
-    ``d``: a scene dict, or YAML text. ``base_dir``: where relative file names resolve
-    (default: the data directory).
+    Parameters
+    ----------
+    d : Mapping or str
+        A scene dict, or YAML text.
+    data : DataDir
+        The data directory files must lie in.
+    source : str
+        Names the scene in errors.
+    base_dir : str or os.PathLike, optional
+        Where relative file names resolve (default: the data directory).
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    ExploreError
+        Not a mapping, or a file outside the data directory (or missing).
+    SceneError
+        Not a valid scene.
     """
     from ..scene import Scene, absolute_file_paths, referenced_files, scene_yaml_dict
     if isinstance(d, str):
@@ -140,7 +230,20 @@ def confined_scene(d, data, *, source: str, base_dir=None):
 
 
 def preset_routes(explorer, handler) -> list:
-    """The preset routes of ``explorer``'s app; ``handler`` wraps ``fn(request, body)``."""
+    """The preset routes of ``explorer``'s app: list, load into a layer, save a layer.
+
+    Parameters
+    ----------
+    explorer : Explorer
+        Its data directory confines preset paths.
+    handler : callable
+        Wraps ``fn(request, body) -> dict`` into a JSON endpoint (user errors → 400).
+
+    Returns
+    -------
+    list of starlette.routing.Route
+        ``POST /api/preset/list``, ``/api/preset/load``, ``/api/preset/save``.
+    """
     from starlette.routing import Route
 
     from ..colormaps import transfer_preset

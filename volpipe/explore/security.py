@@ -37,12 +37,29 @@ UNSAFE_METHODS = ("POST", "PUT", "PATCH", "DELETE")
 
 
 def new_token() -> str:
-    """A fresh session token (48 hex digits, 192 random bits)."""
+    """A fresh session token.
+
+    Returns
+    -------
+    str
+        48 hex digits (192 random bits from :mod:`secrets`).
+    """
     return secrets.token_hex(24)
 
 
 def host_name(host: str) -> str:
-    """The name part of a ``Host`` value: ``"[::1]:8765"`` → ``"::1"``, ``"a:80"`` → ``"a"``."""
+    """The name part of a ``Host`` header value.
+
+    Parameters
+    ----------
+    host : str
+        E.g. ``"[::1]:8765"``, ``"a:80"``, ``"a"``.
+
+    Returns
+    -------
+    str
+        Lower case, port and IPv6 brackets removed: ``"::1"``, ``"a"``.
+    """
     host = host.strip().lower()
     if host.startswith("["):
         return host[1:host.find("]")] if "]" in host else host[1:]
@@ -72,7 +89,18 @@ class Guard:
         self.hosts = frozenset(LOOPBACK_NAMES) | frozenset(names)
 
     def refusal(self, scope) -> tuple[int, str] | None:
-        """``(status, reason)`` when the request must be refused, else None."""
+        """Whether a request must be refused, by the checks of the module docstring.
+
+        Parameters
+        ----------
+        scope : dict
+            The ASGI connection scope (type, method, path, headers, query string).
+
+        Returns
+        -------
+        (int, str) or None
+            ``(HTTP status, reason)`` for a refused request, else None.
+        """
         headers = {}
         for k, v in scope.get("headers", ()):
             headers.setdefault(k.decode("latin-1").lower(), v.decode("latin-1"))

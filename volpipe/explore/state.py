@@ -60,7 +60,13 @@ STATE_SCENE_KEYS = ("name", "fields", "camera", "image", "render", "transfer", "
 
 
 def capabilities() -> dict:
-    """What the installed scene schema can express: ``shading`` and ``tf2d`` (bools)."""
+    """What the installed scene schema can express.
+
+    Returns
+    -------
+    dict
+        ``{"shading": bool, "tf2d": bool, "modes": [render modes]}``.
+    """
     schema = load_schema()
     entry = schema["properties"]["transfer"].get("additionalProperties", {})
     props = entry.get("properties", {}) if isinstance(entry, dict) else {}
@@ -258,7 +264,30 @@ def state_to_scene(state: Mapping, *, available_fields=None, caps: dict | None =
 
 
 def scene_to_state(scene: Scene | Mapping, grid, *, timestep: int = 0) -> dict:
-    """The UI state of a scene on a grid (orbit cameras become explicit)."""
+    """The UI state of a scene on a grid (orbit cameras become explicit).
+
+    Parameters
+    ----------
+    scene : Scene or Mapping
+        The scene (a mapping is checked as one).
+    grid : Grid
+        Places an orbit camera.
+    timestep : int, default 0
+        Timestep index the state shows.
+
+    Returns
+    -------
+    dict
+        ``{timestep, name, camera, image, render, layers, shading, scene_extra}``: one layer
+        per transfer entry (colormap files inlined, opacity mappings as points, Gaussian
+        primitives as channels).
+
+    Raises
+    ------
+    ExploreError
+        An invalid scene (the scene error's message), or a colormap / opacity file that
+        cannot be read.
+    """
     if not isinstance(scene, Scene):
         try:
             scene = Scene.from_dict(scene)
@@ -313,8 +342,28 @@ def default_state(fields: list[str], histograms: Mapping[str, dict], grid, *,
                   colormaps=None) -> dict:
     """A starting state: the first field, a ramp over its finite range, an oblique orbit.
 
-    ``histograms`` maps field names to :func:`~volpipe.explore.data.histogram_1d`
-    results (for the ranges). Prefers ``v02`` (the contest's water fraction) when present.
+    Prefers ``v02`` (the contest's water fraction, with ``volpipe:water``) when present.
+
+    Parameters
+    ----------
+    fields : list of str
+        The timestep's fields.
+    histograms : Mapping of str to dict
+        Field name → :func:`~volpipe.explore.data.histogram_1d` result (for the range).
+    grid : Grid
+        Places the orbit camera.
+    colormaps : Mapping, optional
+        The colormaps the UI offers (``volpipe:water`` is used only if listed).
+
+    Returns
+    -------
+    dict
+        As :func:`scene_to_state`.
+
+    Raises
+    ------
+    ExploreError
+        No fields, or a first field without finite values.
     """
     if not fields:
         raise ExploreError("the timestep has no fields")
