@@ -40,9 +40,10 @@ class ConvergedReference:
 
     Attributes
     ----------
-    rgba : float32 ndarray, shape (height, width, 4)
-        Linear premultiplied RGBA of the finest render.
-    depth : float32 ndarray, shape (height, width)
+    rgba : float64 ndarray, shape (height, width, 4)
+        Linear premultiplied RGBA of the finest render (rendered at float64 precision).
+    depth : float64 ndarray, shape (height, width)
+        Depth of the finest render (world units along the ray, as ``RenderResult.depth``).
     scene : Scene
         The scene actually rendered last (float64, finest step and supersampling).
     converged : bool
@@ -68,7 +69,14 @@ class ConvergedReference:
         return self.levels[-1].get("delta_e2000_p95", math.nan) if self.levels else math.nan
 
     def summary(self) -> dict:
-        """JSON-ready record (no pixels)."""
+        """JSON-ready record (no pixels).
+
+        Returns
+        -------
+        dict
+            ``converged``, ``epsilon``, ``change_delta_e2000_p95``, ``levels``, ``scene_hash``,
+            and the finest ``step`` (voxels), ``supersample``, ``width``, ``height``.
+        """
         return {"converged": self.converged, "epsilon": self.epsilon,
                 "change_delta_e2000_p95": self.change, "levels": self.levels,
                 "scene_hash": self.scene.hash(), "step": self.scene.render["step"],
@@ -78,7 +86,20 @@ class ConvergedReference:
 
 def reference_scene(scene: Scene, *, step: float, supersample: int) -> Scene:
     """``scene`` with the reference settings: float64, ``step``, ``supersample``, no early
-    termination, no jitter (everything else — camera, image size, transfer — unchanged)."""
+    termination, no jitter (everything else — camera, image size, transfer — unchanged).
+
+    Parameters
+    ----------
+    scene : Scene
+    step : float
+        Sample step, voxels of the smallest spacing.
+    supersample : int
+        Samples per pixel edge.
+
+    Returns
+    -------
+    Scene
+    """
     return scene.with_overrides({"render.precision": "float64", "render.step": float(step),
                                  "render.early_termination": 1.0, "render.jitter": False,
                                  "image.supersample": int(supersample)})

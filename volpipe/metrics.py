@@ -253,12 +253,26 @@ def _label(image, default: str) -> str:
 
 def delta_e2000_map(a, b, *, space: Space | tuple[Space, Space] = "auto",
                     background: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
-    """Per-pixel CIEDE2000 between two images (see :func:`compare` for inputs).
+    """Per-pixel CIEDE2000 between two images.
+
+    Parameters
+    ----------
+    a, b : path-like, numpy.ndarray or RenderResult
+        As :func:`compare`: the same size.
+    space : {"auto", "linear", "srgb"} or a pair of them
+        The space of array inputs.
+    background : 3 floats
+        Linear RGB both images are composited over where alpha < 1.
 
     Returns
     -------
     numpy.ndarray, float64, shape (H, W)
         ΔE00 per pixel, >= 0.
+
+    Raises
+    ------
+    ValueError
+        As :func:`compare`: different sizes, bad arrays, non-finite pixels.
     """
     rgb_a, rgb_b = _pair(a, b, space, background)
     return _delta_e2000(linear_rgb_to_lab(rgb_a), linear_rgb_to_lab(rgb_b))
@@ -463,12 +477,26 @@ def write_heatmap(values: np.ndarray, path: str | os.PathLike, *, title: str | N
 
 def lightness_difference_map(a, b, *, space: Space | tuple[Space, Space] = "auto",
                              background: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
-    """Per-pixel CIE L* of ``b`` minus that of ``a`` (see :func:`compare` for inputs).
+    """Per-pixel CIE L* of ``b`` minus that of ``a``.
+
+    Parameters
+    ----------
+    a, b : path-like, numpy.ndarray or RenderResult
+        As :func:`compare`: the same size.
+    space : {"auto", "linear", "srgb"} or a pair of them
+        The space of array inputs.
+    background : 3 floats
+        Linear RGB both images are composited over where alpha < 1.
 
     Returns
     -------
     numpy.ndarray, float64, shape (H, W)
         ΔL* in [-100, 100]: positive where B is lighter than A.
+
+    Raises
+    ------
+    ValueError
+        As :func:`compare`: different sizes, bad arrays, non-finite pixels.
     """
     rgb_a, rgb_b = _pair(a, b, space, background)
     return linear_rgb_to_lab(rgb_b)[..., 0] - linear_rgb_to_lab(rgb_a)[..., 0]

@@ -50,7 +50,12 @@ METRICS = ("delta_e2000_mean", "delta_e2000_p95", "delta_e2000_max", "rmse", "ps
 
 
 def schema() -> dict:
-    """The sweep JSON schema (``volpipe/schemas/sweep.schema.json``, parsed once)."""
+    """The sweep JSON schema (``volpipe/schemas/sweep.schema.json``, parsed once).
+
+    Returns
+    -------
+    dict
+    """
     return configkit.load_schema("sweep")
 
 
@@ -60,6 +65,20 @@ def load_sweep(config, *, source: str | None = None, scene: str | None = None) -
     A config with ``scenes`` validates every scene; with ``scene`` (one of its names) it
     returns that scene's sweep (:func:`select_scene`), otherwise the whole config, whose
     :func:`scene_names` the workflow iterates over.
+
+    Parameters
+    ----------
+    config : Mapping or str or os.PathLike
+        The config, or a YAML file holding it.
+    source : str, optional
+        Names a mapping in errors (a path names itself).
+    scene : str, optional
+        For a multi-scene sweep: the scene whose one-scene sweep is returned.
+
+    Returns
+    -------
+    dict
+        The config with every default filled in (and ``_source``).
 
     Raises
     ------
@@ -92,14 +111,43 @@ def load_sweep(config, *, source: str | None = None, scene: str | None = None) -
 
 
 def scene_names(cfg: Mapping) -> list[str]:
-    """The names of a multi-scene sweep's scenes (``[]`` for a one-scene sweep)."""
+    """The names of a multi-scene sweep's scenes.
+
+    Parameters
+    ----------
+    cfg : Mapping
+        A loaded sweep (:func:`load_sweep`).
+
+    Returns
+    -------
+    list of str
+        In config order; ``[]`` for a one-scene sweep.
+    """
     return list(cfg.get("scenes") or [])
 
 
 def select_scene(cfg: Mapping, name: str) -> dict:
     """The one-scene sweep of scene ``name`` of a multi-scene sweep: its ``scene``, the
     sweep's overrides updated with its own, its peer keys over the sweep's; its outputs go
-    under ``<out_dir>/<name of the sweep>/<scene name>``."""
+    under ``<out_dir>/<name of the sweep>/<scene name>``.
+
+    Parameters
+    ----------
+    cfg : Mapping
+        A loaded multi-scene sweep.
+    name : str
+        One of :func:`scene_names`.
+
+    Returns
+    -------
+    dict
+        A one-scene sweep (with ``scene_id`` = ``name``).
+
+    Raises
+    ------
+    SweepError
+        ``name`` is not one of the sweep's scenes.
+    """
     if name not in (cfg.get("scenes") or {}):
         raise SweepError(f"{cfg.get('_source') or 'sweep'}: --scene {name!r} is not one of the "
                          f"sweep's scenes {scene_names(cfg)}")
@@ -135,7 +183,22 @@ def _check_scene(cfg: Mapping, where: str) -> None:
 
 
 def base_scene(cfg: Mapping):
-    """The sweep's scene after ``overrides``."""
+    """The sweep's scene after ``overrides``.
+
+    Parameters
+    ----------
+    cfg : Mapping
+        A loaded one-scene sweep.
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    SweepError
+        A multi-scene sweep, or a scene (file or mapping) that is missing or invalid.
+    """
     from .scene import Scene, SceneError
     where = f"{cfg.get('_source')}: " if cfg.get("_source") else ""
     if "scene" not in cfg:
@@ -162,6 +225,16 @@ def points(cfg: Mapping) -> list[dict]:
 
     Settings are the names of :data:`SETTINGS` and dotted scene keys; a dotted key's part of
     the id is its last component and the value (``integration-preintegrated``).
+
+    Parameters
+    ----------
+    cfg : Mapping
+        A loaded sweep; each ``grid`` block is a product of its settings' values.
+
+    Returns
+    -------
+    list of dict
+        ``{"id": "f32_s0.5", "settings": {name: value}}``.
     """
     out, seen = [], set()
     for block in cfg["grid"]:
@@ -177,7 +250,19 @@ def points(cfg: Mapping) -> list[dict]:
 
 
 def peers(cfg: Mapping) -> list[dict]:
-    """The peer renders: ``{"id", "kind": "vtk"|"yt", ...}``."""
+    """The peer renders the sweep asks for.
+
+    Parameters
+    ----------
+    cfg : Mapping
+        A loaded sweep (its ``peers``).
+
+    Returns
+    -------
+    list of dict
+        ``{"id": "vtk-<mapper>-s<step>", "kind": "vtk", "mapper", "step"}`` per VTK mapper
+        and step (voxels), then ``{"id": "yt-n<n>", "kind": "yt", "num_samples"}``.
+    """
     out = []
     v = cfg["peers"]["vtk"]
     if v["enabled"]:
@@ -205,7 +290,24 @@ def _overrides(settings: Mapping) -> dict:
 
 
 def point_scene(cfg: Mapping, point: Mapping):
-    """The scene of one point (the base scene with the point's settings)."""
+    """The scene of one point (the base scene with the point's settings).
+
+    Parameters
+    ----------
+    cfg : Mapping
+        A loaded one-scene sweep.
+    point : Mapping
+        One of :func:`points` (its ``settings``).
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    SweepError
+        The settings do not make a valid scene.
+    """
     from .scene import SceneError
     try:
         return base_scene(cfg).with_overrides(_overrides(point["settings"]))
@@ -214,7 +316,22 @@ def point_scene(cfg: Mapping, point: Mapping):
 
 
 def load_timestep(cfg: Mapping, tid: int, fields):
-    """The timestep ``tid`` with only ``fields`` (synthetic or read from ``input.path``)."""
+    """The timestep ``tid`` with only ``fields`` (synthetic or read from ``input.path``).
+
+    Parameters
+    ----------
+    cfg : Mapping
+        A loaded sweep (its ``input``: synthetic, cached under ``out_dir`` when
+        ``input.cache``, or a file path template with ``{tid}``).
+    tid : int
+        Timestep id.
+    fields : iterable of str
+        Field names.
+
+    Returns
+    -------
+    Timestep
+    """
     inp = cfg["input"]
     if inp["kind"] == "synthetic":
         if inp.get("cache"):
@@ -260,13 +377,41 @@ def _cached_synthetic(cfg: Mapping, tid: int, fields: list):
 
 
 def write_record(path, obj) -> None:
-    """Write a sweep record atomically; NaN metrics stay NaN (read back by json.loads)."""
+    """Write a sweep record atomically; NaN metrics stay NaN (read back by json.loads).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The JSON file.
+    obj : dict
+        The record (NumPy values converted).
+    """
     from .io._common import write_json
     write_json(path, obj, nonfinite="allow")
 
 
 def run_reference(cfg: Mapping, tid: int, out_exr, out_json, *, progress=print) -> dict:
-    """Render and write the converged reference of one timestep (EXR + JSON record)."""
+    """Render and write the converged reference of one timestep (EXR + JSON record).
+
+    Parameters
+    ----------
+    cfg : Mapping
+        A loaded one-scene sweep (its ``reference`` settings).
+    tid : int
+        Timestep id.
+    out_exr : str or os.PathLike
+        The reference image: linear premultiplied RGBA EXR (its folder is created).
+    out_json : str or os.PathLike
+        The record.
+    progress : callable or None, default print
+        Called with a line per refinement.
+
+    Returns
+    -------
+    dict
+        The record: ``timestep``, ``wall_s``, ``started_unix``, ``finished_unix`` and
+        :meth:`volpipe.converge.ConvergedReference.summary`.
+    """
     from .converge import converged_reference
     from .io.images import write_exr
     scene = base_scene(cfg)
@@ -337,7 +482,34 @@ def _scored(rec: dict, ref_exr, rgba: np.ndarray, background, started: float, ou
 
 
 def run_point(cfg: Mapping, point_id: str, tid: int, ref_exr, out_json) -> dict:
-    """Time and score one volpipe point; writes and returns its record."""
+    """Time and score one volpipe point; writes and returns its record.
+
+    Parameters
+    ----------
+    cfg : Mapping
+        A loaded one-scene sweep (``repeats``, ``warmup``).
+    point_id : str
+        One of :func:`points`' ids.
+    tid : int
+        Timestep id.
+    ref_exr : str or os.PathLike
+        The converged reference of that timestep (:func:`run_reference`).
+    out_json : str or os.PathLike
+        The record.
+
+    Returns
+    -------
+    dict
+        Settings asked for and used, ``time_ms`` (median of the timed renders),
+        ``time_ms_all``, ``kernel_ms_median``, ``compile_s``, ``samples``, ``rays``,
+        ``wall_s`` (seconds), ``scene_hash``, the metrics against the reference (linear RGB
+        over the background) and ``started_unix`` / ``finished_unix``.
+
+    Raises
+    ------
+    SweepError
+        ``point_id`` is not in the sweep.
+    """
     from .render import render
     p = _by_id(points(cfg), point_id, "point")
     started = time.time()
@@ -358,7 +530,33 @@ def run_point(cfg: Mapping, point_id: str, tid: int, ref_exr, out_json) -> dict:
 
 
 def run_peer(cfg: Mapping, peer_id: str, tid: int, ref_exr, out_json) -> dict:
-    """Time and score one peer render (VTK through pyvista, or yt)."""
+    """Time and score one peer render (VTK through pyvista, or yt); writes and returns its
+    record.
+
+    Parameters
+    ----------
+    cfg : Mapping
+        A loaded one-scene sweep.
+    peer_id : str
+        One of :func:`peers`' ids.
+    tid : int
+        Timestep id.
+    ref_exr : str or os.PathLike
+        The converged reference of that timestep.
+    out_json : str or os.PathLike
+        The record.
+
+    Returns
+    -------
+    dict
+        As :func:`run_point`'s, with the peer's ``label``, its timings (``time_ms`` the
+        median, ``first_render_ms``), version and ``notes`` on what it cannot match.
+
+    Raises
+    ------
+    SweepError
+        ``peer_id`` is not in the sweep, or yt is not installed.
+    """
     p = _by_id(peers(cfg), peer_id, "peer")
     started = time.time()
     scene = base_scene(cfg)
@@ -398,8 +596,23 @@ def run_peer(cfg: Mapping, peer_id: str, tid: int, ref_exr, out_json) -> dict:
 
 # --------------------------------------------------------------------------- analysis
 def pareto_front(rows, *, metric: str = "delta_e2000_p95", time_key: str = "time_ms") -> list:
-    """Rows not dominated in (time, error): sorted by time, each with a lower error than all
-    faster ones (lower by more than 1e-6 relative: float32/float64 twins tie)."""
+    """Rows not dominated in (time, error).
+
+    Parameters
+    ----------
+    rows : iterable of dict
+        Records with ``time_key`` and ``metric``.
+    metric : str, default "delta_e2000_p95"
+        The error.
+    time_key : str, default "time_ms"
+        The cost.
+
+    Returns
+    -------
+    list of dict
+        Sorted by time, each with a lower error than all faster ones (lower by more than
+        1e-6 relative: float32/float64 twins tie).
+    """
     out, best = [], math.inf
     for r in sorted(rows, key=lambda r: (r[time_key], r[metric])):
         if r[metric] < best * (1.0 - 1e-6):
@@ -413,6 +626,19 @@ def recommend(rows, *, metric: str = "delta_e2000_p95", threshold: float = 1.0) 
 
     Only rows at the scene's own image size count (``image_size`` unset): a smaller image is
     scored against the reference box-filtered to its size, a different question.
+
+    Parameters
+    ----------
+    rows : iterable of dict
+        Point and peer records.
+    metric : str, default "delta_e2000_p95"
+    threshold : float, default 1.0
+        Largest acceptable ``metric``.
+
+    Returns
+    -------
+    dict or None
+        The fastest such record (``time_ms``).
     """
     ok = [r for r in rows if r["kind"] == "volpipe" and r.get("image_size") in (None, "")
           and r[metric] <= threshold]
@@ -420,8 +646,19 @@ def recommend(rows, *, metric: str = "delta_e2000_p95", threshold: float = 1.0) 
 
 
 def renderer_group(row) -> str:
-    """The row's renderer for the cheapest-time table: ``volpipe <integration>``, the peer's
-    label (``VTK gpu``, ``yt``)."""
+    """The row's renderer for the cheapest-time table.
+
+    Parameters
+    ----------
+    row : dict
+        A point or peer record.
+
+    Returns
+    -------
+    str
+        ``volpipe <integration>`` (``volpipe post``), or the peer's label (``VTK gpu``,
+        ``yt``).
+    """
     if row["kind"] == "volpipe":
         return f"volpipe {row.get('integration') or MODE_KEYS['integration'][1]}"
     return row["label"]
@@ -433,6 +670,18 @@ def cheapest(rows, *, metric: str = "delta_e2000_p95", thresholds=(1.0, 0.5)) ->
     volpipe rows count only at the scene's own image size (as :func:`recommend`); a group
     with no row under a threshold gets ``None`` there. Groups are those of
     :func:`renderer_group`, in order of first appearance.
+
+    Parameters
+    ----------
+    rows : iterable of dict
+        Point and peer records.
+    metric : str, default "delta_e2000_p95"
+    thresholds : iterable of float, default (1.0, 0.5)
+
+    Returns
+    -------
+    dict
+        ``{group: {threshold (float): row or None}}``.
     """
     out: dict = {}
     for r in rows:
@@ -446,7 +695,20 @@ def cheapest(rows, *, metric: str = "delta_e2000_p95", thresholds=(1.0, 0.5)) ->
 
 
 def fit_order(steps, errors) -> tuple[float, float]:
-    """Least-squares ``error ≈ C · step^p`` in log–log: returns ``(p, C)``."""
+    """Least-squares fit of ``error ≈ C · step^p`` in log–log.
+
+    Parameters
+    ----------
+    steps, errors : array_like, shape (n,)
+        Steps (voxels) and their errors; pairs with a non-positive value are left out.
+
+    Returns
+    -------
+    p : float
+        The order (NaN with fewer than two usable pairs).
+    C : float
+        The constant (NaN likewise).
+    """
     s, e = np.asarray(steps, float), np.asarray(errors, float)
     ok = (s > 0) & (e > 0)
     if ok.sum() < 2:
@@ -461,6 +723,15 @@ def local_orders(steps, errors) -> list[dict]:
 
     Where it falls towards 0 a floor (pixel sampling, the reference's own error) has taken
     over from the step; an error ``C s^p`` gives ``p`` for every pair.
+
+    Parameters
+    ----------
+    steps, errors : array_like, shape (n,)
+        Steps (voxels) and their errors, any order.
+
+    Returns
+    -------
+    list of dict
     """
     pairs = sorted(zip(map(float, steps), map(float, errors)), key=lambda x: -x[0])
     return [{"steps": [a, b], "order": math.log(ea / eb) / math.log(a / b)}
@@ -550,7 +821,23 @@ def collect(cfg: Mapping, records, out_dir, *, references=()) -> dict:
     (when the sweep varies the image size) and ``summary.json`` (recommendation, fitted and
     local orders per integrator and precision, Pareto ids, the cheapest time per renderer at
     ΔE00 p95 1.0 and 0.5, the references' convergence and the sweep's wall time) into
-    ``out_dir``. ``references`` are the reference JSON records (convergence, wall time).
+    ``out_dir``.
+
+    Parameters
+    ----------
+    cfg : Mapping
+        A loaded one-scene sweep (``metric``, ``threshold``, ``name``).
+    records : iterable of (str or os.PathLike or dict)
+        The point and peer records (JSON files or loaded).
+    out_dir : str or os.PathLike
+        Created if missing.
+    references : iterable of (str or os.PathLike or dict)
+        The reference records of :func:`run_reference` (convergence, wall time).
+
+    Returns
+    -------
+    dict
+        What ``summary.json`` holds.
     """
     from .io._common import atomic_path, atomic_write_text
     from .report.sweep_plots import plot_error_vs_size, plot_error_vs_step
