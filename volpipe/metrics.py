@@ -257,12 +257,8 @@ def delta_e2000_map(a, b, *, space: Space | tuple[Space, Space] = "auto",
 
     Parameters
     ----------
-    a, b : path-like, numpy.ndarray or RenderResult
-        As :func:`compare`: the same size.
-    space : {"auto", "linear", "srgb"} or a pair of them
-        The space of array inputs.
-    background : 3 floats
-        Linear RGB both images are composited over where alpha < 1.
+    a, b, space, background
+        As :func:`compare` (images of the same size).
 
     Returns
     -------
@@ -481,12 +477,8 @@ def lightness_difference_map(a, b, *, space: Space | tuple[Space, Space] = "auto
 
     Parameters
     ----------
-    a, b : path-like, numpy.ndarray or RenderResult
-        As :func:`compare`: the same size.
-    space : {"auto", "linear", "srgb"} or a pair of them
-        The space of array inputs.
-    background : 3 floats
-        Linear RGB both images are composited over where alpha < 1.
+    a, b, space, background
+        As :func:`compare` (images of the same size).
 
     Returns
     -------

@@ -56,20 +56,13 @@ def plot_report(report, path):
 
     Parameters
     ----------
-    report : volpipe.colormaps.verifier.Report
-        What :func:`verify` returned.
-    path : str or os.PathLike
-        A ``.png`` file, written atomically.
+    report, path
+        As :func:`volpipe.colormaps.plot.plot_report`.
 
     Returns
     -------
     pathlib.Path
         ``path``.
-
-    Raises
-    ------
-    ValueError
-        ``path`` does not end in ``.png``.
     """
     from .plot import plot_report as _plot
     return _plot(report, path)
