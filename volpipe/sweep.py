@@ -234,7 +234,8 @@ def points(cfg: Mapping) -> list[dict]:
     Returns
     -------
     list of dict
-        ``{"id": "f32_s0.5", "settings": {name: value}}``.
+        ``{"id": "ffloat32_s0.5", "settings": {name: value}}``; the id joins each setting's
+        abbreviation and value, sorted by setting name.
     """
     out, seen = [], set()
     for block in cfg["grid"]:
