@@ -16,10 +16,10 @@ def register(subparsers) -> None:
     subparsers : argparse._SubParsersAction
         Subcommand table of :func:`volpipe.cli.build_parser`; ``reference`` sets ``func``.
     """
-    from volpipe.reference import MAPPERS
+    from volpipe.peers.vtkrender import MAPPERS
 
     p = subparsers.add_parser(
-        "reference", help="render a scene with pyvista/VTK (off-screen) for comparison",
+        "reference", help="VTK render: the scene through pyvista/VTK (off-screen), for comparison",
         description="Render INPUT with the scene SCENE.yaml through pyvista/VTK, with the same "
                     "camera, image size, transfer-function LUTs, opacity unit and sample "
                     "distance as volpipe render (see docs/compare.md). Writes an sRGB PNG "
@@ -55,7 +55,7 @@ def run(args) -> int:
     from volpipe.io import read
     from volpipe.io._common import write_json
     from volpipe.io.images import write_exr, write_png
-    from volpipe.reference import reference_render
+    from volpipe.peers.vtkrender import vtk_render
 
     if args.repeats < 1:
         raise ValueError(f"--repeats: got {args.repeats}, expected an integer >= 1")
@@ -64,7 +64,7 @@ def run(args) -> int:
         raise ValueError(f"--out {args.out!r}: expected a .png file name")
     scene = load_scene(args)
     ts = read(args.input, fields=scene.fields)
-    res = reference_render(scene, ts, mapper=args.mapper, repeats=args.repeats)
+    res = vtk_render(scene, ts, mapper=args.mapper, repeats=args.repeats)
     meta = dict(res.metadata, scene=scene.source, input=str(args.input))
     attrs = {"volpipe:reference_mapper": args.mapper,
              "volpipe:vtk_version": meta["vtk_version"],

@@ -1,6 +1,6 @@
-"""The same scene through pyvista/VTK: the reference volpipe's images are compared against.
+"""The VTK render: the same scene through pyvista/VTK, a peer volpipe's images are compared with.
 
-:func:`reference_render` builds, for a :class:`~volpipe.scene.Scene` and a
+:func:`vtk_render` builds, for a :class:`~volpipe.scene.Scene` and a
 :class:`~volpipe.volume.Timestep`, a pyvista off-screen plotter (EGL where
 ``VTK_DEFAULT_OPENGL_WINDOW=vtkEGLRenderWindow``; no display needed) whose VTK
 objects receive exactly what volpipe's renderer uses, and reads the image back:
@@ -46,12 +46,12 @@ from typing import Literal
 
 import numpy as np
 
-from .render.camera import Camera
-from .scene import Scene
-from .render.transfer import LUT_SIZE, TransferFunction
-from .volume import Timestep
+from ..render.camera import Camera
+from ..scene import Scene
+from ..render.transfer import LUT_SIZE, TransferFunction
+from ..volume import Timestep
 
-__all__ = ["reference_render", "build_reference", "ReferenceResult", "ReferenceScene",
+__all__ = ["vtk_render", "build_vtk_scene", "VtkResult", "VtkScene",
            "vtk_project", "MAPPERS"]
 
 Mapper = Literal["gpu", "fixed_point", "smart"]
@@ -60,7 +60,7 @@ _GPU_ONLY_MODES = ("average", "isosurface")
 
 
 @dataclass
-class ReferenceResult:
+class VtkResult:
     """One VTK render of a scene.
 
     Attributes
@@ -84,10 +84,27 @@ class ReferenceResult:
 
 
 @dataclass
-class ReferenceScene:
-    """The live pyvista/VTK objects of a reference render (for inspection and tests).
+class VtkScene:
+    """The live pyvista/VTK objects of a VTK render (for inspection and tests).
 
     Call :meth:`close` when done (frees the OpenGL context).
+
+    Attributes
+    ----------
+    plotter : pyvista.Plotter
+        Off-screen, ``width × supersample`` by ``height × supersample`` pixels.
+    volumes : list of vtkVolume
+        One per transfer entry rendered.
+    properties, mappers : dict
+        ``{field: vtkVolumeProperty}`` and ``{field: vtkVolumeMapper}``.
+    camera : Camera
+        The camera VTK was given.
+    width, height : int
+        The final image's size, pixels.
+    supersample : int
+        Rendered n× larger and box-filtered by :meth:`read_rgba`.
+    notes : list of str
+        Where VTK differs from volpipe.
     """
 
     plotter: object
@@ -102,21 +119,35 @@ class ReferenceScene:
 
     @property
     def render_window(self):
+        """The plotter's ``vtkRenderWindow``."""
         return self.plotter.render_window
 
     @property
     def renderer(self):
+        """The plotter's ``vtkRenderer``."""
         return self.plotter.renderer
 
     def render(self) -> float:
-        """Render once (explicitly: a screenshot alone does not re-render); seconds taken."""
+        """Render once (explicitly: a screenshot alone does not re-render).
+
+        Returns
+        -------
+        float
+            Seconds taken (wall clock).
+        """
         t = time.perf_counter()
         self.render_window.Render()
         return time.perf_counter() - t
 
     def read_rgba(self) -> np.ndarray:
-        """The framebuffer as (height, width, 4) float32, row 0 at the top, box-filtered
-        down by the supersampling factor."""
+        """The framebuffer, box-filtered down by the supersampling factor.
+
+        Returns
+        -------
+        numpy.ndarray, shape (height, width, 4), float32
+            Linear RGB premultiplied by alpha, and alpha, in multiples of 1/255 (before
+            the box filter); row 0 at the top.
+        """
         from vtkmodules.util.numpy_support import vtk_to_numpy
         import vtk
 
@@ -130,6 +161,7 @@ class ReferenceScene:
         return np.ascontiguousarray(rgba, dtype=np.float32)
 
     def close(self) -> None:
+        """Close the plotter (frees the OpenGL context)."""
         self.plotter.close()
 
 
@@ -245,7 +277,7 @@ def _shading(scene: Scene):
     """The scene's shading settings when it has any (``None``: unshaded).
 
     Looks for a ``scene.shading`` attribute (a :class:`~volpipe.render.shading.Shading` or its
-    dict) or a ``render.shading`` mapping, so the reference follows the scene schema as
+    dict) or a ``render.shading`` mapping, so the VTK render follows the scene schema as
     shading lands in it.
     """
     raw = getattr(scene, "shading", None)
@@ -256,7 +288,7 @@ def _shading(scene: Scene):
     if raw is None:
         return None
     if isinstance(raw, dict):
-        from .render.shading import Shading
+        from ..render.shading import Shading
         d = dict(raw)
         light = d.get("light")
         if isinstance(light, dict) and "direction" in light:
@@ -266,13 +298,14 @@ def _shading(scene: Scene):
     return None if raw.model == "none" else raw
 
 
-def build_reference(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
-                    camera: Camera | None = None) -> ReferenceScene:
+def build_vtk_scene(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
+                    camera: Camera | None = None) -> VtkScene:
     """The pyvista/VTK objects that render ``scene`` like volpipe does (not yet rendered).
 
     Parameters
     ----------
     scene : Scene
+        The scene rendered (camera, image, render settings, transfer functions).
     timestep : Timestep
         Holds every field of the scene's transfer functions.
     mapper : {"gpu", "fixed_point", "smart"}
@@ -281,8 +314,16 @@ def build_reference(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
     camera : Camera, optional
         Overrides the scene's camera.
 
+    Returns
+    -------
+    VtkScene
+        Call its :meth:`~VtkScene.close` when done.
+
     Raises
     ------
+    TypeError
+        ``scene`` is not a :class:`~volpipe.scene.Scene` or ``timestep`` not a
+        :class:`~volpipe.volume.Timestep`.
     ValueError
         A scene feature VTK cannot reproduce (``color_field``, average or
         isosurface with the fixed-point mapper), a bad mapper name, a grid
@@ -294,13 +335,13 @@ def build_reference(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
 
     _check_mapper(mapper)
     if not isinstance(scene, Scene):
-        raise TypeError(f"reference: scene must be a volpipe.Scene, got {type(scene).__name__}")
+        raise TypeError(f"vtk render: scene must be a volpipe.Scene, got {type(scene).__name__}")
     if not isinstance(timestep, Timestep):
-        raise TypeError(f"reference: timestep must be a volpipe.Timestep, got "
+        raise TypeError(f"vtk render: timestep must be a volpipe.Timestep, got "
                         f"{type(timestep).__name__}")
     grid = timestep.grid
     if min(grid.dims) < 2:
-        raise ValueError(f"reference: grid dims {grid.dims} (x, y, z) need at least 2 points per "
+        raise ValueError(f"vtk render: grid dims {grid.dims} (x, y, z) need at least 2 points per "
                          f"axis (source: {timestep.source})")
     r, img = scene.render, scene.image
     mode = r["mode"]
@@ -312,11 +353,11 @@ def build_reference(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
                 or spec.get("color_scale") is not None:
             raise ValueError(f"transfer.{name}.color_field/color_range: colour from another field "
                              "or range has no equivalent in VTK's single-component volume "
-                             "rendering; the reference cannot reproduce it")
+                             "rendering; the VTK render cannot reproduce it")
     notes: list[str] = []
     tfs = scene.transfer_functions(grid)
     if mode != "composite" and len(tfs) > 1:
-        notes.append(f"mode {mode}: volpipe uses the first field only; so does the reference")
+        notes.append(f"mode {mode}: volpipe uses the first field only; so does the VTK render")
         tfs = dict(list(tfs.items())[:1])
     step_world = float(r["step"]) * grid.min_spacing
     n = int(img.get("supersample", 1))
@@ -390,23 +431,28 @@ def build_reference(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
                      "them one over the other, volpipe mixes them per sample")
     _set_camera(pl.renderer.GetActiveCamera(), cam)
     pl.renderer.ResetCameraClippingRange()
-    return ReferenceScene(pl, volumes, props, mappers, cam, width, height, n, notes)
+    return VtkScene(pl, volumes, props, mappers, cam, width, height, n, notes)
 
 
-def reference_render(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
-                     camera: Camera | None = None, repeats: int = 5) -> ReferenceResult:
+def vtk_render(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
+                     camera: Camera | None = None, repeats: int = 5) -> VtkResult:
     """Render ``scene`` with pyvista/VTK like volpipe renders it (see the module docstring).
 
     Parameters
     ----------
     scene, timestep, mapper, camera
-        As :func:`build_reference`.
+        As :func:`build_vtk_scene`.
     repeats : int
         Timed renders after the first (>= 1); their median is ``render_ms_median``.
 
     Returns
     -------
-    ReferenceResult
+    VtkResult
+
+    Raises
+    ------
+    ValueError
+        As :func:`build_vtk_scene`, or ``repeats`` < 1.
     """
     _headless_default()
     import pyvista as pv
@@ -414,53 +460,57 @@ def reference_render(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu"
 
     if not (isinstance(repeats, int) and repeats >= 1):
         raise ValueError(f"repeats: got {repeats!r}, expected an integer >= 1")
-    ref = build_reference(scene, timestep, mapper=mapper, camera=camera)
+    vs = build_vtk_scene(scene, timestep, mapper=mapper, camera=camera)
     try:
-        first = ref.render()
-        times = [ref.render() for _ in range(repeats)]
-        rgba = ref.read_rgba()
+        first = vs.render()
+        times = [vs.render() for _ in range(repeats)]
+        rgba = vs.read_rgba()
         grid = timestep.grid
         meta = {
             "mapper": mapper,
-            "mapper_class": type(next(iter(ref.mappers.values()))).__name__,
+            "mapper_class": type(next(iter(vs.mappers.values()))).__name__,
             "vtk_version": vtk.vtkVersion.GetVTKVersion(),
             "pyvista_version": pv.__version__,
-            "render_window": type(ref.render_window).__name__,
+            "render_window": type(vs.render_window).__name__,
             "first_render_ms": first * 1e3,
             "render_ms": [t * 1e3 for t in times],
             "render_ms_median": float(np.median(times) * 1e3),
-            "sample_distance": float(next(iter(ref.mappers.values())).GetSampleDistance()),
+            "sample_distance": float(next(iter(vs.mappers.values())).GetSampleDistance()),
             "opacity_unit": {k: float(p.GetScalarOpacityUnitDistance())
-                             for k, p in ref.properties.items()},
+                             for k, p in vs.properties.items()},
             "jitter": bool(scene.render["jitter"]) and mapper != "fixed_point",
             "mode": scene.render["mode"],
-            "width": ref.width, "height": ref.height, "supersample": ref.supersample,
-            "volumes": len(ref.volumes),
-            "camera": ref.camera.to_dict(),
+            "width": vs.width, "height": vs.height, "supersample": vs.supersample,
+            "volumes": len(vs.volumes),
+            "camera": vs.camera.to_dict(),
             "scene_hash": scene.hash(),
             "timestep": timestep.timestep,
             "source": None if timestep.source is None else str(timestep.source),
             "grid": grid.to_dict(),
             "readback": "8-bit linear RGBA, premultiplied, black transparent background",
-            "notes": list(ref.notes),
+            "notes": list(vs.notes),
         }
     finally:
-        ref.close()
-    return ReferenceResult(rgba, ref.camera, meta)
+        vs.close()
+    return VtkResult(rgba, vs.camera, meta)
 
 
-def vtk_project(ref: ReferenceScene, points) -> np.ndarray:
+def vtk_project(vs: VtkScene, points) -> np.ndarray:
     """Pixel coordinates ``(row, col)`` of world points as VTK projects them
     (``vtkCoordinate`` world → display), pixel centres at ``+0.5`` and row 0 at
     the top, in the units of the final (not supersampled) image.
 
     Parameters
     ----------
+    vs : VtkScene
+        A built VTK render (its renderer's camera).
     points : array_like, shape (N, 3)
+        World points.
 
     Returns
     -------
-    ndarray, shape (N, 2)
+    ndarray, shape (N, 2), float64
+        (row, col) in pixels of the final image.
     """
     import vtk
 
@@ -468,10 +518,10 @@ def vtk_project(ref: ReferenceScene, points) -> np.ndarray:
     coord = vtk.vtkCoordinate()
     coord.SetCoordinateSystemToWorld()
     out = np.empty((len(pts), 2))
-    h = ref.height * ref.supersample
+    h = vs.height * vs.supersample
     for i, p in enumerate(pts):
         coord.SetValue(*p)
-        x, y = coord.GetComputedDoubleDisplayValue(ref.renderer)
+        x, y = coord.GetComputedDoubleDisplayValue(vs.renderer)
         # VTK display: origin at the bottom-left corner of the window.
-        out[i] = ((h - y) / ref.supersample, x / ref.supersample)
+        out[i] = ((h - y) / vs.supersample, x / vs.supersample)
     return out
