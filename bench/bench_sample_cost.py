@@ -2,14 +2,15 @@
 
 Marches straight rays through one synthetic field (``volpipe.synth.generate``, v02) with the
 renderer's own device functions (``volpipe.render.kernels``: ``sample``, ``lut_pos``,
-``lut_index``, ``step_alpha``, ``lerp``, ``over1``), no skipping, no early termination, in
+``lut_index``, ``step_alpha``, ``lerp``, ``over_mix``), no skipping, no early termination, in
 three loops that add one stage at a time:
 
 * ``sample``: the trilinear stencil and interpolation only (a running maximum keeps it alive);
 * ``composite``: ``sample`` plus front-to-back compositing of a value-proportional opacity
   (no transfer-function look-up);
 * ``classify``: the real one-field loop: LUT coordinate, entry, opacity of the step, three
-  colour lerps and compositing (``march_composite.run_plain`` without the skipping driver).
+  colour lerps and compositing (``composite.run_samples`` with
+  ``march_composite.classify_one``, without the skipping driver).
 
 Figures are trilinear samples per second of one thread's CPU time (``time.process_time``, the
 best of ``--repeat``), so they hold on a loaded machine better than wall time; the difference
@@ -26,7 +27,7 @@ import numpy as np
 from numba import njit
 
 from volpipe.render.kernels.classify import L_B, L_G, L_R, lerp, lut_index, lut_pos
-from volpipe.render.kernels.composite import over1, step_alpha, u_at
+from volpipe.render.kernels.composite import over_mix, step_alpha, u_at
 from volpipe.render.kernels.inputs import MarchVolume
 from volpipe.render.kernels.sampling import FASTMATH, sample
 
@@ -69,7 +70,7 @@ def loop_composite(vol, lut, lo, inv, nr, step, dx, dy, dz, length):
         while u < length:
             u_next = u_at(k + 1, j, step)
             v = sample(vol, 0, gx + u * dx, gy + u * dy, gz + u * dz, False)
-            T, A, cr, cg, cb = over1(T, A, cr, cg, cb, np.float32(0.01) * v, v, v, v)
+            T, A, cr, cg, cb = over_mix(T, A, cr, cg, cb, np.float32(0.01) * v, 1.0, v, v, v)
             k += 1
             count += 1
             u = u_next
@@ -95,9 +96,10 @@ def loop_classify(vol, lut, lo, inv, nr, step, dx, dy, dz, length):
             p = lut_pos(v, lo, inv, False, n)
             if p >= 0:
                 li, lf = lut_index(p, n, step)
-                alpha = step_alpha(lut, li, lf, k, j, u, u_next, length, step)
-                T, A, cr, cg, cb = over1(T, A, cr, cg, cb, alpha, lerp(lut, li, lf, L_R),
-                                         lerp(lut, li, lf, L_G), lerp(lut, li, lf, L_B))
+                full = (k > 0 or j == np.float32(1.0)) and u_next < length
+                alpha = step_alpha(lut, li, lf, full, u, u_next, length)
+                T, A, cr, cg, cb = over_mix(T, A, cr, cg, cb, alpha, 1.0, lerp(lut, li, lf, L_R),
+                                            lerp(lut, li, lf, L_G), lerp(lut, li, lf, L_B))
                 if depth_u < 0 and A >= 0.5:
                     depth_u = u
             k += 1

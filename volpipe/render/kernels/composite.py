@@ -76,18 +76,25 @@ def overlap(a, b, c, d):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def over1(T, A, cr, cg, cb, alpha, r, g, b):
-    """One segment of one medium (straight colour r, g, b; opacity alpha) composited
-    front to back into the float64 accumulators; returns T, A, cr, cg, cb."""
-    a = np.float64(alpha)
-    ta = T * a
-    return T - ta, A + ta, cr + ta * np.float64(r), cg + ta * np.float64(g), cb + ta * np.float64(b)
-
-
-@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def over_mix(T, A, cr, cg, cb, alpha, sig, sr, sg, sb):
-    """One segment of a mix of media: opacity ``alpha``, extinction ``sig`` and the
-    extinction-weighted colour sums (sr, sg, sb); returns T, A, cr, cg, cb."""
+    """One segment composited front to back into the float64 accumulators.
+
+    Parameters
+    ----------
+    T, A, cr, cg, cb : float64
+        Transmittance, opacity and premultiplied colour sums so far.
+    alpha : float (working precision)
+        The segment's opacity.
+    sig, sr, sg, sb : float
+        A mix of media: the total extinction and the extinction-weighted colour sums
+        (linear RGB). One medium passes ``sig = 1.0`` and its straight colour: the
+        division by the constant 1 compiles away.
+
+    Returns
+    -------
+    (T, A, cr, cg, cb) : float64
+        The accumulators after the segment.
+    """
     ta = T * np.float64(alpha)
     w = ta / np.float64(sig)
     return T - ta, A + ta, cr + w * np.float64(sr), cg + w * np.float64(sg), cb + w * np.float64(sb)
@@ -161,7 +168,7 @@ def uniform_tail(T0, A0, c0r, c0g, c0b, T, A, cr, cg, cb, m, et):
     c)`` after it; each further sample multiplies ``T`` by the same ``q = T / T0`` and
     adds the same straight colour ``(c - c0) / (A - A0)`` weighted by its ``T α``, so
     after i more: ``T q^i``, ``A + T (1 - q^i)``, ``c + colour · T (1 - q^i)`` (the
-    sums of :func:`over1` / :func:`over_mix`, which keep ``A + T`` constant). Stops
+    sums of :func:`over_mix`, which keep ``A + T`` constant). Stops
     after the sample that reaches ``et``. Returns T, A, cr, cg, cb, the number i of
     further samples composited and the index (1-based, 0: none) of the one that
     first reached A >= 1/2.
@@ -198,12 +205,88 @@ def partial_alpha(sigma, seg):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def step_alpha(lut, li, lf, k, j, u, u_next, L, step):
-    """Opacity of sample k's segment from one LUT row: the baked ``alpha_step`` for a full
-    step, ``1 - exp(-sigma · length)`` for the first (jittered) and last (partial) ones."""
-    if (k > 0 or j == ft(1.0, step)) and u_next < L:
+def step_alpha(lut, li, lf, full, u, u_next, L):
+    """Opacity of a sample's segment from one LUT row.
+
+    Parameters
+    ----------
+    lut : working float array (n, 6)
+        One channel's LUT (columns of :mod:`.classify`).
+    li, lf : int, float (working precision)
+        The entry and fraction of the sample's LUT coordinate.
+    full : bool
+        A full step: the baked ``alpha_step``; otherwise (the first, jittered, and the
+        last, partial, segment) ``1 - exp(-sigma · length)``.
+    u, u_next, L : float (working precision)
+        Sample parameter of this and the next sample and the chord length (world units):
+        the partial segment is ``min(u_next, L) - u`` long.
+
+    Returns
+    -------
+    float (working precision)
+        The segment's opacity in [0, 1].
+    """
+    if full:
         return lerp(lut, li, lf, L_ASTEP)
     return partial_alpha(lerp(lut, li, lf, L_SIGMA), min(u_next, L) - u)
+
+
+@njit(cache=True, inline="always")
+def write_out(out, cr, cg, cb, A, t0, depth_u, nskip, nuni):
+    """A composite march's results into the driver's ``out`` slots.
+
+    Parameters
+    ----------
+    out : working float array (8,)
+        Slots 0–6: premultiplied r, g, b, opacity, depth (world units along the ray; inf
+        when the opacity never reached 1/2), samples skipped, samples in closed form.
+    cr, cg, cb, A : float64
+        The ray's colour sums and opacity.
+    t0 : float64
+        Ray parameter of the chord's entry (world units).
+    depth_u : float (working precision)
+        Sample parameter where the opacity first reached 1/2, or < 0.
+    nskip, nuni : int
+        Samples skipped as empty and composited in closed form.
+    """
+    out[0] = cr
+    out[1] = cg
+    out[2] = cb
+    out[3] = A
+    out[4] = t0 + depth_u if depth_u >= 0 else np.inf
+    out[5] = nskip
+    out[6] = nuni
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def composite_sample(T, A, cr, cg, cb, alpha, sig, r, g, b, depth_u, u, et):
+    """One classified sample composited (:func:`over_mix`), the depth marked and early
+    termination tested: the common tail of every composite sample loop (scalars only:
+    arrays passed to an inlined function cost a reference-count call each per sample).
+
+    Parameters
+    ----------
+    T, A, cr, cg, cb : float64
+        The ray's accumulators.
+    alpha, sig, r, g, b : float
+        The segment's opacity, extinction and (extinction-weighted) colour sums, as for
+        :func:`over_mix`.
+    depth_u : float (working precision)
+        Where the opacity first reached 1/2, or < 0.
+    u : float (working precision)
+        This sample's parameter (world units).
+    et : float (working precision)
+        Early termination opacity (>= 1: off).
+
+    Returns
+    -------
+    (T, A, cr, cg, cb, depth_u, terminated)
+        The accumulators after the sample, the depth mark and whether A reached ``et``.
+    """
+    T, A, cr, cg, cb = over_mix(T, A, cr, cg, cb, alpha, sig, r, g, b)
+    if depth_u < 0 and A >= 0.5:
+        depth_u = u
+    return T, A, cr, cg, cb, depth_u, et < 1.0 and A >= et
 
 
 def run_segment(kind, payload, *args):  # pragma: no cover - resolved by the overload
@@ -212,11 +295,13 @@ def run_segment(kind, payload, *args):  # pragma: no cover - resolved by the ove
 
 @overload(run_segment)
 def _run_segment_overload(kind, payload, *args):
-    """The kind's tight sample loop (from one macrocell look-up to the next)."""
+    """The kind's tight sample loop (from one macrocell look-up to the next):
+    ``(k, u, T, A, cr, cg, cb, depth_u, samples, terminated)``, see
+    :func:`.march_composite.run_one`."""
     from . import march_composite, march_mix
     from .inputs import CompositeMix, CompositeMulti, CompositeOne, CompositeOneShaded
     cls = getattr(kind, "instance_class", None)
-    fn = {CompositeOne: march_composite.run_plain, CompositeOneShaded: march_composite.run_shaded,
+    fn = {CompositeOne: march_composite.run_one, CompositeOneShaded: march_composite.run_one,
           CompositeMix: march_mix.run_mix, CompositeMulti: march_mix.run_multi}.get(cls)
     if fn is None:
         return None
@@ -287,11 +372,5 @@ def composite_ray(kind, vol, payload, empty, block, rayin, ox, oy, oz, dx, dy, d
         nsamp += ns
         if done:
             break
-    out[0] = cr
-    out[1] = cg
-    out[2] = cb
-    out[3] = A
-    out[4] = t0 + depth_u if depth_u >= 0 else np.inf
-    out[5] = nskip
-    out[6] = nuni
+    write_out(out, cr, cg, cb, A, t0, depth_u, nskip, nuni)
     return nsamp

@@ -41,11 +41,12 @@ def _march_overload(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, d
         return impl
     if cls is CompositeOne or cls is CompositeOneShaded:
         # only the arrays the one-field loop reads: each array passed costs two
-        # reference-count calls per ray
+        # reference-count calls per ray; no shading parameters (None) when unshaded
         def impl(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out,
                  vals):
             return composite_ray(kind, vol, (chans.lut[0], chans.norm[0, 0], chans.norm[0, 1],
-                                             chans.log[0, 0] != 0, extra.shade),
+                                             chans.log[0, 0] != 0,
+                                             shade_of(kind, extra)),
                                  cells.empty, cells.block, rayin, ox, oy, oz, dx, dy, dz, t0, t1,
                                  h, out)
         return impl
@@ -66,6 +67,19 @@ def _march_overload(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, d
              vals):
         return fn(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out)
     return impl
+
+
+def shade_of(kind, extra):  # pragma: no cover - resolved by the overload at compile time
+    raise NotImplementedError
+
+
+@overload(shade_of, inline="always")
+def _shade_of_overload(kind, extra):
+    """The shading parameters a one-field kind reads: ``extra.shade`` when shaded,
+    ``None`` (no lighting compiled) otherwise."""
+    if getattr(kind, "instance_class", None) is CompositeOneShaded:
+        return lambda kind, extra: extra.shade
+    return lambda kind, extra: None
 
 
 @njit(cache=True)

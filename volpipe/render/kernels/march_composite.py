@@ -1,84 +1,155 @@
-"""Composite march of one field through one channel (the common scene): colour by
-the field's own LUT coordinate, no 2-D primitives, shaded or not.
+"""Composite classification of one field through one channel (the common scene): colour
+by the field's own LUT coordinate, no 2-D primitives, shaded or not.
 
 The ray's loop is :func:`.composite.composite_ray`; the samples between two macrocell
-look-ups run in one tight loop (:func:`run_plain` / :func:`run_shaded`) whose
-per-channel tests and LUT row are hoisted. Its classification and compositing are the
-general march's (:mod:`.march_mix`) for one medium, without its division. The payload
-is ``(lut row (n, 6), lo, inv, uselog, shading parameters)``.
+look-ups run in one tight loop (:func:`run_one`) whose per-channel tests and LUT row
+are hoisted. The payload is ``(lut row (n, 6), lo, inv, uselog, shade)`` with ``shade`` the
+shading parameters, or ``None`` for the unshaded kind: the ``None`` picks, at compile
+time, the value-only stencil and no lighting (:func:`value_and_gradient`,
+:func:`lights`, :func:`lit_colour`). The loop reads the shading parameters as a tuple of
+floats (:func:`as_params`), not the array: an array passed to an inlined function costs a
+reference-count call each time, here per sample.
 """
 from __future__ import annotations
 
-import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
-from ..shading import lighting_terms
+from ..shading import N_PARAMS, lighting_terms
 from .classify import L_B, L_G, L_R, lerp, lut_index, lut_pos
-from .composite import over1, step_alpha, u_at
+from .composite import composite_sample, last_k, step_alpha, u_at
 from .sampling import FASTMATH, ft, sample, sample4
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def run_plain(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
-              k, u, lim, T, A, cr, cg, cb, depth_u):
-    """Samples k, k+1, … at u, … until u >= lim (at least one) or early termination;
-    returns k, u, T, A, cr, cg, cb, depth_u, samples taken, terminated."""
-    lut, lo, inv, uselog, _ = payload
-    n = lut.shape[0]
-    one = ft(1.0, step)
-    half = np.float64(0.5)
-    ns = 0
-    while True:
-        u_next = u_at(k + 1, j, step)
-        ns += 1
-        v = sample(vol, 0, gex + u * gdx, gey + u * gdy, gez + u * gdz, nearest)
-        p = lut_pos(v, lo, inv, uselog, n)
-        if p >= 0:
-            li, lf = lut_index(p, n, step)
-            alpha = step_alpha(lut, li, lf, k, j, u, u_next, L, step)
-            # no test of alpha > 0: a zero opacity composites to nothing, and the
-            # branch it would save mispredicts at every edge of the transfer function
-            T, A, cr, cg, cb = over1(T, A, cr, cg, cb, alpha, lerp(lut, li, lf, L_R),
-                                     lerp(lut, li, lf, L_G), lerp(lut, li, lf, L_B))
-            if depth_u < 0 and A >= half:
-                depth_u = u
-            if et < one and A >= et:
-                return k, u, T, A, cr, cg, cb, depth_u, ns, True
-        k += 1
-        u = u_next
-        if not u < lim:
-            return k, u, T, A, cr, cg, cb, depth_u, ns, False
+def as_params(shade):  # pragma: no cover - overloaded
+    """The shading parameter array (N_PARAMS,) as a tuple of floats; ``None`` stays."""
+    raise NotImplementedError
+
+
+def _as_params_impl():
+    # (shade[0], …, shade[N_PARAMS - 1]), written out once at import
+    src = ("def impl(shade):\n    return ("
+           + ", ".join(f"shade[{i}]" for i in range(N_PARAMS)) + ",)\n")
+    scope = {}
+    exec(src, scope)  # noqa: S102 - a fixed source built from a constant
+    return scope["impl"]
+
+
+_AS_PARAMS = _as_params_impl()
+
+
+@overload(as_params, inline="always")
+def _as_params(shade):
+    if isinstance(shade, types.NoneType):
+        return lambda shade: None
+    return _AS_PARAMS
+
+
+def value_and_gradient(shade, vol, gx, gy, gz, nearest):  # pragma: no cover - overloaded
+    """Component 0 and, when shaded, its gradient (components 1–3) at one sample."""
+    raise NotImplementedError
+
+
+@overload(value_and_gradient, inline="always")
+def _value_and_gradient(shade, vol, gx, gy, gz, nearest):
+    if isinstance(shade, types.NoneType):
+        def impl(shade, vol, gx, gy, gz, nearest):
+            z = gx - gx
+            return sample(vol, 0, gx, gy, gz, nearest), z, z, z
+        return impl
+    return lambda shade, vol, gx, gy, gz, nearest: sample4(vol, 0, gx, gy, gz, nearest)
+
+
+def lights(shade, alpha):  # pragma: no cover - overloaded
+    """Whether a sample of opacity ``alpha`` is lit and composited."""
+    raise NotImplementedError
+
+
+@overload(lights, inline="always")
+def _lights(shade, alpha):
+    if isinstance(shade, types.NoneType):
+        # unshaded: no test of alpha > 0. A zero opacity composites to nothing, and the
+        # branch it would save mispredicts at every edge of the transfer function
+        return lambda shade, alpha: True
+    return lambda shade, alpha: alpha > 0  # lighting costs more than a branch
+
+
+def lit_colour(shade, r, g, b, gxv, gyv, gzv, dx, dy, dz):  # pragma: no cover - overloaded
+    """Straight colour (r, g, b) lit by the shading parameters (unchanged unshaded)."""
+    raise NotImplementedError
+
+
+@overload(lit_colour, inline="always")
+def _lit_colour(shade, r, g, b, gxv, gyv, gzv, dx, dy, dz):
+    if isinstance(shade, types.NoneType):
+        return lambda shade, r, g, b, gxv, gyv, gzv, dx, dy, dz: (r, g, b)
+
+    def impl(shade, r, g, b, gxv, gyv, gzv, dx, dy, dz):
+        m, sp = lighting_terms(shade, gxv, gyv, gzv, dx, dy, dz)
+        return r * m + sp, g * m + sp, b * m + sp
+    return impl
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def run_shaded(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
-               k, u, lim, T, A, cr, cg, cb, depth_u):
-    """:func:`run_plain` with the value and its gradient (components 0–3) from one
-    stencil and the sample's colour lit (``volpipe.render.shading.lighting_terms``)."""
-    lut, lo, inv, uselog, shade = payload
+def run_one(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
+            k, u, lim, T, A, cr, cg, cb, depth_u):
+    """Samples k, k+1, … of a one-field composite scene until u >= lim (at least one) or
+    early termination.
+
+    Parameters
+    ----------
+    payload : tuple
+        ``(lut, lo, inv, uselog, shade)``: the channel's LUT (n, 6) (working precision,
+        columns of :mod:`.classify`), its coordinate's offset and scale (float64) and log
+        flag, and the shading parameters (``volpipe.render.shading``) or ``None``.
+    vol : MarchVolume
+        The volume; component 0 is the field, 1–3 its gradient when shaded.
+    nearest : bool
+        Nearest-voxel instead of trilinear sampling.
+    dx, dy, dz : float (working precision)
+        Unit ray direction, world coordinates (for the lighting).
+    gex, gey, gez, gdx, gdy, gdz : float (working precision)
+        Grid index of the chord's entry and the ray direction in index units per world
+        length (:func:`.composite.ray_frame`).
+    L, j, step, et : float (working precision)
+        Chord length (world units), jitter offset, step Δs (world units) and the early
+        termination opacity (>= 1: off).
+    k : int64
+        Index of the first sample; ``u`` its parameter (world units).
+    lim : float (working precision)
+        Stop before the first sample at or beyond it.
+    T, A, cr, cg, cb : float64
+        The ray's accumulators.
+    depth_u : float (working precision)
+        Where the opacity first reached 1/2, or < 0.
+
+    Returns
+    -------
+    (k, u, T, A, cr, cg, cb, depth_u, ns, terminated)
+        The next sample's index and parameter (the terminating one's, if terminated), the
+        accumulators, the samples taken and whether the opacity reached ``et``. A
+        non-finite value composites nothing.
+    """
+    lut, lo, inv, uselog, shade_arr = payload
+    shade = as_params(shade_arr)
     n = lut.shape[0]
     one = ft(1.0, step)
-    half = np.float64(0.5)
-    ns = 0
-    while True:
+    k0 = k
+    kl = last_k(k0, lim, j, step)
+    for k in range(k0, kl + 1):
         u_next = u_at(k + 1, j, step)
-        ns += 1
-        v, gxv, gyv, gzv = sample4(vol, 0, gex + u * gdx, gey + u * gdy, gez + u * gdz, nearest)
+        v, gxv, gyv, gzv = value_and_gradient(shade, vol, gex + u * gdx, gey + u * gdy,
+                                              gez + u * gdz, nearest)
         p = lut_pos(v, lo, inv, uselog, n)
         if p >= 0:
             li, lf = lut_index(p, n, step)
-            alpha = step_alpha(lut, li, lf, k, j, u, u_next, L, step)
-            if alpha > 0:  # lighting costs more than a branch
-                m, sp = lighting_terms(shade, gxv, gyv, gzv, dx, dy, dz)
-                T, A, cr, cg, cb = over1(T, A, cr, cg, cb, alpha,
-                                         lerp(lut, li, lf, L_R) * m + sp,
-                                         lerp(lut, li, lf, L_G) * m + sp,
-                                         lerp(lut, li, lf, L_B) * m + sp)
-                if depth_u < 0 and A >= half:
-                    depth_u = u
-                if et < one and A >= et:
-                    return k, u, T, A, cr, cg, cb, depth_u, ns, True
-        k += 1
+            alpha = step_alpha(lut, li, lf, (k > 0 or j == one) and u_next < L, u, u_next, L)
+            if lights(shade, alpha):
+                r, g, b = lit_colour(shade, lerp(lut, li, lf, L_R), lerp(lut, li, lf, L_G),
+                                     lerp(lut, li, lf, L_B), gxv, gyv, gzv, dx, dy, dz)
+                T, A, cr, cg, cb, depth_u, term = composite_sample(T, A, cr, cg, cb, alpha, 1.0,
+                                                                   r, g, b, depth_u, u, et)
+                if term:
+                    return k, u, T, A, cr, cg, cb, depth_u, k - k0 + 1, True
         u = u_next
-        if not u < lim:
-            return k, u, T, A, cr, cg, cb, depth_u, ns, False
+    return kl + 1, u, T, A, cr, cg, cb, depth_u, kl - k0 + 1, False

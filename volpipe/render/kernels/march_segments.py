@@ -36,7 +36,8 @@ from numba import njit
 from ..macrocells import cell_of, cube_exit_t
 from ..shading import MODEL_NONE, P_MODEL, lighting_terms
 from .classify import L_B, L_G, L_R, L_SIGMA, lerp3, lut_index, lut_pos, range_color
-from .composite import last_k, over_mix, ray_frame, skip_empty, u_at
+from .composite import last_k, over_mix, ray_frame, skip_empty, u_at, write_out
+from .march_mix import add_medium
 from .preint import clamp_pos, raw_pos, segment_tau, table_color
 from .sampling import FASTMATH, borrow, ft, sample_all
 
@@ -199,13 +200,8 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
             if shaded and gi >= 0:
                 m, sp = lighting_terms(shade, vals[fo + gi], vals[fo + gi + 1], vals[fo + gi + 2],
                                        wdx, wdy, wdz)
-                qr = qr * m + sp
-                qg = qg * m + sp
-                qb = qb * m + sp
-            tau_t += tau
-            sr += tau * qr
-            sg += tau * qg
-            sb += tau * qb
+                qr, qg, qb = qr * m + sp, qg * m + sp, qb * m + sp
+            tau_t, sr, sg, sb = add_medium(tau, qr, qg, qb, tau_t, sr, sg, sb)
         if tau_t > 0:
             alpha = -math.expm1(-tau_t)
             T, A, cr, cg, cb = over_mix(T, A, cr, cg, cb, alpha, tau_t, sr, sg, sb)
@@ -220,10 +216,5 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
             have = False
         k = kn
         u = un
-    out[0] = cr
-    out[1] = cg
-    out[2] = cb
-    out[3] = A
-    out[4] = t0 + depth_u if depth_u >= 0 else np.inf
-    out[5] = nskip
+    write_out(out, cr, cg, cb, A, t0, depth_u, nskip, 0)
     return nseg
