@@ -55,8 +55,19 @@ def _deriv_at(f, k, j, i, nz, ny, nx, dx, dy, dz):
 
 @njit(cache=True, parallel=True)
 def gradient_kernel(f, dx, dy, dz, out):
-    """Fill ``out[c, k, j, i]`` (c = 0, 1, 2 for x, y, z) with the gradient of
-    ``f[k, j, i]`` in world units. ``out`` has shape (3, nz, ny, nx)."""
+    """Fill ``out`` with the gradient of ``f`` in world units (module docstring).
+
+    Parameters
+    ----------
+    f : float32 or float64 array (nz, ny, nx)
+        The field, indexed ``[z, y, x]``.
+    dx, dy, dz : float
+        Grid spacing along x, y, z (world units).
+    out : float32 or float64 array (3, nz, ny, nx)
+        Written in place: ``out[c, k, j, i]`` is ∂f/∂x, ∂f/∂y, ∂f/∂z for c = 0, 1, 2 at
+        voxel ``[k, j, i]`` (value units per world unit), formed in float64 and
+        stored in ``out``'s dtype.
+    """
     nz, ny, nx = f.shape
     for k in prange(nz):
         for j in range(ny):
@@ -69,8 +80,18 @@ def gradient_kernel(f, dx, dy, dz, out):
 
 @njit(cache=True, parallel=True)
 def gradient_magnitude_kernel(f, dx, dy, dz, out):
-    """Fill ``out[k, j, i]`` with |grad f| (world units) without storing the
-    three components. ``out`` has shape (nz, ny, nx)."""
+    """Fill ``out`` with ``|∇f|`` per voxel without storing the three components.
+
+    Parameters
+    ----------
+    f : float32 or float64 array (nz, ny, nx)
+        The field, indexed ``[z, y, x]``.
+    dx, dy, dz : float
+        Grid spacing along x, y, z (world units).
+    out : float32 or float64 array (nz, ny, nx)
+        Written in place: ``|∇f|`` at voxel ``[k, j, i]`` (value units per world unit),
+        formed in float64.
+    """
     nz, ny, nx = f.shape
     for k in prange(nz):
         for j in range(ny):
@@ -81,7 +102,15 @@ def gradient_magnitude_kernel(f, dx, dy, dz, out):
 
 @njit(cache=True, parallel=True)
 def magnitude_of_kernel(g, out):
-    """|g| per voxel of a (3, nz, ny, nx) gradient array, computed in float64."""
+    """Fill ``out`` with the per-voxel norm of a gradient array, computed in float64.
+
+    Parameters
+    ----------
+    g : float array (3, nz, ny, nx)
+        Gradient components (x, y, z) per voxel, as :func:`gradient_kernel` writes them.
+    out : float array (nz, ny, nx)
+        Written in place: ``sqrt(gx² + gy² + gz²)`` per voxel.
+    """
     _, nz, ny, nx = g.shape
     for k in prange(nz):
         for j in range(ny):

@@ -30,7 +30,14 @@ def _stamp(key) -> bytes:
 
 
 def renderer_stamp() -> bytes:
-    """SHA-256 over the renderer's sources (re-read when a file's mtime or size changes)."""
+    """SHA-256 over the renderer's sources (re-read when a file's mtime or size changes).
+
+    Returns
+    -------
+    bytes
+        The 32-byte digest of the path and contents of every ``.py`` file under
+        ``volpipe/render/``, sorted by path.
+    """
     files = sorted(str(p) for p in ROOT.rglob("*.py"))
     key = tuple((f, os.stat(f).st_mtime_ns, os.stat(f).st_size) for f in files)
     return _stamp(key)

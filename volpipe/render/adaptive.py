@@ -21,7 +21,20 @@ __all__ = ["max_level", "cell_variation", "step_levels"]
 
 
 def max_level(step_vox: float, max_step_vox: float) -> int:
-    """Largest l with ``step · 2^l <= max_step`` (0 when max_step <= step)."""
+    """Largest step level ``l`` with ``step · 2^l <= max_step``.
+
+    Parameters
+    ----------
+    step_vox : float
+        Base step (voxels of the smallest spacing, ``render.step``).
+    max_step_vox : float
+        Largest step allowed (voxels, ``render.adaptive.max_step``).
+
+    Returns
+    -------
+    int
+        ``l`` in 0 … 30; 0 when ``max_step_vox <= step_vox``.
+    """
     if max_step_vox <= step_vox:
         return 0
     return int(min(np.floor(np.log2(max_step_vox / step_vox) + 1e-12), 30))
@@ -66,21 +79,31 @@ def _entries(mn, mx, lo, inv, is_log, n):
 
 
 def cell_variation(mn, mx, *, opacity, rgb, norm, cmn=None, cmx=None, cnorm=None) -> np.ndarray:
-    """TF variation V per cell of one channel (module docstring).
+    """TF variation ``V`` per cell of one channel (module docstring).
 
     Parameters
     ----------
     mn, mx : float arrays (ncz, ncy, ncx)
-        The channel field's cell minima / maxima (NaN cells: full range).
-    opacity : float64 (n,)
-        Opacity of one opacity unit at the LUT entries.
-    rgb : float64 (n, 3)
-        Colour at the LUT entries.
-    norm : (lo, inv, is_log)
-        The opacity coordinate's normalisation (``TransferFunction.normalisation``).
-    cmn, cmx, cnorm : optional
-        The colour field's cell range and coordinate, where the colour comes from another
-        field or range (default: the channel's own).
+        The channel field's cell minima / maxima (data values; non-finite cells read
+        the whole table).
+    opacity : float64 array (n,)
+        Opacity of one opacity unit at the LUT entries, weight included.
+    rgb : float array (n, 3)
+        Linear RGB colour at the LUT entries.
+    norm : tuple (lo, inv, is_log)
+        The opacity coordinate's normalisation (:meth:`TransferFunction.normalisation`
+        of ``n`` entries).
+    cmn, cmx : float arrays (ncz, ncy, ncx), optional
+        The colour field's cell range, where the colour comes from another field or
+        range (default: the channel's own cells).
+    cnorm : tuple (lo, inv, is_log), optional
+        The colour coordinate's normalisation; required with ``cmn``.
+
+    Returns
+    -------
+    float64 array (ncz, ncy, ncx)
+        ``max(ΔA, max(A) · max_c Δrgb_c)`` over the LUT entries each cell's widened range
+        touches (dimensionless, 0 … 1 for opacities and colours in [0, 1]).
     """
     n = opacity.shape[0]
     i0, i1 = _entries(mn, mx, *norm, n)
@@ -97,17 +120,28 @@ def cell_variation(mn, mx, *, opacity, rgb, norm, cmn=None, cmx=None, cnorm=None
 
 def step_levels(variation: np.ndarray, *, step_vox: float, block: int, max_change: float,
                 max_step_vox: float, empty=None) -> np.ndarray:
-    """int8 (ncz, ncy, ncx) step level per cell (``−1 − l`` where ``empty``).
+    """Step level per cell: the cell's step is ``step_vox · 2^l`` (module docstring).
 
     Parameters
     ----------
-    variation : float64 (ncz, ncy, ncx)
+    variation : float64 array (ncz, ncy, ncx)
         Largest :func:`cell_variation` over the channels.
-    step_vox, block, max_change, max_step_vox :
-        Base step (voxels of the smallest spacing), macrocell edge (voxels), the bound and
-        the cap (``render.step``, ``render.macrocell``, ``render.adaptive``).
-    empty : bool array, optional
+    step_vox : float
+        Base step (voxels of the smallest spacing, ``render.step``).
+    block : int
+        Macrocell edge (voxels, ``render.macrocell``).
+    max_change : float
+        Bound on the TF change per step (``render.adaptive.max_change``).
+    max_step_vox : float
+        Largest step (voxels, ``render.adaptive.max_step``): caps ``l`` at
+        :func:`max_level`.
+    empty : bool array (ncz, ncy, ncx), optional
         Cells transparent in every channel (``volpipe.render.macrocells.empty_cells``).
+
+    Returns
+    -------
+    int8 array (ncz, ncy, ncx)
+        ``l >= 0`` per cell, ``−1 − l`` where ``empty``.
     """
     top = max_level(step_vox, max_step_vox)
     with np.errstate(divide="ignore", invalid="ignore"):

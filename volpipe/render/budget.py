@@ -44,7 +44,21 @@ def _where(scene: Scene) -> str:
 
 
 def samples_bound(scene: Scene, grid: Grid) -> int:
-    """Upper bound on the samples one render of ``scene`` on ``grid`` takes (see module doc)."""
+    """Upper bound on the samples one render of ``scene`` on ``grid`` takes (module docstring).
+
+    Parameters
+    ----------
+    scene : Scene
+        Its ``image.width``, ``image.height``, ``image.supersample`` and ``render.step``
+        (voxels of the smallest spacing) count.
+    grid : Grid
+        The volume's grid (its box diagonal, world units).
+
+    Returns
+    -------
+    int
+        ``rays · (floor(diagonal / step) + 2)`` samples; ``2**63`` for a step of 0.
+    """
     img, r = scene.image, scene.render
     ss = int(img["supersample"])
     rays = int(img["width"]) * int(img["height"]) * ss * ss
@@ -55,8 +69,26 @@ def samples_bound(scene: Scene, grid: Grid) -> int:
 
 
 def check_budget(scene: Scene, grid: Grid) -> int:
-    """Raise :class:`SceneError` before rendering when :func:`samples_bound` exceeds
-    ``render.max_samples``; returns the bound."""
+    """Refuse, before rendering, a scene whose :func:`samples_bound` exceeds ``render.max_samples``.
+
+    Parameters
+    ----------
+    scene : Scene
+        ``render.max_samples`` (default 1e11; ``None`` lifts the cap) is the limit.
+    grid : Grid
+        The volume's grid.
+
+    Returns
+    -------
+    int
+        The bound (samples).
+
+    Raises
+    ------
+    SceneError
+        When the bound exceeds ``render.max_samples``, naming ``render.step``,
+        ``image.width``, ``image.height``, ``image.supersample``, the bound and the cap.
+    """
     bound = samples_bound(scene, grid)
     cap = scene.render.get("max_samples", 1e11)
     if cap is not None and bound > cap:
@@ -97,6 +129,11 @@ def estimate_job_memory(scene: Scene, grid: Grid, *, outputs: Iterable[str] = ("
     dict
         ``{"render": image buffers, "gradients": ..., "fields": interleaved copy,
         "encode": outputs, "total": sum}``, each in bytes.
+
+    Raises
+    ------
+    ValueError
+        For an output other than "png", "exr" or "explorer".
     """
     if n_fields is None or n_gradients is None:
         nf, ng = _job_parts(scene, grid)
@@ -127,9 +164,34 @@ def _fmt(n: float) -> str:
 
 def check_job_memory(scene: Scene, grid: Grid, *, outputs: Iterable[str] = ("png",),
                      available: int | None = None, **counts) -> dict:
-    """Raise :class:`SceneError` before rendering when :func:`estimate_job_memory` exceeds
-    the memory this process can still allocate (``available``, default
-    :func:`volpipe.render.api.available_memory`); returns the estimate."""
+    """Refuse, before rendering, a job whose :func:`estimate_job_memory` does not fit in memory.
+
+    Parameters
+    ----------
+    scene : Scene
+    grid : Grid
+        The volume's grid.
+    outputs : iterable of {"png", "exr", "explorer"}
+        What the job encodes and writes.
+    available : int, optional
+        Bytes this process can still allocate; default
+        :func:`volpipe.render.api.available_memory`.
+    **counts
+        ``n_fields``, ``n_gradients`` as :func:`estimate_job_memory`.
+
+    Returns
+    -------
+    dict
+        The estimate (bytes by part, as :func:`estimate_job_memory`).
+
+    Raises
+    ------
+    SceneError
+        When the total exceeds ``available``, naming ``image.width/image.height``, the
+        precision, the estimate and the available bytes.
+    ValueError
+        For an unknown output.
+    """
     outputs = list(outputs)
     est = estimate_job_memory(scene, grid, outputs=outputs, **counts)
     if available is None:

@@ -129,28 +129,49 @@ class Camera:
 
     @property
     def forward(self) -> np.ndarray:
+        """Unit view direction, from ``position`` towards ``focal_point``, float64 (3,)."""
         return self._basis[0]
 
     @property
     def right(self) -> np.ndarray:
+        """Unit ``forward × view_up``: the image's +column direction, float64 (3,)."""
         return self._basis[1]
 
     @property
     def up(self) -> np.ndarray:
-        """View up made orthogonal to the view direction."""
+        """Unit view up made orthogonal to ``forward``: the image's −row direction, float64 (3,)."""
         return self._basis[2]
 
     def to_dict(self) -> dict:
+        """The camera as a scene's explicit ``camera`` section.
+
+        Returns
+        -------
+        dict
+            ``projection``, ``position``, ``focal_point``, ``view_up`` (lists of three
+            floats, world units), ``view_angle`` (degrees), ``parallel_scale`` (world
+            units); ``Camera(**d)`` rebuilds the camera.
+        """
         return {"projection": self.projection, "position": list(self.position),
                 "focal_point": list(self.focal_point), "view_up": list(self.view_up),
                 "view_angle": self.view_angle, "parallel_scale": self.parallel_scale}
 
     def rays(self, width: int, height: int, *, supersample: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """Ray origins and unit directions for every pixel (centre, or n×n strata centres).
+        """Ray origins and unit directions for every pixel (module docstring's ray model).
+
+        Parameters
+        ----------
+        width, height : int
+            Image size (pixels).
+        supersample : int
+            ``n``: ``n × n`` rays per pixel through the centres of its strata (1: the
+            pixel centre).
 
         Returns
         -------
-        origins, directions : ndarray, shape (height, width, n*n, 3), float64
+        origins, directions : float64 arrays (height, width, n*n, 3)
+            World positions and unit world directions; sub-pixel ``a·n + b`` is stratum
+            row ``a``, column ``b``.
         """
         n = int(supersample)
         off = (np.arange(n) + 0.5) / n
@@ -183,10 +204,14 @@ class Camera:
         Parameters
         ----------
         points : array_like, shape (..., 3)
+            World positions ``(x, y, z)``.
+        width, height : int
+            Image size (pixels).
 
         Returns
         -------
-        ndarray, shape (..., 2)
+        float64 array (..., 2)
+            ``(row, col)`` in pixels, row 0 at the top.
         """
         p = np.asarray(points, dtype=np.float64) - np.asarray(self.position)
         x = p @ self.right
@@ -250,8 +275,25 @@ def orbit_camera(center, radius: float, *, azimuth: float = 0.0, elevation: floa
         Degrees, VTK's ``Azimuth`` then ``Elevation`` (see module docstring).
     distance : float
         Distance of the camera from ``center`` in units of ``radius`` (> 0).
+    view_up : array_like, shape (3,)
+        World up vector, kept as given (VTK keeps it).
+    view_angle : float
+        Vertical full field of view (degrees), perspective only.
     parallel_scale : float, optional
-        Half view height; default ``radius`` (the sphere fills the view height).
+        Half view height (world units); default ``radius`` (the sphere fills the view
+        height).
+    projection : {"perspective", "orthographic"}
+
+    Returns
+    -------
+    Camera
+        ``focal_point = center``, ``position`` at ``distance · radius`` from it.
+
+    Raises
+    ------
+    CameraError
+        For a non-positive ``distance`` or ``radius``, a zero ``view_up``, or a
+        ``view_up`` parallel to the view direction (|elevation| = 90 included).
     """
     c = _vec3(center, "focal_point")
     up = _vec3(view_up, "view_up")

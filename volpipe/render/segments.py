@@ -17,7 +17,18 @@ __all__ = ["uses_segments", "segment_kind", "chord_length_sum"]
 
 
 def uses_segments(scene: Scene) -> bool:
-    """Whether the scene renders through the segment march."""
+    """Whether the scene renders through the segment march.
+
+    Parameters
+    ----------
+    scene : Scene
+
+    Returns
+    -------
+    bool
+        True in composite mode with ``render.integration: preintegrated`` or
+        ``render.step_mode: adaptive``.
+    """
     r = scene.render
     return r["mode"] == "composite" and (r["integration"] == "preintegrated"
                                          or r["step_mode"] == "adaptive")
@@ -45,22 +56,42 @@ def segment_kind(scene: Scene, tfs: dict, lut: np.ndarray, t2: dict, diff_colour
 
     Parameters
     ----------
-    scene, tfs, lut, t2 :
-        The scene, its kernel transfer functions, ``channel_luts``'s LUT (K, n, 6) and the
-        2-D primitives per entry.
-    diff_colour : int array (K,)
+    scene : Scene
+    tfs : dict of {str: TransferFunction}
+        The kernel's transfer functions (``api.kernel_transfer``), one per channel K.
+    lut : float array (K, n, 6)
+        ``api.channel_luts``'s LUT rows (columns of ``kernels.classify``).
+    t2 : dict of {str: TransferFunction2D}
+        The 2-D primitives per entry; any is an error here.
+    diff_colour : bool or int array (K,)
         Non-zero where an entry's colour does not come from its own coordinate.
-    dtype : working float type; step : float (world units); grid : Grid
+    dtype : {numpy.float32, numpy.float64}
+        Working precision (the colour table's type).
+    step : float
+        Base step (world units); the pre-integration tables are built for it.
+    grid : Grid
+        The (thickened) grid rendered.
     minmax : callable (data, block) -> (mn, mx)
         The cached macrocell min/max builder.
     timestep : Timestep
-    empty : int32 (ncz, ncy, ncx), optional
+    empty : int32 array (ncz, ncy, ncx), optional
         ``cell_runs`` of the empty cells (> 0 empty) when skipping is on.
     block : int
+        Macrocell edge (voxels); unused, the adaptive levels take ``render.macrocell``.
 
     Returns
     -------
-    kind, stats : CompositeSegments, dict
+    kind : CompositeSegments
+    stats : dict
+        ``integration``, ``step_mode``; with pre-integration ``preint_build_s``
+        (seconds), ``preint_bytes``, ``preint_table``; with adaptive steps
+        ``adaptive_build_s`` (seconds) and ``adaptive_levels`` (cells per level).
+
+    Raises
+    ------
+    SceneError
+        For 2-D primitives, or colour from another field, range or scale with
+        pre-integration.
     """
     _check(scene, tfs, t2, diff_colour)
     r = scene.render
@@ -144,8 +175,27 @@ def _colour_norm(tf, spec):
 
 
 def chord_length_sum(camera, grid, width: int, height: int, ss: int, window=None) -> float:
-    """Sum over the render's rays of their chord through the box of grid points (world
-    units): with the segments taken, the mean step."""
+    """Sum over the render's rays of their chord through the box of grid points.
+
+    Divided by the segments taken, it gives the mean step.
+
+    Parameters
+    ----------
+    camera : Camera
+    grid : Grid
+        The grid rendered (its box of grid points).
+    width, height : int
+        Image size (pixels).
+    ss : int
+        Supersampling factor (``ss × ss`` rays per pixel).
+    window : tuple (row0, col0, height, width), optional
+        The rectangle rendered (pixels); default the whole image.
+
+    Returns
+    -------
+    float
+        Sum of ``max(t1 − max(t0, 0), 0)`` over the rays (world units).
+    """
     o, d = camera.rays(width, height, supersample=ss)
     if window is not None:
         r0, c0, h, w = window

@@ -96,11 +96,44 @@ def _slice_plane(grid: Grid, *, axis: str = "z", point=None, camera: Camera | No
 def slice_image(volume: Volume, tf: TransferFunction, *, axis: str = "z", point=None,
                 camera: Camera | None = None, width: int = 512, height: int | None = None,
                 interpolation: str = "trilinear", opacity: bool = False) -> np.ndarray:
-    """A slice coloured by ``tf``: float32 premultiplied linear RGBA ``(height, width, 4)``.
+    """A slice of ``volume`` coloured by ``tf`` (module docstring).
 
     Colours come from :meth:`TransferFunction.color_of`, so a colormap's below- and
     above-range colours show; NaN samples inside the volume show its NaN colour (opaque
     without ``opacity``) where it has one, and are transparent otherwise, as ±inf are.
+
+    Parameters
+    ----------
+    volume : Volume
+        The field, sampled in world coordinates.
+    tf : TransferFunction
+        The field's transfer function.
+    axis : {"x", "y", "z", "view"}
+        Normal of the plane: a world axis, or the camera's view direction.
+    point : array_like (3,), optional
+        A world point on the plane, the image centre; default the volume's centre.
+    camera : Camera, optional
+        Required with ``axis="view"``: its right and up are the image axes.
+    width : int
+        Image width (pixels).
+    height : int, optional
+        Image height (pixels); default from the plane's aspect. The plane spans the
+        box along both image axes (the bounding-sphere diameter for ``"view"``), with
+        square pixels.
+    interpolation : {"trilinear", "nearest"}
+    opacity : bool
+        Alpha from the transfer function's opacity instead of 1 inside the volume.
+
+    Returns
+    -------
+    float32 array (height, width, 4)
+        Premultiplied linear RGBA; alpha 0 outside the box of grid points.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``axis`` or ``interpolation``, a ``point`` that is not three finite
+        numbers, or ``axis="view"`` without a camera.
     """
     pts = _slice_plane(volume.grid, axis=axis, point=point, camera=camera, width=width, height=height)
     v = _sample_world(volume, pts, interpolation=interpolation)
@@ -115,8 +148,23 @@ def slice_image(volume: Volume, tf: TransferFunction, *, axis: str = "z", point=
 
 
 def bbox_overlay(grid: Grid, camera: Camera, color=(1.0, 1.0, 1.0)):
-    """A ``write_png`` overlay drawing the 12 box edges (1-pixel lines, no occlusion) into
-    uint8 RGB or straight-alpha RGBA (H, W, 3 | 4)."""
+    """A ``write_png`` overlay that draws the box's 12 edges (1-pixel lines, no occlusion).
+
+    Parameters
+    ----------
+    grid : Grid
+        Its bounds are the box drawn (world units).
+    camera : Camera
+        The render's camera (:meth:`Camera.project` places the edges).
+    color : tuple of float (r, g, b)
+        Linear RGB in [0, 1] (clipped), written as 8-bit sRGB.
+
+    Returns
+    -------
+    callable
+        ``draw(px) -> px'``: a copy of uint8 RGB or straight-alpha RGBA pixels
+        ``(h, w, 3 | 4)`` with the edges drawn in (opaque in RGBA).
+    """
     from ..colormaps._srgb import linear_to_srgb
     col = np.round(linear_to_srgb(np.clip(np.asarray(color, dtype=np.float64), 0.0, 1.0))
                    * 255).astype(np.uint8)

@@ -17,9 +17,14 @@ _PROBE = "scipy.linalg.cython_blas"
 
 
 def skip_blas_probe() -> bool:
-    """Load Numba's NumPy implementations without its BLAS probe (see the module
-    docstring). Does nothing, and returns False, when SciPy's BLAS or those
-    implementations are loaded already; returns True when the probe was skipped."""
+    """Load Numba's NumPy implementations without its BLAS probe (module docstring).
+
+    Returns
+    -------
+    bool
+        True when the probe was skipped; False, having done nothing, when SciPy's BLAS
+        or Numba's NumPy implementations were loaded already.
+    """
     if _PROBE in sys.modules or "numba.np.arraymath" in sys.modules:
         return False
     sys.modules[_PROBE] = None  # the probe's import now fails at once (ImportError)

@@ -43,16 +43,27 @@ def render_to_files(scene: Scene, timestep: Timestep, *, png=None, exr=None, ban
         The outputs: sRGB PNG over ``image.background`` (16-bit straight-alpha RGBA when
         the background's alpha is below 1) and linear premultiplied float32 EXR with Z.
     band_rows : int, optional
-        Rows per band; default :func:`band_rows_for` (about 64 MB of buffers).
+        Rows per band (pixels, >= 1); default a multiple of 16 whose buffers take about
+        ``BAND_BYTES`` (64 MiB).
     metadata : dict, optional
         Extra image attributes (as ``write_png``'s).
-    camera, gradients :
+    camera : Camera, optional
+        As :func:`volpipe.render.api.render`.
+    gradients : dict of {str: array (3, nz, ny, nx)}, optional
         As :func:`volpipe.render.api.render`.
 
     Returns
     -------
     dict
-        The render's statistics (as ``RenderResult.stats``), plus ``bands``.
+        The render's statistics: ``samples``, ``samples_skipped``, ``samples_closed_form``,
+        ``render_s`` and ``compile_s`` (seconds, summed over the bands), ``rays``,
+        ``width``, ``height``, ``supersample``, ``bands``, ``band_rows``, ``wall_s``
+        (seconds), ``kernel``, ``mode``, ``precision``.
+
+    Raises
+    ------
+    ValueError
+        Without ``png`` and ``exr``, or for a ``band_rows`` that is not an integer >= 1.
     """
     from .. import __version__
     from ..io.images import image_stream, png_pixels
