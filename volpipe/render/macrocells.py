@@ -69,58 +69,66 @@ def n_cells(n: int, block: int) -> int:
 
 # The macrocell kernels run on one thread: a 300³ field's min/max takes tens of ms, while
 # loading a cached parallel kernel costs each process ~1 s (the threading layer).
+@njit(cache=True, nogil=True, inline="always")
+def _cell_box(c, cells, block, shape):
+    """Cell ``c`` (flat C-order index into a cell grid of shape ``cells``) as its
+    (cz, cy, cx) and the point ranges ``(z0, z1, y0, y1, x0, x1)`` (half-open) it covers
+    in a grid of ``shape`` (nz, ny, nx) points: the module docstring's layout."""
+    ncy, ncx = cells[1], cells[2]
+    cz = c // (ncy * ncx)
+    cy = (c // ncx) % ncy
+    cx = c % ncx
+    box = (cz * block, min((cz + 1) * block, shape[0] - 1) + 1,
+           cy * block, min((cy + 1) * block, shape[1] - 1) + 1,
+           cx * block, min((cx + 1) * block, shape[2] - 1) + 1)
+    return (cz, cy, cx), box
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _box_minmax(f, box):
+    # (min, max) of f over the box; (-inf, +inf) if it holds a non-finite value
+    z0, z1, y0, y1, x0, x1 = box
+    lo = math.inf
+    hi = -math.inf
+    for k in range(z0, z1):
+        for j in range(y0, y1):
+            for i in range(x0, x1):
+                v = f[k, j, i]
+                if not math.isfinite(v):
+                    return -math.inf, math.inf
+                if v < lo:
+                    lo = v
+                if v > hi:
+                    hi = v
+    return lo, hi
+
+
 @njit(cache=True, nogil=True)
 def _minmax_kernel(f, block, mn, mx):
-    nz, ny, nx = f.shape
-    ncz, ncy, ncx = mn.shape
-    for cz in prange(ncz):
-        for cy in range(ncy):
-            for cx in range(ncx):
-                lo = math.inf
-                hi = -math.inf
-                bad = False
-                for k in range(cz * block, min((cz + 1) * block, nz - 1) + 1):
-                    for j in range(cy * block, min((cy + 1) * block, ny - 1) + 1):
-                        for i in range(cx * block, min((cx + 1) * block, nx - 1) + 1):
-                            v = f[k, j, i]
-                            if not math.isfinite(v):
-                                bad = True
-                            else:
-                                if v < lo:
-                                    lo = v
-                                if v > hi:
-                                    hi = v
-                if bad:
-                    lo = -math.inf
-                    hi = math.inf
-                mn[cz, cy, cx] = lo
-                mx[cz, cy, cx] = hi
+    for c in range(mn.size):
+        cell, box = _cell_box(c, mn.shape, block, f.shape)
+        mn[cell], mx[cell] = _box_minmax(f, box)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _box_uniform(vox, box):
+    # every component at every point of the box equals its value at the box's first point
+    z0, z1, y0, y1, x0, x1 = box
+    for k in range(z0, z1):
+        for j in range(y0, y1):
+            for i in range(x0, x1):
+                for c in range(vox.shape[3]):
+                    # != is true for NaN: a cell holding one is never uniform
+                    if vox[k, j, i, c] != vox[z0, y0, x0, c]:
+                        return False
+    return True
 
 
 @njit(cache=True, nogil=True)
 def _uniform_kernel(vox, block, out):
-    nz, ny, nx, nc = vox.shape
-    ncz, ncy, ncx = out.shape
-    for cz in range(ncz):
-        for cy in range(ncy):
-            for cx in range(ncx):
-                z0, y0, x0 = cz * block, cy * block, cx * block
-                same = True
-                for k in range(z0, min(z0 + block, nz - 1) + 1):
-                    for j in range(y0, min(y0 + block, ny - 1) + 1):
-                        for i in range(x0, min(x0 + block, nx - 1) + 1):
-                            for c in range(nc):
-                                # != is true for NaN: a cell holding one is never uniform
-                                if vox[k, j, i, c] != vox[z0, y0, x0, c]:
-                                    same = False
-                                    break
-                            if not same:
-                                break
-                        if not same:
-                            break
-                    if not same:
-                        break
-                out[cz, cy, cx] = same
+    for c in range(out.size):
+        cell, box = _cell_box(c, out.shape, block, vox.shape[:3])
+        out[cell] = _box_uniform(vox, box)
 
 
 def build_uniform(vox, *, block: int = 8) -> np.ndarray:
@@ -223,24 +231,28 @@ def uniform_radius(vox, uniform, *, block: int = 8, cap: int = UNIFORM_CAP) -> n
     return out
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _box_gradient_max(g, box):
+    # max |g| over the box in float64; NaN → inf (a cell is never empty by its gradient)
+    z0, z1, y0, y1, x0, x1 = box
+    hi = 0.0
+    for k in range(z0, z1):
+        for j in range(y0, y1):
+            for i in range(x0, x1):
+                a = np.float64(g[0, k, j, i])
+                b = np.float64(g[1, k, j, i])
+                c = np.float64(g[2, k, j, i])
+                m = math.sqrt(a * a + b * b + c * c)
+                if not (m <= hi):
+                    hi = m if math.isfinite(m) else math.inf
+    return hi
+
+
 @njit(cache=True, nogil=True)
 def _gmax_kernel(g, block, mx):
-    _, nz, ny, nx = g.shape
-    ncz, ncy, ncx = mx.shape
-    for cz in prange(ncz):
-        for cy in range(ncy):
-            for cx in range(ncx):
-                hi = 0.0
-                for k in range(cz * block, min((cz + 1) * block, nz - 1) + 1):
-                    for j in range(cy * block, min((cy + 1) * block, ny - 1) + 1):
-                        for i in range(cx * block, min((cx + 1) * block, nx - 1) + 1):
-                            a = np.float64(g[0, k, j, i])
-                            b = np.float64(g[1, k, j, i])
-                            c = np.float64(g[2, k, j, i])
-                            m = math.sqrt(a * a + b * b + c * c)
-                            if not (m <= hi):  # NaN → inf (never empty by gradient)
-                                hi = m if math.isfinite(m) else math.inf
-                mx[cz, cy, cx] = hi
+    for c in range(mx.size):
+        cell, box = _cell_box(c, mx.shape, block, g.shape[1:])
+        mx[cell] = _box_gradient_max(g, box)
 
 
 def _check_block(block):
