@@ -61,7 +61,20 @@ UNIFORM_CAP = 4  # largest radius of a uniform cube: the build's work is O(cells
 
 
 def n_cells(n: int, block: int) -> int:
-    """Cells along an axis of ``n`` points."""
+    """Cells along an axis of ``n`` points (module docstring's layout).
+
+    Parameters
+    ----------
+    n : int
+        Grid points along the axis.
+    block : int
+        Voxels per cell edge.
+
+    Returns
+    -------
+    int
+        ``max(1, ceil((n − 1) / block))``.
+    """
     return max(1, -(-(n - 1) // block))
 
 
@@ -149,6 +162,13 @@ def build_uniform(vox, *, block: int = 8) -> np.ndarray:
     Returns
     -------
     bool array (ncz, ncy, ncx)
+        True where the cell is uniform.
+
+    Raises
+    ------
+    ValueError
+        For an array that is not (nz, ny, nx, nc) with at least 2 points per axis, or a
+        block that is not an integer >= 1.
     """
     block = _check_block(block)
     v = np.asarray(vox)
@@ -210,13 +230,20 @@ def uniform_radius(vox, uniform, *, block: int = 8, cap: int = UNIFORM_CAP) -> n
     uniform : bool array (ncz, ncy, ncx)
         :func:`build_uniform` of ``vox``.
     block : int
+        Voxels per cell edge.
     cap : int
         Largest radius grown (the work is O(cells · cap³) at worst).
 
     Returns
     -------
-    int32 array (ncz, ncy, ncx): ``r >= 1`` where uniform: every cell within Chebyshev
-    radius ``r - 1`` (in the grid) is uniform with the same constants; 0 elsewhere.
+    int32 array (ncz, ncy, ncx)
+        ``r >= 1`` where uniform: every cell within Chebyshev radius ``r - 1`` (in the
+        grid) is uniform with the same constants; 0 elsewhere.
+
+    Raises
+    ------
+    ValueError
+        When ``uniform``'s shape is not the cell grid of ``vox`` with ``block``.
     """
     block = _check_block(block)
     u = np.ascontiguousarray(uniform, dtype=np.bool_)
@@ -266,12 +293,21 @@ def build_minmax(data, *, block: int = 8):
 
     Parameters
     ----------
-    data : array, shape (nz, ny, nx)
-    block : int — voxels per cell edge
+    data : float array (nz, ny, nx)
+        The field, indexed ``[z, y, x]``.
+    block : int
+        Voxels per cell edge (>= 1).
 
     Returns
     -------
-    (mn, mx) : float64 arrays, shape (ncz, ncy, ncx) (see the module docstring)
+    mn, mx : float64 arrays (ncz, ncy, ncx)
+        Minimum and maximum over each cell's ``block + 1`` points per axis (data values);
+        ``−inf`` / ``+inf`` for a cell holding a non-finite value.
+
+    Raises
+    ------
+    ValueError
+        For data that is not 3-D or a block that is not an integer >= 1.
     """
     block = _check_block(block)
     f = np.asarray(data)
@@ -285,7 +321,27 @@ def build_minmax(data, *, block: int = 8):
 
 
 def build_gradient_max(g, *, block: int = 8) -> np.ndarray:
-    """Per-cell max of |g| of a (3, nz, ny, nx) gradient (float64, shape (ncz, ncy, ncx))."""
+    """Per-cell maximum of ``|g|`` of a gradient, for the 2-D transfer functions' emptiness.
+
+    Parameters
+    ----------
+    g : float array (3, nz, ny, nx)
+        Gradient components (x, y, z) per voxel, as the renderer samples them (value
+        units per world unit).
+    block : int
+        Voxels per cell edge (>= 1).
+
+    Returns
+    -------
+    float64 array (ncz, ncy, ncx)
+        ``max |g|`` over each cell's points, computed in float64; ``inf`` where one is
+        non-finite.
+
+    Raises
+    ------
+    ValueError
+        For another shape or a block that is not an integer >= 1.
+    """
     block = _check_block(block)
     g = np.asarray(g)
     if g.ndim != 4 or g.shape[0] != 3:
@@ -298,9 +354,23 @@ def build_gradient_max(g, *, block: int = 8) -> np.ndarray:
 # --------------------------------------------------------------------------- queries
 
 def range_max_table(values) -> np.ndarray:
-    """Sparse table for O(1) range maxima: row ``p`` holds max over ``[i, i + 2^p)``.
+    """Sparse table for O(1) range maxima (:func:`range_max`).
 
-    Returns float64 (levels, n) with ``levels = floor(log2 n) + 1``.
+    Parameters
+    ----------
+    values : array_like (n,)
+        The values (raveled), ``n >= 1``.
+
+    Returns
+    -------
+    float64 array (levels, n)
+        ``levels = floor(log2 n) + 1``; ``t[p, i] = max(values[i : i + 2^p])``, ``−inf``
+        where the window passes the end.
+
+    Raises
+    ------
+    ValueError
+        For an empty ``values``.
     """
     v = np.asarray(values, dtype=np.float64).ravel()
     if v.size == 0:
@@ -317,7 +387,19 @@ def range_max_table(values) -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def range_max(table, i0, i1):
-    """max(values[i0 .. i1]) inclusive (0 ≤ i0 ≤ i1 < n)."""
+    """Maximum of ``values[i0 … i1]`` (inclusive) from its sparse table; a device function.
+
+    Parameters
+    ----------
+    table : float64 array (levels, n)
+        :func:`range_max_table` of ``values``.
+    i0, i1 : int
+        Entry indices, ``0 <= i0 <= i1 < n``.
+
+    Returns
+    -------
+    float64
+    """
     span = i1 - i0 + 1
     p = 0
     while (2 << p) <= span:
@@ -352,13 +434,29 @@ def _widen(lo, hi):
 
 @njit(cache=True, inline="always")
 def lut_empty(table, vmin, vmax, lo, hi, scale):
-    """Whether a 1-D opacity table (sparse table of its n entries over [lo, hi],
-    clamped outside, linear between entries) is 0 for every value in [vmin, vmax].
+    """Whether a 1-D opacity table is 0 for every value in ``[vmin, vmax]``; a device function.
 
-    Conservative against rounding: a non-constant cell's value range is widened by
-    VALUE_SLACK (relative) and its entry range by INDEX_SLACK entries on each side.
-    Values at or beyond an end of the range read exactly the end entry (the kernel
-    clamps the position), so those need no slack.
+    The table has ``n`` entries over ``[lo, hi]``, clamped outside, linear between
+    entries. Conservative against rounding: the value range is widened by VALUE_SLACK
+    (relative; a constant cell too, except 0) and its entry range by INDEX_SLACK entries
+    on each side. Values at or beyond an end of the range read exactly the end entry
+    (the kernel clamps the position), so those need no slack.
+
+    Parameters
+    ----------
+    table : float64 array (levels, n)
+        :func:`range_max_table` of the opacity entries.
+    vmin, vmax : float
+        The cell's value range (data values); NaN is never empty.
+    lo, hi : float
+        Data values of the first and last entry (``lo > 0`` for log10).
+    scale : int
+        SCALE_LINEAR or SCALE_LOG10 (log10: values <= 0 read the first entry).
+
+    Returns
+    -------
+    bool
+        True when no value of the range can get a non-zero opacity.
     """
     n = table.shape[1]
     if math.isnan(vmin) or math.isnan(vmax):
@@ -468,8 +566,25 @@ class FieldCells:
               tf2d=None, gradient=None) -> "FieldCells":
         """Build the cells of one field (and of its gradient when ``tf2d`` has primitives).
 
-        ``gradient`` is the (3, nz, ny, nx) array the renderer samples; required with
-        a non-empty ``tf2d``.
+        Parameters
+        ----------
+        data : float array (nz, ny, nx)
+            The field.
+        block : int
+            Voxels per cell edge.
+        opacity, range, scale, tf2d
+            As the class's attributes.
+        gradient : float array (3, nz, ny, nx), optional
+            The gradient the renderer samples; required with a non-empty ``tf2d``.
+
+        Returns
+        -------
+        FieldCells
+
+        Raises
+        ------
+        ValueError
+            For a non-empty ``tf2d`` without ``gradient``, or as :func:`build_minmax`.
         """
         mn, mx = build_minmax(data, block=block)
         gmax = None
@@ -491,7 +606,15 @@ def empty_cells(fields) -> np.ndarray:
 
     Returns
     -------
-    bool array (ncz, ncy, ncx): True where the cell can be skipped.
+    bool array (ncz, ncy, ncx)
+        True where the cell can be skipped.
+
+    Raises
+    ------
+    ValueError
+        For no fields, an item that is not a FieldCells, mismatched cell shapes, an
+        unknown scale, an empty or NaN opacity table, a range not valid for its scale,
+        or a 2-D transfer function without ``gmax``.
     """
     from .transfer2d import LEVOY_COLS, TRIANGLE_COLS, TransferFunction2D
     fields = list(fields)
@@ -544,7 +667,22 @@ def empty_cells(fields) -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def cell_of(ix, iy, iz, block, ncx, ncy, ncz):
-    """Cell (cx, cy, cz) of a sample at continuous index coordinates (x, y, z order)."""
+    """Cell of a sample at continuous grid index coordinates; a device function.
+
+    Parameters
+    ----------
+    ix, iy, iz : float
+        Index coordinates (x, y, z order; voxels from the first grid point), any
+        precision; below 0 maps to cell 0.
+    block : int
+        Voxels per cell edge.
+    ncx, ncy, ncz : int
+        Cells per axis; the last cell takes every index past its start.
+
+    Returns
+    -------
+    tuple of int (cx, cy, cz)
+    """
     return (_cell1(ix, block, ncx), _cell1(iy, block, ncy), _cell1(iz, block, ncz))
 
 
@@ -573,14 +711,36 @@ def _axis_exit(p, d, c, r, block, nc, n):
 
 @njit(cache=True, inline="always")
 def cube_exit_t(ix, iy, iz, dix, diy, diz, cx, cy, cz, r, block, ncx, ncy, ncz, nx, ny, nz):
-    """Ray-parameter distance from the sample at index coordinates (ix, iy, iz) to the
-    exit of the cube of cells within Chebyshev radius ``r`` of cell (cx, cy, cz), clipped
-    to the grid (``r = 0``: the cell itself), shrunk by SKIP_MARGIN index units.
+    """Ray-parameter distance to the exit of a cube of cells; a device function.
 
-    (dix, diy, diz) is the ray direction in index units per unit of the ray
-    parameter (world direction divided by spacing), so the returned distance is in
-    the same parameter as the renderer's t. Can be ≤ 0 near the exit plane. The
-    last cell along an axis ends at the last grid point.
+    The cube is the cells within Chebyshev radius ``r`` of cell (cx, cy, cz), clipped to
+    the grid (``r = 0``: the cell itself); its faces are moved SKIP_MARGIN index units
+    inwards. The last cell along an axis ends at the last grid point.
+
+    Parameters
+    ----------
+    ix, iy, iz : float
+        The sample's grid index coordinates (voxels, x, y, z order).
+    dix, diy, diz : float
+        Ray direction in index units per unit of the ray parameter (world direction
+        divided by spacing, voxels per world unit).
+    cx, cy, cz : int
+        The sample's cell (:func:`cell_of`).
+    r : int
+        Chebyshev radius of the cube (cells, >= 0).
+    block : int
+        Voxels per cell edge.
+    ncx, ncy, ncz : int
+        Cells per axis.
+    nx, ny, nz : int
+        Grid points per axis.
+
+    Returns
+    -------
+    float
+        Distance in the renderer's ray parameter ``t`` (world units along the unit
+        direction), in the arguments' precision (float64 when they mix); ``inf`` for
+        a zero direction; ≤ 0 at or past the shrunk exit plane.
     """
     tx = _axis_exit(ix, dix, cx, r, block, ncx, nx)
     ty = _axis_exit(iy, diy, cy, r, block, ncy, ny)
@@ -652,15 +812,21 @@ def dilate_max(cellval, *, levels: int = 4) -> np.ndarray:
 
     Parameters
     ----------
-    cellval : array (ncz, ncy, ncx)
+    cellval : float array (ncz, ncy, ncx)
+        A value per cell (the renderer's widened max or −min).
     levels : int
         Number of levels ``L`` (>= 1).
 
     Returns
     -------
-    float64 array (L, ncz, ncy, ncx): level ``l`` is the maximum over the cells
-    within Chebyshev radius ``2^l - 1`` (clipped to the grid); level 0 is
-    ``cellval`` itself.
+    float64 array (L, ncz, ncy, ncx)
+        Level ``l`` is the maximum over the cells within Chebyshev radius ``2^l - 1``
+        (clipped to the grid); level 0 is ``cellval`` itself.
+
+    Raises
+    ------
+    ValueError
+        For a grid that is not 3-D or ``levels`` that is not an integer >= 1.
     """
     v = np.asarray(cellval, dtype=np.float64)
     if v.ndim != 3:
@@ -690,12 +856,19 @@ def cell_runs(empty, uniform=None) -> np.ndarray:
     Parameters
     ----------
     empty : bool array (ncz, ncy, ncx)
+        :func:`empty_cells`.
     uniform : int array (ncz, ncy, ncx), optional
         :func:`uniform_radius` (> 0 where uniform); ignored where ``empty``.
 
     Returns
     -------
     int32 array (ncz, ncy, ncx)
+        The codes above.
+
+    Raises
+    ------
+    ValueError
+        For a grid that is not 3-D or a ``uniform`` of another shape.
     """
     e = np.asarray(empty, dtype=bool)
     if e.ndim != 3:
@@ -720,8 +893,22 @@ def cell_runs(empty, uniform=None) -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def steps_to_skip(dist, ds):
-    """Whole steps from the current sample to the first one not guaranteed inside
-    the cell (≥ 1): samples ``k+1 … k+n−1`` are skipped, ``k+n`` is evaluated."""
+    """Whole steps from the current sample to the first one not guaranteed inside the cell.
+
+    A device function: samples ``k+1 … k+n−1`` are skipped, ``k+n`` is evaluated.
+
+    Parameters
+    ----------
+    dist : float
+        :func:`cube_exit_t` of the current sample (ray parameter).
+    ds : float
+        The step (same parameter, > 0).
+
+    Returns
+    -------
+    int
+        ``n = max(1, ceil(dist / ds))``; 1 when ``dist`` is not > 0 (NaN included).
+    """
     if not (dist > 0.0):
         return 1
     n = math.ceil(dist / ds)
