@@ -73,6 +73,7 @@ class PreintTable:
 
     @property
     def nbytes(self) -> int:
+        """Bytes of :attr:`cum`, :attr:`opq` and :attr:`color` together."""
         return int(self.cum.nbytes + self.opq.nbytes + self.color.nbytes)
 
 
@@ -246,8 +247,26 @@ def build_table(sigma: np.ndarray, rgb: np.ndarray, *, length: float,
 
 def segment_tau_ref(sigma: np.ndarray, pf: float, pb: float, length: float,
                     *, samples: int = 200001) -> float:
-    """Reference optical depth of a segment by quadrature (tests): midpoint rule over
-    ``samples`` points of the clamped, linearly interpolated extinction."""
+    """Reference optical depth of a segment by quadrature, for the tests.
+
+    Midpoint rule over ``samples`` points of the clamped, linearly interpolated extinction.
+
+    Parameters
+    ----------
+    sigma : float64 array (n,)
+        Extinction per world length at the LUT entries.
+    pf, pb : float
+        LUT positions (entries, 0 … n − 1; clamped) of the segment's front and back.
+    length : float
+        The segment's length (world units).
+    samples : int
+        Quadrature points.
+
+    Returns
+    -------
+    float
+        The optical depth ``τ`` (dimensionless).
+    """
     n = sigma.shape[0]
     t = (np.arange(samples) + 0.5) / samples
     p = np.clip(pf + t * (pb - pf), 0.0, n - 1.0)

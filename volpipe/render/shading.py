@@ -149,14 +149,54 @@ def lighting_terms(params, gx, gy, gz, dx, dy, dz):
 
 @njit(cache=True, inline="always")
 def shade_straight(params, r, g, b, gx, gy, gz, dx, dy, dz):
-    """Shaded straight colour ``c·m + s`` of a sample (see :func:`lighting_terms`)."""
+    """Shaded straight colour ``c·m + s`` of a sample (see :func:`lighting_terms`).
+
+    A device function in the working precision (the float type of ``gx``).
+
+    Parameters
+    ----------
+    params : float array (N_PARAMS,)
+        From :meth:`Shading.to_array`.
+    r, g, b : float
+        Straight (not premultiplied) linear colour of the sample.
+    gx, gy, gz : float
+        Gradient at the sample (value units per world unit, x/y/z order).
+    dx, dy, dz : float
+        Unit ray direction (eye → sample), world coordinates.
+
+    Returns
+    -------
+    tuple of float (r, g, b)
+        The shaded straight colour, unclamped.
+    """
     m, s = lighting_terms(params, gx, gy, gz, dx, dy, dz)
     return r * m + s, g * m + s, b * m + s
 
 
 @njit(cache=True, inline="always")
 def shade_premultiplied(params, pr, pg, pb, a, gx, gy, gz, dx, dy, dz):
-    """Shaded premultiplied colour ``(α·c)·m + α·s`` of a sample of opacity ``a``."""
+    """Shaded premultiplied colour ``(α·c)·m + α·s`` of a sample of opacity ``a``.
+
+    A device function in the working precision (the float type of ``gx``).
+
+    Parameters
+    ----------
+    params : float array (N_PARAMS,)
+        From :meth:`Shading.to_array`.
+    pr, pg, pb : float
+        Premultiplied linear colour ``α·c`` of the sample.
+    a : float
+        Its opacity ``α`` (weights the specular term).
+    gx, gy, gz : float
+        Gradient at the sample (value units per world unit, x/y/z order).
+    dx, dy, dz : float
+        Unit ray direction (eye → sample), world coordinates.
+
+    Returns
+    -------
+    tuple of float (r, g, b)
+        The shaded premultiplied colour, unclamped.
+    """
     m, s = lighting_terms(params, gx, gy, gz, dx, dy, dz)
     sa = s * a
     return pr * m + sa, pg * m + sa, pb * m + sa
@@ -229,7 +269,15 @@ class Shading:
         return self.model != "none"
 
     def to_array(self) -> np.ndarray:
-        """The float64 parameter array of length :data:`N_PARAMS` the kernels take."""
+        """The parameter array the kernels take.
+
+        Returns
+        -------
+        float64 array (N_PARAMS,)
+            Indexed by the ``P_*`` constants: model code, ka, kd, ks, shininess, light
+            kind, the unit light direction (x, y, z; directional light only), two-sided
+            flag (1 or 0), min_gradient.
+        """
         p = np.zeros(N_PARAMS, dtype=np.float64)
         p[P_MODEL] = MODELS[self.model]
         p[P_KA], p[P_KD], p[P_KS], p[P_SHININESS] = self.ambient, self.diffuse, self.specular, self.shininess
@@ -245,11 +293,27 @@ class Shading:
 
     @classmethod
     def from_config(cls, cfg, *, path: str = "shading") -> "Shading":
-        """Build from a scene's ``shading`` mapping (``None`` → model none).
+        """Build from a scene's ``shading`` mapping.
 
-        Keys: ``model``, ``ambient``, ``diffuse``, ``specular``, ``shininess``,
-        ``light`` (``headlight`` or ``{direction: [x, y, z]}``), ``two_sided``,
-        ``min_gradient``. Unknown keys are errors naming the key path.
+        Parameters
+        ----------
+        cfg : mapping, str or None
+            Keys ``model``, ``ambient``, ``diffuse``, ``specular``, ``shininess``,
+            ``light`` (``headlight`` or ``{direction: [x, y, z]}``), ``two_sided``,
+            ``min_gradient``, each defaulting as the class's parameters. A string is
+            the model name alone; ``None`` is model none.
+        path : str
+            Key path named in errors.
+
+        Returns
+        -------
+        Shading
+
+        Raises
+        ------
+        ValueError
+            For an unknown key, model or light, or a value outside its range, naming
+            the key path and the value.
         """
         if cfg is None:
             return cls(model="none")

@@ -254,11 +254,21 @@ class TransferFunction:
         return self._special("above_color")
 
     def color_of(self, v) -> np.ndarray:
-        """Linear RGB of data values, shape v.shape + (3,), honouring the special colours.
+        """Linear RGB of data values, honouring the colormap's special colours.
 
         Values below / above the range take ``below_color`` / ``above_color`` where defined
         (else the end colours, clamped); NaN takes ``nan_color`` where defined, else the
         colour at the bottom of the range.
+
+        Parameters
+        ----------
+        v : array_like
+            Data values.
+
+        Returns
+        -------
+        float64 array v.shape + (3,)
+            Linear RGB.
         """
         v = np.asarray(v, dtype=np.float64)
         nan = np.isnan(v)
@@ -308,7 +318,19 @@ class TransferFunction:
 
     # -- evaluation -------------------------------------------------------------------------
     def s(self, v) -> np.ndarray:
-        """The scale function of data values (log10 of values ≤ 0 is −inf)."""
+        """The scale function ``s`` of data values.
+
+        Parameters
+        ----------
+        v : array_like
+            Data values.
+
+        Returns
+        -------
+        float64 array v.shape
+            ``v`` itself (linear) or ``log10(v)`` (log10; −inf for values ≤ 0), in scale
+            units.
+        """
         v = np.asarray(v, dtype=np.float64)
         if self.scale == "log10":
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -316,19 +338,52 @@ class TransferFunction:
         return v
 
     def coordinate(self, v) -> np.ndarray:
-        """LUT coordinate in [0, 1] of data values (clamped; NaN for NaN)."""
+        """LUT coordinate of data values.
+
+        Parameters
+        ----------
+        v : array_like
+            Data values.
+
+        Returns
+        -------
+        float64 array v.shape
+            ``x = (s(v) − s(lo)) / (s(hi) − s(lo))`` clamped to [0, 1]; NaN for NaN.
+        """
         lo, hi = self.s(self.range[0]), self.s(self.range[1])
         x = (self.s(v) - lo) / (hi - lo)
         return np.clip(x, 0.0, 1.0)
 
     def value_at(self, x) -> np.ndarray:
-        """Data value at LUT coordinate x in [0, 1]."""
+        """Data value at LUT coordinates: the inverse of :meth:`coordinate` on the range.
+
+        Parameters
+        ----------
+        x : array_like
+            LUT coordinates in [0, 1].
+
+        Returns
+        -------
+        float64 array x.shape
+            Data values.
+        """
         lo, hi = self.s(self.range[0]), self.s(self.range[1])
         sv = lo + np.asarray(x, dtype=np.float64) * (hi - lo)
         return 10.0 ** sv if self.scale == "log10" else sv
 
     def opacity_of(self, v) -> np.ndarray:
-        """Opacity per unit length ``a`` in [0, 1] of data values (exact, un-tabulated)."""
+        """Opacity per opacity unit of data values, exact (not tabulated).
+
+        Parameters
+        ----------
+        v : array_like
+            Data values (clamped to the range).
+
+        Returns
+        -------
+        float64 array v.shape
+            ``a`` in [0, 1]: control points plus primitives, clipped.
+        """
         x = self.coordinate(v)
         sv = self.s(self.value_at(x))  # clamped to the range, in scale units
         a = np.zeros_like(sv)
@@ -353,7 +408,18 @@ class TransferFunction:
         return np.clip(a, 0.0, 1.0)
 
     def color_at(self, x) -> np.ndarray:
-        """Linear RGB at LUT coordinates x in [0, 1], shape x.shape + (3,)."""
+        """Linear RGB at LUT coordinates (the colormap interpolated linearly, or the constant).
+
+        Parameters
+        ----------
+        x : array_like
+            LUT coordinates in [0, 1].
+
+        Returns
+        -------
+        float64 array x.shape + (3,)
+            Linear RGB, no special colours (see :meth:`color_of`).
+        """
         x = np.asarray(x, dtype=np.float64)
         if self.color is not None:
             return np.broadcast_to(np.asarray(self.color), x.shape + (3,)).copy()
@@ -362,9 +428,24 @@ class TransferFunction:
         return np.stack([np.interp(x, pos, tab[:, c]) for c in range(3)], axis=-1)
 
     def bake(self, n: int = LUT_SIZE) -> np.ndarray:
-        """The LUT: ``(n, 5)`` float64 columns ``r, g, b, a, sigma`` at ``x = k / (n − 1)``.
+        """The LUT at ``n`` evenly spaced coordinates ``x = k / (n − 1)``.
 
-        ``sigma = −ln(1 − a) / opacity_unit`` per world unit (capped at SIGMA_MAX).
+        Parameters
+        ----------
+        n : int
+            Entries, >= 2.
+
+        Returns
+        -------
+        float64 array (n, 5)
+            Columns ``r, g, b`` (linear), ``a`` (opacity per opacity unit) and
+            ``sigma = −ln(1 − a) / opacity_unit`` (extinction per world unit, capped at
+            SIGMA_MAX; no channel weight).
+
+        Raises
+        ------
+        TransferError
+            For ``n < 2``.
         """
         if n < 2:
             raise _err(f"{self.key}: LUT size", n, "at least 2 entries")
@@ -375,13 +456,49 @@ class TransferFunction:
         return np.column_stack([self.color_at(x), a, sigma])
 
     def normalisation(self, n: int = LUT_SIZE) -> tuple[float, float, bool]:
-        """``(lo_s, (n − 1) / (hi_s − lo_s), is_log)``: LUT position = (s(v) − lo_s) · inv."""
+        """The map from data values to positions in an ``n``-entry LUT.
+
+        Parameters
+        ----------
+        n : int
+            LUT entries.
+
+        Returns
+        -------
+        lo_s : float
+            ``s(lo)`` (scale units).
+        inv : float
+            ``(n − 1) / (s(hi) − s(lo))``: LUT position = ``(s(v) − lo_s) · inv`` (entries).
+        is_log : bool
+            Whether ``s`` is log10.
+        """
         lo, hi = float(self.s(self.range[0])), float(self.s(self.range[1]))
         return lo, (n - 1) / (hi - lo), self.scale == "log10"
 
     @classmethod
     def from_dict(cls, d: dict, *, key: str, default_unit: float) -> "TransferFunction":
-        """From a scene's ``transfer.<field>`` mapping (already schema-checked)."""
+        """From a scene's ``transfer.<field>`` mapping (already schema-checked).
+
+        Parameters
+        ----------
+        d : dict
+            The mapping: ``range``, ``scale``, ``colormap``, ``color``, ``opacity``,
+            ``primitives``, ``opacity_unit`` (other keys are ignored here).
+        key : str
+            Key path for error messages (``"transfer.v02"``).
+        default_unit : float
+            Opacity unit (world units) where ``d`` has none: the scene uses the smallest
+            grid spacing.
+
+        Returns
+        -------
+        TransferFunction
+
+        Raises
+        ------
+        TransferError
+            For a value outside its domain, naming ``key`` and the sub-key.
+        """
         unit = d.get("opacity_unit")
         return cls(range=tuple(d["range"]), scale=d.get("scale", "linear"),
                    colormap=d.get("colormap", "viridis"), color=d.get("color"),

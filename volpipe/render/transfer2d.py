@@ -105,11 +105,14 @@ def tf2d_eval(levoy, tris, f, gm):
     levoy : float64 array (n, LEVOY_COLS)
     tris : float64 array (m, TRIANGLE_COLS)
     f, gm : float
-        Sample value and gradient magnitude (world units).
+        Sample value (field units) and gradient magnitude ``|∇f|`` (field units per
+        world unit), any precision; evaluated in float64.
 
     Returns
     -------
-    (r, g, b, a) : straight linear colour and opacity per opacity unit.
+    r, g, b, a : float64
+        Straight linear colour and opacity per opacity unit (0, 0, 0, 0 outside every
+        primitive).
     """
     return tf2d_eval_rows(levoy, 0, levoy.shape[0], tris, 0, tris.shape[0], f, gm)
 
@@ -126,8 +129,32 @@ def _add_medium(a, r, g, b, tau, sr, sg, sb, nop, orr, og, ob):
 
 @njit(cache=True, inline="always")
 def tf2d_eval_rows(levoy, l0, l1, tris, t0, t1, f, gm):
-    """:func:`tf2d_eval` over rows ``levoy[l0:l1]`` and ``tris[t0:t1]`` without slicing:
-    a per-sample array view costs reference-count atomics that threads contend for."""
+    """:func:`tf2d_eval` over some rows of the parameter arrays; a device function.
+
+    Takes the row ranges instead of slices: a per-sample array view costs
+    reference-count atomics that threads contend for.
+
+    Parameters
+    ----------
+    levoy : float64 array (N, LEVOY_COLS)
+        Levoy rows of all channels (:func:`pack`).
+    l0, l1 : int
+        Rows ``[l0, l1)`` of ``levoy`` to evaluate (one channel's span).
+    tris : float64 array (M, TRIANGLE_COLS)
+        Triangle rows of all channels.
+    t0, t1 : int
+        Rows ``[t0, t1)`` of ``tris``.
+    f, gm : float
+        Sample value (field units) and ``|∇f|`` (field units per world unit), any
+        precision; evaluated in float64.
+
+    Returns
+    -------
+    r, g, b, a : float64
+        Straight linear colour and opacity per opacity unit of the primitives combined
+        as media: any opaque primitive gives ``a = 1`` and the mean of the opaque ones'
+        colours; else ``a = 1 − exp(−Σ τ_n)`` and the ``τ``-weighted mean colour.
+    """
     f = np.float64(f)
     gm = np.float64(gm)
     tau = 0.0
@@ -299,14 +326,27 @@ class TransferFunction2D:
         return bool(self.levoy or self.triangles)
 
     def levoy_array(self) -> np.ndarray:
-        """float64 (n, LEVOY_COLS): value, radius, opacity, r, g, b."""
+        """The Levoy surfaces as kernel parameter rows.
+
+        Returns
+        -------
+        float64 array (n, LEVOY_COLS)
+            Columns value (field units), radius (world units), opacity, r, g, b.
+        """
         a = np.zeros((len(self.levoy), LEVOY_COLS))
         for i, s in enumerate(self.levoy):
             a[i] = (s.value, s.radius, s.opacity, *s.color)
         return a
 
     def triangle_array(self) -> np.ndarray:
-        """float64 (m, TRIANGLE_COLS): value, width, g_top, gmin, gmax, opacity, falloff, r, g, b."""
+        """The triangle widgets as kernel parameter rows.
+
+        Returns
+        -------
+        float64 array (m, TRIANGLE_COLS)
+            Columns value, width (field units), g_top, gmin, gmax (field units per world
+            unit), opacity, falloff, r, g, b.
+        """
         a = np.zeros((len(self.triangles), TRIANGLE_COLS))
         for i, t in enumerate(self.triangles):
             a[i] = (t.value, t.width, t.gradient, t.gradient_range[0], t.gradient_range[1],
@@ -318,13 +358,31 @@ class TransferFunction2D:
                     default_color=None) -> "TransferFunction2D":
         """Parse the ``levoy`` and ``triangles`` keys of a field's transfer entry.
 
-        ``levoy: [{value, radius, opacity, color}]`` — ``radius`` in voxels of the
-        smallest spacing (``voxel`` world units; docs/architecture.md's unit for lengths in
-        configs), ``opacity`` default 1.
-        ``triangles: [{value, width, gradient, opacity, color, gradient_range, falloff}]``.
-        A missing or null ``color`` is ``default_color(value)`` (the renderer passes
-        the entry's colormap at the surface / apex value), white without one.
-        Other keys of ``cfg`` are ignored here (they belong to the 1-D part).
+        Parameters
+        ----------
+        cfg : mapping
+            The entry. ``levoy: [{value, radius, opacity, color}]`` — ``radius`` in
+            voxels of the smallest spacing (docs/architecture.md's unit for lengths in
+            configs), ``opacity`` default 1; ``triangles: [{value, width, gradient,
+            opacity, color, gradient_range, falloff}]``. Other keys are ignored here
+            (they belong to the 1-D part).
+        path : str
+            Key path of the entry for errors (``"transfer.v02"``).
+        voxel : float
+            World length of one voxel (> 0): ``radius`` is multiplied by it.
+        default_color : callable (value) -> (r, g, b), optional
+            Colour of an item whose ``color`` is missing or null (the renderer passes
+            the entry's colormap at the surface / apex value); white without one.
+
+        Returns
+        -------
+        TransferFunction2D
+
+        Raises
+        ------
+        ValueError
+            For a value the scene schema refuses or a ``gradient_range`` with
+            ``gmin >= gmax``, naming the key path.
         """
         voxel = _num(voxel, "voxel", lo=0.0, lo_open=True)
         # types, bounds, required and unknown keys: the scene schema's levoy / triangles items
