@@ -25,8 +25,24 @@ LUT_COLUMNS = 6
 
 @njit(cache=True, inline="always")
 def lut_pos(v, lo, inv, uselog, n):
-    """Continuous LUT position (float64) in [0, n-1] of value v (clamped); -1 if v is
-    not finite; log10 of values <= 0 clamps to the bottom of the range."""
+    """Continuous LUT position of a value, computed in float64 (module docstring).
+
+    Parameters
+    ----------
+    v : float
+        Sample value (data units, any precision).
+    lo, inv : float64
+        ``s(lo)`` and ``(n − 1) / (s(hi) − s(lo))`` (``ChannelsIn.norm``).
+    uselog : bool
+        ``s`` is log10 (values <= 0 clamp to the bottom of the range).
+    n : int
+        LUT entries.
+
+    Returns
+    -------
+    float64
+        Position in [0, n − 1] (entries, clamped); −1 for a non-finite ``v``.
+    """
     x = np.float64(v)
     if not math.isfinite(x):
         return -1.0
@@ -46,7 +62,24 @@ def lut_pos(v, lo, inv, uselog, n):
 
 @njit(cache=True, inline="always")
 def lut_index(p, n, ref):
-    """Entry and fraction (in the float type of ``ref``) of LUT position p in [0, n-1]."""
+    """Entry and fraction of a LUT position.
+
+    Parameters
+    ----------
+    p : float64
+        Position in [0, n − 1] (:func:`lut_pos`).
+    n : int
+        LUT entries (>= 2).
+    ref : float
+        Sets the fraction's float type (the working precision).
+
+    Returns
+    -------
+    i : int
+        Lower entry, ``0 … n − 2``.
+    f : float
+        ``p − i`` in [0, 1], in the float type of ``ref``.
+    """
     i = int(p)
     if i > n - 2:
         i = n - 2
@@ -55,8 +88,24 @@ def lut_index(p, n, ref):
 
 @njit(cache=True, inline="always")
 def lerp(row, i, f, col):
-    """Linear interpolation of column ``col`` of a 2-D LUT ``row`` (n, columns)
-    between entries i and i+1 (i >= 0)."""
+    """Linear interpolation of one column of a 2-D LUT between entries ``i`` and ``i + 1``.
+
+    Parameters
+    ----------
+    row : working float array (n, columns)
+        One channel's LUT (``ChannelsIn.lut[k]``).
+    i : int
+        Lower entry, ``0 … n − 2``.
+    f : float
+        Fraction in [0, 1] (working precision).
+    col : int
+        Column (``L_R`` … ``L_ASTEP``).
+
+    Returns
+    -------
+    float
+        ``row[i, col] + f (row[i + 1, col] − row[i, col])``, in the LUT's precision.
+    """
     iu = np.uint64(i)  # i >= 0: no negative-index wrap-around select
     a = row[iu, col]
     return a + f * (row[iu + np.uint64(1), col] - a)
@@ -64,7 +113,26 @@ def lerp(row, i, f, col):
 
 @njit(cache=True, inline="always")
 def lerp3(lut, c, i, f, col):
-    """:func:`lerp` of channel c of a 3-D LUT (K, n, columns), without a per-sample view."""
+    """:func:`lerp` of channel ``c`` of a 3-D LUT, without a per-sample view.
+
+    Parameters
+    ----------
+    lut : working float array (K, n, columns)
+        ``ChannelsIn.lut``.
+    c : int
+        Channel.
+    i : int
+        Lower entry, ``0 … n − 2``.
+    f : float
+        Fraction in [0, 1] (working precision).
+    col : int
+        Column.
+
+    Returns
+    -------
+    float
+        The interpolated entry, in the LUT's precision.
+    """
     cu = np.uint64(c)
     iu = np.uint64(i)
     a = lut[cu, iu, col]
@@ -73,15 +141,50 @@ def lerp3(lut, c, i, f, col):
 
 @njit(cache=True, inline="always")
 def lut_at(row, p, col, ref):
-    """Column ``col`` of LUT ``row`` at float64 position p >= 0."""
+    """One column of a 2-D LUT at a continuous position (:func:`lut_index` then :func:`lerp`).
+
+    Parameters
+    ----------
+    row : working float array (n, columns)
+        One channel's LUT.
+    p : float64
+        Position in [0, n − 1].
+    col : int
+        Column.
+    ref : float
+        Sets the fraction's float type (the working precision).
+
+    Returns
+    -------
+    float
+        The interpolated entry.
+    """
     i, f = lut_index(p, row.shape[0], ref)
     return lerp(row, i, f, col)
 
 
 @njit(cache=True, inline="always")
 def range_side(v, lo, inv, uselog, n):
-    """-1 where value v lies below the colour range, 1 above it, 0 inside or not finite
-    (strict comparisons, as VTK's: a value at an end keeps the LUT's end colour)."""
+    """Which side of the colour range a value lies on.
+
+    Comparisons are strict, as VTK's: a value at an end keeps the LUT's end colour.
+
+    Parameters
+    ----------
+    v : float
+        Colour value (data units, any precision; compared in float64).
+    lo, inv : float64
+        The colour coordinate's ``s(lo)`` and ``(n − 1) / (s(hi) − s(lo))``.
+    uselog : bool
+        ``s`` is log10 (values <= 0 lie below).
+    n : int
+        LUT entries.
+
+    Returns
+    -------
+    int
+        −1 below the range, 1 above it, 0 inside or for a non-finite ``v``.
+    """
     x = np.float64(v)
     if not math.isfinite(x):
         return 0
@@ -99,11 +202,36 @@ def range_side(v, lo, inv, uselog, n):
 
 @njit(cache=True, inline="always")
 def range_color(crange, crgb, norm, log, n, c, v, r, g, b):
-    """Channel c's colour (r, g, b) replaced by its below/above-range colour where the
-    colour value v lies outside the colour range and the entry has one (``ChannelsIn``'s
-    ``crange``, ``crgb``, ``norm``, ``log``; ``n`` LUT entries). Takes the arrays, not the
-    inputs tuple: a tuple of arrays passed in the sample loop costs a reference count per
-    array per sample."""
+    """Channel ``c``'s colour, replaced by its below/above-range colour where it has one.
+
+    Takes the arrays, not the inputs tuple: a tuple of arrays passed in the sample loop
+    costs a reference count per array per sample.
+
+    Parameters
+    ----------
+    crange : int64 array (K,)
+        ``ChannelsIn.crange``: bit 0 below, bit 1 above.
+    crgb : working float array (K, 2, 3)
+        ``ChannelsIn.crgb``: the below- and above-range linear RGB.
+    norm : float64 array (K, 4)
+        ``ChannelsIn.norm`` (columns 2, 3: the colour coordinate).
+    log : int64 array (K, 2)
+        ``ChannelsIn.log`` (column 1: the colour scale).
+    n : int
+        LUT entries.
+    c : int
+        Channel.
+    v : float
+        The colour value (data units).
+    r, g, b : float
+        The LUT's colour of ``v`` (linear RGB, working precision).
+
+    Returns
+    -------
+    tuple of 3 float
+        ``(r, g, b)``, or the range colour where ``v`` lies outside the colour range
+        on a side the entry has one for.
+    """
     fl = crange[c]
     if fl == 0:
         return r, g, b

@@ -19,6 +19,8 @@ import numpy as np
 class VolumeIn(NamedTuple):
     """The grid and its samples.
 
+    Attributes
+    ----------
     data : float32 (nz * ny * nx * nc,)
         Flat C-order view of ``vox[z, y, x, c]``: the used fields and, for shaded or 2-D
         classified scenes, their gradients (x, y, z, world units) interleaved voxel by
@@ -26,7 +28,8 @@ class VolumeIn(NamedTuple):
     nc, nx, ny, nz : int
         Components per voxel and grid points per axis.
     box_lo, box_hi, inv_sp : float64 (3,)
-        Box of grid points (x, y, z, world units) and reciprocal spacing.
+        Box of grid points (x, y, z, world units) and reciprocal spacing (voxels per
+        world unit).
     finite : bool
         No component holds a NaN/Inf voxel.
     """
@@ -43,9 +46,22 @@ class VolumeIn(NamedTuple):
 
 
 class MarchVolume(NamedTuple):
-    """:class:`VolumeIn` as the marches see it (built per tile by the driver): the box
-    as tuples, not arrays, so that passing the volume to a function costs one
-    reference count, not four; ``data`` borrowed."""
+    """:class:`VolumeIn` as the marches see it (built per tile by the driver).
+
+    The box travels as tuples, not arrays, so that passing the volume to a function
+    costs one reference count, not four.
+
+    Attributes
+    ----------
+    data : float32 (nz * ny * nx * nc,)
+        ``VolumeIn.data``, borrowed (``sampling.borrow``: no reference count).
+    nc, nx, ny, nz : int
+        Components per voxel and grid points per axis.
+    box_lo, box_hi, inv_sp : tuple of 3 float64
+        As ``VolumeIn``'s (x, y, z; world units, and voxels per world unit).
+    finite : bool
+        No component holds a NaN/Inf voxel.
+    """
 
     data: np.ndarray
     nc: int
@@ -61,10 +77,13 @@ class MarchVolume(NamedTuple):
 class ViewIn(NamedTuple):
     """Camera and image window.
 
+    Attributes
+    ----------
     frame : float64 (13,)
         position(3), forward(3), right(3), up(3), scale (tan(view_angle/2) for
         perspective, the parallel scale for orthographic).
     perspective : bool
+        Perspective (True) or orthographic rays.
     width, height : int
         The full image (jitter and ray directions follow the full image's pixels).
     row0, col0 : int
@@ -85,12 +104,16 @@ class ViewIn(NamedTuple):
 class RayIn(NamedTuple):
     """Per-ray options.
 
+    Attributes
+    ----------
     step : working float
         Step length, world units.
     et : working float
         Early-termination opacity (1 disables).
     jitter : bool
+        Offset each ray's samples by a seeded fraction of a step (``sampling.jitter_u``).
     seed : int
+        Jitter seed.
     nearest : bool
         Nearest-neighbour instead of trilinear sampling.
     iso : working float
@@ -108,6 +131,8 @@ class RayIn(NamedTuple):
 class ChannelsIn(NamedTuple):
     """One channel per transfer entry (see ``volpipe.render.api.channel_luts``).
 
+    Attributes
+    ----------
     comp, ccomp : int64 (K,)
         Component of ``VolumeIn.data`` read for opacity / for colour.
     gcomp : int64 (K,)
@@ -145,6 +170,8 @@ class ChannelsIn(NamedTuple):
 class CellsIn(NamedTuple):
     """Macrocells for empty-space skipping (``volpipe.render.macrocells``).
 
+    Attributes
+    ----------
     empty : int32 (ncz, ncy, ncx)
         Composite: ``cell_runs`` of the cells transparent in every channel; (1, 1, 1)
         disables.
@@ -163,6 +190,8 @@ class CellsIn(NamedTuple):
 class ExtraIn(NamedTuple):
     """Shading and 2-D transfer functions.
 
+    Attributes
+    ----------
     shade : working (volpipe.render.shading.N_PARAMS,)
         ``Shading.to_array()``; model none disables.
     levoy, lspan, tris, tspan : float64 (L, 6), int64 (K, 2), float64 (M, 10), int64 (K, 2)
@@ -180,20 +209,38 @@ class ExtraIn(NamedTuple):
 
 class CompositeOne(NamedTuple):
     """Composite, one field and channel, colour by its own coordinate, no 2-D
-    primitives, unshaded: :mod:`volpipe.render.kernels.march_composite`."""
+    primitives, unshaded: :mod:`volpipe.render.kernels.march_composite`.
+
+    Attributes
+    ----------
+    tag : int
+        Unused (a NamedTuple needs a field); the type itself is the kind.
+    """
 
     tag: int = 0
 
 
 class CompositeOneShaded(NamedTuple):
-    """:class:`CompositeOne` with shading; the gradient rides in components 1–3."""
+    """:class:`CompositeOne` with shading; the gradient rides in components 1–3.
+
+    Attributes
+    ----------
+    tag : int
+        Unused (a NamedTuple needs a field); the type itself is the kind.
+    """
 
     tag: int = 0
 
 
 class CompositeMix(NamedTuple):
     """Composite, the general case: several channels mixed as media, colour from
-    another field or range, 2-D primitives, shading: :mod:`.march_mix`."""
+    another field or range, 2-D primitives, shading: :mod:`.march_mix`.
+
+    Attributes
+    ----------
+    tag : int
+        Unused (a NamedTuple needs a field); the type itself is the kind.
+    """
 
     tag: int = 0
 
@@ -201,25 +248,49 @@ class CompositeMix(NamedTuple):
 class CompositeMulti(NamedTuple):
     """:class:`CompositeMix` where every channel colours by its own value through its own
     1-D LUT (no 2-D primitives, colour fields or range colours), shaded or not:
-    :func:`.march_mix.run_multi`, the same arithmetic without the per-channel tests."""
+    :func:`.march_mix.run_multi`, the same arithmetic without the per-channel tests.
+
+    Attributes
+    ----------
+    tag : int
+        Unused (a NamedTuple needs a field); the type itself is the kind.
+    """
 
     tag: int = 0
 
 
 class Extreme(NamedTuple):
-    """MIP (``is_max``) or MinIP: :mod:`.march_extreme`."""
+    """MIP or MinIP: :mod:`.march_extreme`.
+
+    Attributes
+    ----------
+    is_max : bool
+        True for MIP (the maximum sample), False for MinIP (the minimum).
+    """
 
     is_max: bool = True
 
 
 class Average(NamedTuple):
-    """Length-weighted average of the first entry's field: :mod:`.march_average`."""
+    """Length-weighted average of the first entry's field: :mod:`.march_average`.
+
+    Attributes
+    ----------
+    tag : int
+        Unused (a NamedTuple needs a field); the type itself is the kind.
+    """
 
     tag: int = 0
 
 
 class Isosurface(NamedTuple):
-    """First crossing of the isovalue, bisected: :mod:`.march_iso`."""
+    """First crossing of the isovalue, bisected: :mod:`.march_iso`.
+
+    Attributes
+    ----------
+    tag : int
+        Unused (a NamedTuple needs a field); the type itself is the kind.
+    """
 
     tag: int = 0
 
@@ -229,7 +300,10 @@ class CompositeSegments(NamedTuple):
     (``render.integration``, ``render.step_mode``): :mod:`.march_segments`. Any number
     of channels, shaded or not; no 2-D primitives. The kind carries its own tables.
 
+    Attributes
+    ----------
     preint, adaptive : bool
+        Pre-integrated classification; a step level per macrocell.
     sig : float64 (K, n)
         Extinction per world length at the LUT entries (the LUT's ``sigma`` column).
     cum, opq : float64 (K, n), int64 (K, n)
