@@ -34,9 +34,34 @@ from .sampling import FASTMATH, ft
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def ray_frame(vol, ray, ox, oy, oz, dx, dy, dz, t0, t1, h):
-    """Per-ray set-up in float64, returned in the working precision: the grid index of
-    the chord's entry point, the ray direction in index units per world length, the
-    chord length L and the jitter offset j = 1 - h (see the module docstring)."""
+    """Per-ray set-up, computed in float64 and returned in the working precision.
+
+    Parameters
+    ----------
+    vol : MarchVolume
+        Its box and reciprocal spacing.
+    ray : RayIn
+        Its ``step`` sets the working precision.
+    ox, oy, oz : float64
+        Ray origin (world units).
+    dx, dy, dz : float64
+        Unit ray direction (world coordinates).
+    t0, t1 : float64
+        The ray's chord through the box (ray parameter, world units; ``t1 > t0 >= 0``).
+    h : float64
+        Jitter hash in [0, 1) (0 without jitter).
+
+    Returns
+    -------
+    gex, gey, gez : float
+        Grid index coordinates of the chord's entry point (voxels).
+    gdx, gdy, gdz : float
+        Ray direction in index units per world length (voxels per world unit).
+    L : float
+        Chord length ``t1 − t0`` (world units).
+    j : float
+        Jitter offset ``1 − h`` (module docstring).
+    """
     step = ray.step
     gex = ft((ox + t0 * dx - vol.box_lo[0]) * vol.inv_sp[0], step)
     gey = ft((oy + t0 * dy - vol.box_lo[1]) * vol.inv_sp[1], step)
@@ -49,7 +74,23 @@ def ray_frame(vol, ray, ox, oy, oz, dx, dy, dz, t0, t1, h):
 
 @njit(cache=True, inline="always")
 def u_at(k, j, step):
-    """Sample parameter u_k (working precision; see the module docstring)."""
+    """Sample parameter ``u_k`` (module docstring).
+
+    Parameters
+    ----------
+    k : int
+        Sample index (>= 0).
+    j : float
+        Jitter offset ``1 − h`` (working precision).
+    step : float
+        Step ``Δs`` (world units, working precision).
+
+    Returns
+    -------
+    float
+        0 for ``k = 0``, else ``(j + k − 1) Δs`` (world units along the chord), in the
+        working precision.
+    """
     if k == 0:
         return step - step
     return (j + ft(k - 1, step)) * step
@@ -57,7 +98,25 @@ def u_at(k, j, step):
 
 @njit(cache=True)
 def last_k(k, L, j, step):
-    """The last sample index K >= k with u_K < L (given u_k < L)."""
+    """The last sample index ``K >= k`` with ``u_K < L``.
+
+    Parameters
+    ----------
+    k : int
+        A sample index with ``u_k < L``.
+    L : float
+        Chord length (world units, working precision).
+    j : float
+        Jitter offset (working precision).
+    step : float
+        Step (world units, working precision).
+
+    Returns
+    -------
+    int
+        ``K``, found from a float64 estimate and corrected with :func:`u_at` itself, so
+        it agrees with the march's own parameters.
+    """
     kl = int(np.float64(L) / np.float64(step) - np.float64(j)) + 1
     if kl < k:
         kl = k
@@ -70,15 +129,42 @@ def last_k(k, L, j, step):
 
 @njit(cache=True)
 def overlap(a, b, c, d):
-    """Number of integers in both [a, b] and [c, d]."""
+    """Number of integers in both ``[a, b]`` and ``[c, d]``.
+
+    Parameters
+    ----------
+    a, b, c, d : int
+        Inclusive bounds.
+
+    Returns
+    -------
+    int
+        ``max(0, min(b, d) − max(a, c) + 1)``.
+    """
     n = min(b, d) - max(a, c) + 1
     return n if n > 0 else 0
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def over1(T, A, cr, cg, cb, alpha, r, g, b):
-    """One segment of one medium (straight colour r, g, b; opacity alpha) composited
-    front to back into the float64 accumulators; returns T, A, cr, cg, cb."""
+    """One segment of one medium composited front to back into the float64 accumulators.
+
+    Parameters
+    ----------
+    T, A : float64
+        Transmittance and opacity so far (``A + T`` stays 1 up to rounding).
+    cr, cg, cb : float64
+        Premultiplied colour so far.
+    alpha : float
+        The segment's opacity (working precision).
+    r, g, b : float
+        Its straight linear colour (working precision).
+
+    Returns
+    -------
+    T, A, cr, cg, cb : float64
+        ``T (1 − α)``, ``A + T α``, ``c + T α (r, g, b)``.
+    """
     a = np.float64(alpha)
     ta = T * a
     return T - ta, A + ta, cr + ta * np.float64(r), cg + ta * np.float64(g), cb + ta * np.float64(b)
@@ -86,8 +172,26 @@ def over1(T, A, cr, cg, cb, alpha, r, g, b):
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def over_mix(T, A, cr, cg, cb, alpha, sig, sr, sg, sb):
-    """One segment of a mix of media: opacity ``alpha``, extinction ``sig`` and the
-    extinction-weighted colour sums (sr, sg, sb); returns T, A, cr, cg, cb."""
+    """One segment of a mix of media composited front to back into the float64 accumulators.
+
+    Parameters
+    ----------
+    T, A : float64
+        Transmittance and opacity so far.
+    cr, cg, cb : float64
+        Premultiplied colour so far.
+    alpha : float
+        The segment's opacity (working precision).
+    sig : float
+        Total extinction ``Σ σ_k`` (per world unit, > 0, working precision).
+    sr, sg, sb : float
+        Extinction-weighted colour sums ``Σ σ_k c_k`` (working precision).
+
+    Returns
+    -------
+    T, A, cr, cg, cb : float64
+        As :func:`over1` with colour ``(sr, sg, sb) / sig``.
+    """
     ta = T * np.float64(alpha)
     w = ta / np.float64(sig)
     return T - ta, A + ta, cr + w * np.float64(sr), cg + w * np.float64(sg), cb + w * np.float64(sb)
@@ -105,10 +209,40 @@ def skip_empty(empty, block, vol, k, u, L, j, step, gex, gey, gez, gdx, gdy, gdz
     cube) the samples ``k … k'-1`` guaranteed inside it are the same sample: the caller
     takes the first and adds the others in closed form (:func:`uniform_tail`).
 
-    Returns ``(k', u', recheck, skipped, uniform)``: after a jump, the next sample to
-    take (k' > k, whose cell must be looked up too: ``recheck = u'``) and the number
-    skipped; in a uniform cell, k' > k + 1 and ``uniform`` true; otherwise k itself with
-    the parameter of the next look-up.
+    Parameters
+    ----------
+    empty : int32 array (ncz, ncy, ncx)
+        ``CellsIn.empty``: ``cell_runs`` codes.
+    block : int
+        Voxels per cell edge.
+    vol : MarchVolume
+    k : int
+        Current sample index.
+    u : float
+        Its parameter ``u_k`` (working precision).
+    L : float
+        Chord length (world units, working precision).
+    j : float
+        Jitter offset (working precision).
+    step : float
+        Step (world units, working precision).
+    gex, gey, gez : float
+        Grid index coordinates of the chord's entry point (voxels, working precision).
+    gdx, gdy, gdz : float
+        Ray direction in index units per world length (voxels per world unit, working).
+
+    Returns
+    -------
+    k', u' : int, float
+        After a jump, the next sample to take (``k' > k``); in a uniform cube, the first
+        sample past it (``k' > k + 1``); otherwise ``k`` and ``u`` themselves.
+    recheck : float
+        Parameter of the next look-up (``u'`` after a jump: the landing sample's cell
+        is looked up too).
+    skipped : int
+        Samples jumped over.
+    uniform : bool
+        Samples ``k … k'−1`` lie in a cube of uniform cells.
     """
     gx = gex + u * gdx
     gy = gey + u * gdy
@@ -162,9 +296,32 @@ def uniform_tail(T0, A0, c0r, c0g, c0b, T, A, cr, cg, cb, m, et):
     adds the same straight colour ``(c - c0) / (A - A0)`` weighted by its ``T α``, so
     after i more: ``T q^i``, ``A + T (1 - q^i)``, ``c + colour · T (1 - q^i)`` (the
     sums of :func:`over1` / :func:`over_mix`, which keep ``A + T`` constant). Stops
-    after the sample that reaches ``et``. Returns T, A, cr, cg, cb, the number i of
-    further samples composited and the index (1-based, 0: none) of the one that
-    first reached A >= 1/2.
+    after the sample that reaches ``et``. All float64.
+
+    Parameters
+    ----------
+    T0, A0 : float64
+        Transmittance and opacity before the run's first sample.
+    c0r, c0g, c0b : float64
+        Premultiplied colour before it.
+    T, A : float64
+        Transmittance and opacity after it.
+    cr, cg, cb : float64
+        Premultiplied colour after it.
+    m : int
+        Further samples in the run.
+    et : float
+        Early-termination opacity (1 disables).
+
+    Returns
+    -------
+    T, A, cr, cg, cb : float64
+        The accumulators after the further samples composited.
+    i : int
+        Number of further samples composited (``<= m``).
+    ih : int
+        Index (1-based) of the further sample that first reached ``A >= 1/2``; 0 for
+        none.
     """
     dA = A - A0
     if not dA > 0.0 or not T > 0.0:
@@ -192,21 +349,77 @@ def uniform_tail(T0, A0, c0r, c0g, c0b, T, A, cr, cg, cb, m, et):
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def partial_alpha(sigma, seg):
-    """Opacity ``1 - exp(-sigma · seg)`` of a segment of length ``seg`` (first jittered
-    or last partial one), in the working precision of ``sigma``."""
+    """Opacity of a segment of other than a full step (the first jittered or last partial one).
+
+    Parameters
+    ----------
+    sigma : float
+        Extinction (per world unit, working precision).
+    seg : float
+        The segment's length (world units).
+
+    Returns
+    -------
+    float
+        ``1 − exp(−sigma · seg)``, in the working precision of ``sigma``.
+    """
     return -math.expm1(-sigma * seg)
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def step_alpha(lut, li, lf, k, j, u, u_next, L, step):
-    """Opacity of sample k's segment from one LUT row: the baked ``alpha_step`` for a full
-    step, ``1 - exp(-sigma · length)`` for the first (jittered) and last (partial) ones."""
+    """Opacity of sample ``k``'s segment from one channel's LUT.
+
+    Parameters
+    ----------
+    lut : working float array (n, 6)
+        The channel's LUT (columns of :mod:`.classify`).
+    li : int
+        Lower LUT entry of the sample.
+    lf : float
+        Fraction between entries ``li`` and ``li + 1`` (working precision).
+    k : int
+        Sample index.
+    j : float
+        Jitter offset (working precision).
+    u, u_next : float
+        Parameters of this and the next sample (world units, working precision).
+    L : float
+        Chord length (world units, working precision).
+    step : float
+        Step (world units, working precision).
+
+    Returns
+    -------
+    float
+        The baked ``alpha_step`` for a full step, ``1 − exp(−sigma · length)`` for the
+        first (jittered) and last (partial) ones.
+    """
     if (k > 0 or j == ft(1.0, step)) and u_next < L:
         return lerp(lut, li, lf, L_ASTEP)
     return partial_alpha(lerp(lut, li, lf, L_SIGMA), min(u_next, L) - u)
 
 
 def run_segment(kind, payload, *args):  # pragma: no cover - resolved by the overload
+    """The kind's tight sample loop, from one macrocell look-up to the next.
+
+    Resolved at compile time to ``march_composite.run_plain`` / ``run_shaded`` or
+    ``march_mix.run_mix`` / ``run_multi``.
+
+    Parameters
+    ----------
+    kind : CompositeOne, CompositeOneShaded, CompositeMix or CompositeMulti
+    payload : tuple
+        What the loop reads besides the volume (the march module's docstring).
+    args : tuple
+        ``vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et, k, u,
+        lim, T, A, cr, cg, cb, depth_u``, as ``march_composite.run_plain``.
+
+    Returns
+    -------
+    tuple
+        ``k, u, T, A, cr, cg, cb, depth_u, samples taken, terminated``.
+    """
     raise NotImplementedError
 
 
@@ -225,12 +438,41 @@ def _run_segment_overload(kind, payload, *args):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def composite_ray(kind, vol, payload, empty, block, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
-    """March one ray of a composite kind over its chord [t0, t1]: empty-space skipping
-    between runs of the kind's sample loop (``payload``: what that loop reads besides the
-    volume); writes (r, g, b, a, depth, skipped) into ``out``; returns samples taken.
+    """March one ray of a composite kind over its chord ``[t0, t1]``.
 
-    It takes only the arrays it reads: each array passed costs two reference-count calls
-    per ray."""
+    Empty-space skipping and uniform cubes between runs of the kind's sample loop
+    (:func:`run_segment`). It takes only the arrays it reads: each array passed costs
+    two reference-count calls per ray.
+
+    Parameters
+    ----------
+    kind : CompositeOne, CompositeOneShaded, CompositeMix or CompositeMulti
+    vol : MarchVolume
+    payload : tuple
+        What the kind's sample loop reads besides the volume.
+    empty : int32 array (ncz, ncy, ncx)
+        ``CellsIn.empty`` (size 1: no skipping).
+    block : int
+        Voxels per cell edge.
+    rayin : RayIn
+    ox, oy, oz : float64
+        Ray origin (world units).
+    dx, dy, dz : float64
+        Unit ray direction (world coordinates).
+    t0, t1 : float64
+        The ray's chord through the box (ray parameter, world units; ``t1 > t0 >= 0``).
+    h : float64
+        Jitter hash in [0, 1) (0 without jitter).
+    out : working float array (8,)
+        Written: ``out[0:4]`` premultiplied r, g, b and alpha, ``out[4]`` the depth (ray
+        parameter of the first sample with ``A >= 1/2``, world units; inf for none),
+        ``out[5]`` samples skipped, ``out[6]`` samples added in closed form.
+
+    Returns
+    -------
+    int
+        Samples taken.
+    """
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step
     skipping = empty.size > 1

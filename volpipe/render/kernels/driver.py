@@ -25,6 +25,34 @@ TILE = 16  # pixel tile edge: neighbouring rays reuse cached voxels
 
 def march(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out,
           vals):  # pragma: no cover - resolved by the overload at compile time
+    """March one ray with the march of ``kind``, resolved at compile time.
+
+    Parameters
+    ----------
+    kind : one of the kind tuples of :mod:`.inputs`
+    vol : MarchVolume
+    chans : ChannelsIn
+    cells : CellsIn
+    rayin : RayIn
+    extra : ExtraIn
+        The borrowed named inputs.
+    ox, oy, oz, dx, dy, dz : float64
+        Ray origin (world units) and unit direction.
+    t0, t1 : float64
+        The ray's chord (ray parameter, world units).
+    h : float64
+        Jitter hash in [0, 1).
+    out : working float array (8,)
+        The march's outputs (``composite.composite_ray``); ``out[7]`` carries the MIP seed
+        from one ray to the next.
+    vals : working float array (2 · nc,)
+        Scratch for the sampled components.
+
+    Returns
+    -------
+    int
+        Samples (segments) taken.
+    """
     raise NotImplementedError
 
 
@@ -87,8 +115,22 @@ def _borrowed(vol, chans, cells, extra):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def primary_ray(view, i, jc, sx, sy):
-    """Origin and unit direction (float64) of sub-sample (sx, sy) of image pixel
-    (row i, column jc)."""
+    """Primary ray of one sub-sample of an image pixel (the camera's ray model).
+
+    Parameters
+    ----------
+    view : ViewIn
+        Camera frame and the full image's size.
+    i, jc : int
+        Row and column of the pixel in the full image.
+    sx, sy : int
+        Stratum column and row within the pixel, ``0 … ss − 1``.
+
+    Returns
+    -------
+    ox, oy, oz, dx, dy, dz : float64
+        Origin (world units) and unit direction.
+    """
     f = view.frame
     ss = np.float64(view.ss)
     aspect = np.float64(view.width) / np.float64(view.height)
@@ -183,6 +225,7 @@ def render_bands(kind, view, vol, chans, cells, rayin, extra, out_rgba, out_dept
         Linear RGB premultiplied, and alpha; pixel (i, j) is image pixel
         (view.row0 + i, view.col0 + j).
     out_depth : working float (h, w)
+        Ray parameter (world units) of each pixel's nearest depth over its sub-samples.
     out_counts : int64 (nb, 3)
         Per band: samples taken, skipped (empty space) and composited in closed form
         (uniform cells); ``nb`` (>= 1) is the number of bands.

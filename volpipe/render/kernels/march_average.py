@@ -14,8 +14,40 @@ from .sampling import FASTMATH, sample
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
-    """March one ray; writes (r, g, b, a, depth, 0) into ``out``; returns samples taken.
-    The sums are float64 in both precisions (see :mod:`.composite`)."""
+    """March one ray: the chord-length-weighted mean of the finite samples, through the LUT.
+
+    The sums are float64 in both precisions (see :mod:`.composite`).
+
+    Parameters
+    ----------
+    kind : Average
+        The march kind (:mod:`.inputs`).
+    vol : MarchVolume
+    chans : ChannelsIn
+        Borrowed; its first channel's component and LUT.
+    cells : CellsIn
+        Unused.
+    rayin : RayIn
+    extra : ExtraIn
+        Unused.
+    ox, oy, oz : float64
+        Ray origin (world units).
+    dx, dy, dz : float64
+        Unit ray direction (world coordinates).
+    t0, t1 : float64
+        The ray's chord through the box (ray parameter, world units; ``t1 > t0 >= 0``).
+    h : float64
+        Jitter hash in [0, 1) (0 without jitter).
+    out : working float array (8,)
+        Written: ``out[0:4]`` the mean's colour and opacity (premultiplied,
+        :func:`.march_extreme.project`; untouched where no sample is finite), ``out[4]`` its
+        depth (the chord's entry ``t0``), ``out[5]`` 0.
+
+    Returns
+    -------
+    int
+        Samples taken.
+    """
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step
     c = chans.comp[0]

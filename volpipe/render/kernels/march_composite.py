@@ -21,8 +21,58 @@ from .sampling import FASTMATH, ft, sample, sample4
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def run_plain(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
               k, u, lim, T, A, cr, cg, cb, depth_u):
-    """Samples k, k+1, … at u, … until u >= lim (at least one) or early termination;
-    returns k, u, T, A, cr, cg, cb, depth_u, samples taken, terminated."""
+    """Samples k, k+1, … at u, … until u >= lim (at least one) or early termination.
+
+    Parameters
+    ----------
+    payload : tuple
+        ``(lut, lo, inv, uselog, shade)``: the channel's LUT (n, 6) in the working
+        precision, the float64 coordinate's ``lo`` and ``inv``, whether it is log10, and the
+        shading parameters (unused here).
+    vol : MarchVolume
+    nearest : bool
+        Nearest-neighbour instead of trilinear sampling.
+    dx, dy, dz : float
+        Unit ray direction (world coordinates, working precision; shading's view vector).
+    gex, gey, gez : float
+        Grid index coordinates of the chord's entry point (voxels, working precision).
+    gdx, gdy, gdz : float
+        Ray direction in voxels per world unit (working precision).
+    L : float
+        Chord length (world units, working precision).
+    j : float
+        Jitter offset ``1 − h`` (working precision).
+    step : float
+        Step (world units, working precision).
+    et : float
+        Early-termination opacity (1 disables).
+    k : int
+        First sample to take.
+    u : float
+        Its parameter ``u_k`` (working precision).
+    lim : float
+        Stop before the first sample with ``u >= lim`` (at least one sample is taken).
+    T, A : float64
+        Transmittance and opacity so far.
+    cr, cg, cb : float64
+        Premultiplied colour so far.
+    depth_u : float
+        Parameter of the first sample that reached ``A >= 1/2``; negative for none yet.
+
+    Returns
+    -------
+    k, u : int, float
+        The next sample to take and its parameter (the terminating one itself on early
+        termination).
+    T, A, cr, cg, cb : float64
+        The accumulators.
+    depth_u : float
+        As the parameter.
+    ns : int
+        Samples taken.
+    done : bool
+        Early termination was reached.
+    """
     lut, lo, inv, uselog, _ = payload
     n = lut.shape[0]
     one = ft(1.0, step)
@@ -54,7 +104,57 @@ def run_plain(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L
 def run_shaded(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
                k, u, lim, T, A, cr, cg, cb, depth_u):
     """:func:`run_plain` with the value and its gradient (components 0–3) from one
-    stencil and the sample's colour lit (``volpipe.render.shading.lighting_terms``)."""
+    stencil and the sample's colour lit (``volpipe.render.shading.lighting_terms``).
+
+    Parameters
+    ----------
+    payload : tuple
+        ``(lut, lo, inv, uselog, shade)``: as :func:`run_plain`'s, ``shade`` the working-
+        precision ``Shading.to_array()``.
+    vol : MarchVolume
+    nearest : bool
+        Nearest-neighbour instead of trilinear sampling.
+    dx, dy, dz : float
+        Unit ray direction (world coordinates, working precision; shading's view vector).
+    gex, gey, gez : float
+        Grid index coordinates of the chord's entry point (voxels, working precision).
+    gdx, gdy, gdz : float
+        Ray direction in voxels per world unit (working precision).
+    L : float
+        Chord length (world units, working precision).
+    j : float
+        Jitter offset ``1 − h`` (working precision).
+    step : float
+        Step (world units, working precision).
+    et : float
+        Early-termination opacity (1 disables).
+    k : int
+        First sample to take.
+    u : float
+        Its parameter ``u_k`` (working precision).
+    lim : float
+        Stop before the first sample with ``u >= lim`` (at least one sample is taken).
+    T, A : float64
+        Transmittance and opacity so far.
+    cr, cg, cb : float64
+        Premultiplied colour so far.
+    depth_u : float
+        Parameter of the first sample that reached ``A >= 1/2``; negative for none yet.
+
+    Returns
+    -------
+    k, u : int, float
+        The next sample to take and its parameter (the terminating one itself on early
+        termination).
+    T, A, cr, cg, cb : float64
+        The accumulators.
+    depth_u : float
+        As the parameter.
+    ns : int
+        Samples taken.
+    done : bool
+        Early termination was reached.
+    """
     lut, lo, inv, uselog, shade = payload
     n = lut.shape[0]
     one = ft(1.0, step)

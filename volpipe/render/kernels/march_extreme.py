@@ -97,9 +97,39 @@ def _seed_near(uh, cells, gdx, gdy, gdz, L, j, step):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
-    """March one ray over its chord [t0, t1]; writes (r, g, b, a, depth, skipped) into
-    ``out[:6]``; ``out[7]`` holds the previous ray's extreme (ray parameter t, inf for
-    none) on entry and this ray's on return; returns samples taken."""
+    """March one ray over its chord ``[t0, t1]`` for its extreme (module docstring).
+
+    Parameters
+    ----------
+    kind : Extreme
+        The march kind (:mod:`.inputs`).
+    vol : MarchVolume
+    chans : ChannelsIn
+        Borrowed; its first channel's component and LUT.
+    cells : CellsIn
+        ``cellval`` (size 1: no skipping) and ``block``.
+    rayin : RayIn
+    extra : ExtraIn
+        Unused.
+    ox, oy, oz : float64
+        Ray origin (world units).
+    dx, dy, dz : float64
+        Unit ray direction (world coordinates).
+    t0, t1 : float64
+        The ray's chord through the box (ray parameter, world units; ``t1 > t0 >= 0``).
+    h : float64
+        Jitter hash in [0, 1) (0 without jitter).
+    out : working float array (8,)
+        Written: ``out[0:4]`` the extreme's colour and opacity (premultiplied,
+        :func:`project`), ``out[4]`` its depth (ray parameter of its first sample, world
+        units), ``out[5]`` samples skipped. ``out[7]`` holds the previous ray's extreme (ray
+        parameter, inf for none) on entry and this ray's on return.
+
+    Returns
+    -------
+    int
+        Samples taken.
+    """
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step
     is_max = kind.is_max
@@ -197,8 +227,22 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def project(chans, rayin, best, depth, out):
-    """The first entry's colour and opacity of a projected value (MIP, MinIP, average)
-    into ``out`` (premultiplied), with its depth; nothing where it maps to no entry."""
+    """The first entry's colour and opacity of a projected value (MIP, MinIP, average).
+
+    Parameters
+    ----------
+    chans : ChannelsIn
+        Its first channel's LUT, coordinates and range colours.
+    rayin : RayIn
+        Its ``step`` sets the working precision.
+    best : float
+        The projected value (data units).
+    depth : float64
+        Its depth (ray parameter, world units).
+    out : working float array (8,)
+        Written: ``out[0:4]`` ``(a·r, a·g, a·b, a)`` with the raw opacity ``a`` of the
+        value, ``out[4]`` the depth; untouched where the value is not finite.
+    """
     lut = chans.lut[0]
     n = lut.shape[0]
     step = rayin.step

@@ -17,7 +17,37 @@ ISO_BISECTIONS = 40
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
-    """March one ray; writes (r, g, b, a, depth, 0) into ``out``; returns samples taken."""
+    """March one ray to the first crossing of ``rayin.iso``, bisected ISO_BISECTIONS times.
+
+    Parameters
+    ----------
+    kind : Isosurface
+        The march kind (:mod:`.inputs`).
+    vol : MarchVolume
+    chans : ChannelsIn
+        Borrowed; its first channel's component, gradient components and LUT.
+    cells : CellsIn
+        Unused.
+    rayin : RayIn
+    extra : ExtraIn
+        Its ``shade`` lights the crossing when the model is not none.
+    ox, oy, oz : float64
+        Ray origin (world units).
+    dx, dy, dz : float64
+        Unit ray direction (world coordinates).
+    t0, t1 : float64
+        The ray's chord through the box (ray parameter, world units; ``t1 > t0 >= 0``).
+    h : float64
+        Jitter hash in [0, 1) (0 without jitter).
+    out : working float array (8,)
+        Written at a crossing: ``out[0:4]`` the TF colour at the isovalue (shaded) with
+        alpha 1, ``out[4]`` the crossing's ray parameter (world units); ``out[5]`` 0.
+
+    Returns
+    -------
+    int
+        Samples taken (bisection samples not counted).
+    """
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step
     iso = rayin.iso

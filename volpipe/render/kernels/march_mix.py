@@ -30,9 +30,58 @@ from .sampling import FASTMATH, ft, nearest_offset, stencil, trilerp
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def run_mix(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
             k, u, lim, T, A, cr, cg, cb, depth_u):
-    """Samples k, k+1, … at u, … until u >= lim (at least one) or early termination;
-    returns k, u, T, A, cr, cg, cb, depth_u, samples taken, terminated. ``payload`` is
-    ``(ChannelsIn, ExtraIn, shaded, vals)``, ``vals`` a scratch of ``vol.nc`` components."""
+    """Samples k, k+1, … at u, … until u >= lim (at least one) or early termination.
+
+    Parameters
+    ----------
+    payload : tuple
+        ``(ChannelsIn, ExtraIn, shaded, vals)``: the channels and 2-D primitives (borrowed),
+        whether shading is on, and a working-precision scratch array of at least ``vol.nc``
+        components.
+    vol : MarchVolume
+    nearest : bool
+        Nearest-neighbour instead of trilinear sampling.
+    dx, dy, dz : float
+        Unit ray direction (world coordinates, working precision; shading's view vector).
+    gex, gey, gez : float
+        Grid index coordinates of the chord's entry point (voxels, working precision).
+    gdx, gdy, gdz : float
+        Ray direction in voxels per world unit (working precision).
+    L : float
+        Chord length (world units, working precision).
+    j : float
+        Jitter offset ``1 − h`` (working precision).
+    step : float
+        Step (world units, working precision).
+    et : float
+        Early-termination opacity (1 disables).
+    k : int
+        First sample to take.
+    u : float
+        Its parameter ``u_k`` (working precision).
+    lim : float
+        Stop before the first sample with ``u >= lim`` (at least one sample is taken).
+    T, A : float64
+        Transmittance and opacity so far.
+    cr, cg, cb : float64
+        Premultiplied colour so far.
+    depth_u : float
+        Parameter of the first sample that reached ``A >= 1/2``; negative for none yet.
+
+    Returns
+    -------
+    k, u : int, float
+        The next sample to take and its parameter (the terminating one itself on early
+        termination).
+    T, A, cr, cg, cb : float64
+        The accumulators.
+    depth_u : float
+        As the parameter.
+    ns : int
+        Samples taken.
+    done : bool
+        Early termination was reached.
+    """
     chans, extra, shaded, vals = payload
     comp, ccomp, gcomp, norm, log = chans.comp, chans.ccomp, chans.gcomp, chans.norm, chans.log
     diffnorm, lut, wu = chans.diffnorm, chans.lut, chans.wu
@@ -153,7 +202,56 @@ def run_multi(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L
               k, u, lim, T, A, cr, cg, cb, depth_u):
     """:func:`run_mix` for channels that each colour by their own value through their own
     1-D LUT (no 2-D primitives, colour fields or range colours; shaded or not): the
-    same arithmetic in the same order, without the general case's per-channel tests."""
+    same arithmetic in the same order, without the general case's per-channel tests.
+
+    Parameters
+    ----------
+    payload : tuple
+        ``(ChannelsIn, ExtraIn, shaded, vals)``, as :func:`run_mix`'s.
+    vol : MarchVolume
+    nearest : bool
+        Nearest-neighbour instead of trilinear sampling.
+    dx, dy, dz : float
+        Unit ray direction (world coordinates, working precision; shading's view vector).
+    gex, gey, gez : float
+        Grid index coordinates of the chord's entry point (voxels, working precision).
+    gdx, gdy, gdz : float
+        Ray direction in voxels per world unit (working precision).
+    L : float
+        Chord length (world units, working precision).
+    j : float
+        Jitter offset ``1 − h`` (working precision).
+    step : float
+        Step (world units, working precision).
+    et : float
+        Early-termination opacity (1 disables).
+    k : int
+        First sample to take.
+    u : float
+        Its parameter ``u_k`` (working precision).
+    lim : float
+        Stop before the first sample with ``u >= lim`` (at least one sample is taken).
+    T, A : float64
+        Transmittance and opacity so far.
+    cr, cg, cb : float64
+        Premultiplied colour so far.
+    depth_u : float
+        Parameter of the first sample that reached ``A >= 1/2``; negative for none yet.
+
+    Returns
+    -------
+    k, u : int, float
+        The next sample to take and its parameter (the terminating one itself on early
+        termination).
+    T, A, cr, cg, cb : float64
+        The accumulators.
+    depth_u : float
+        As the parameter.
+    ns : int
+        Samples taken.
+    done : bool
+        Early termination was reached.
+    """
     chans, extra, shaded, vals = payload
     comp, gcomp, norm, log, lut = chans.comp, chans.gcomp, chans.norm, chans.log, chans.lut
     shade = extra.shade

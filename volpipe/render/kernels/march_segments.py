@@ -43,9 +43,40 @@ from .sampling import FASTMATH, borrow, ft, sample_all
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out, vals):
-    """March one ray over its chord [t0, t1]; writes (r, g, b, a, depth, segments
-    skipped) into ``out``; returns the segments integrated (each one new sample).
-    ``vals``: scratch of at least ``2 · vol.nc`` (front and back components)."""
+    """March one ray over its chord ``[t0, t1]`` segment by segment (module docstring).
+
+    Parameters
+    ----------
+    kind : CompositeSegments
+        The march kind (:mod:`.inputs`).
+    vol : MarchVolume
+    chans : ChannelsIn
+        Borrowed; every channel.
+    cells : CellsIn
+        ``empty`` (``cell_runs``; size 1: no skipping) and ``block``.
+    rayin : RayIn
+    extra : ExtraIn
+        Its ``shade`` (the 2-D primitives are refused before).
+    ox, oy, oz : float64
+        Ray origin (world units).
+    dx, dy, dz : float64
+        Unit ray direction (world coordinates).
+    t0, t1 : float64
+        The ray's chord through the box (ray parameter, world units; ``t1 > t0 >= 0``).
+    h : float64
+        Jitter hash in [0, 1) (0 without jitter).
+    out : working float array (8,)
+        Written: ``out[0:4]`` premultiplied r, g, b and alpha, ``out[4]`` the depth (ray
+        parameter of the front of the segment that first brings ``A`` to 1/2, world
+        units; inf for none), ``out[5]`` segments skipped.
+    vals : working float array (>= 2 · vol.nc,)
+        Scratch for the front and back samples' components.
+
+    Returns
+    -------
+    int
+        Segments integrated (each costs one new sample).
+    """
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step
     one = ft(1.0, step)

@@ -25,8 +25,24 @@ TAU_OPAQUE = SIGMA_MAX
 
 @njit(cache=True, inline="always")
 def raw_pos(v, lo, inv, uselog):
-    """LUT position (float64) of value v, not clamped; NaN if v is not finite; log10 of
-    values <= 0 gives the bottom of the range (position 0), as the look-up does."""
+    """LUT position of a value, not clamped, in float64.
+
+    Parameters
+    ----------
+    v : float
+        Sample value (data units, any precision).
+    lo, inv : float64
+        ``s(lo)`` and ``(n − 1) / (s(hi) − s(lo))`` (``ChannelsIn.norm``).
+    uselog : bool
+        ``s`` is log10: values <= 0 give the bottom of the range (position 0), as the
+        look-up does.
+
+    Returns
+    -------
+    float64
+        ``(s(v) − lo) · inv`` (entries; may lie outside [0, n − 1]); NaN for a non-finite
+        ``v``.
+    """
     x = np.float64(v)
     if not math.isfinite(x):
         return np.nan
@@ -40,7 +56,20 @@ def raw_pos(v, lo, inv, uselog):
 
 @njit(cache=True, inline="always")
 def clamp_pos(p, n):
-    """Position p clamped to [0, n − 1]."""
+    """A LUT position clamped to the table.
+
+    Parameters
+    ----------
+    p : float64
+        Position (entries).
+    n : int
+        LUT entries.
+
+    Returns
+    -------
+    float64
+        ``min(max(p, 0), n − 1)``.
+    """
     return min(max(p, 0.0), np.float64(n - 1))
 
 
@@ -68,12 +97,26 @@ def _inside(cum, sig, a, b, n):
 
 @njit(cache=True)
 def segment_tau(cum, opq, sig, pf, pb, length):
-    """Optical depth (float64) of a segment of world length ``length`` whose LUT
-    position runs linearly from pf to pb (finite, not clamped).
+    """Optical depth of a segment whose LUT position runs linearly from ``pf`` to ``pb``.
 
-    ``cum``, ``opq``: the channel's :class:`volpipe.render.preintegration.PreintTable`
-    columns; ``sig`` its extinction per world length at the LUT entries (float64).
-    Opaque segments (any overlap with an ``a = 1`` interval) give :data:`TAU_OPAQUE`.
+    Parameters
+    ----------
+    cum : float64 array (n,)
+        The channel's ``PreintTable.cum`` (cumulative extinction integral).
+    opq : int64 array (n,)
+        Its ``PreintTable.opq`` (opaque intervals below each entry).
+    sig : float64 array (n,)
+        Its extinction per world length at the LUT entries.
+    pf, pb : float64
+        Front and back LUT positions (:func:`raw_pos`: finite, not clamped).
+    length : float
+        The segment's length (world units).
+
+    Returns
+    -------
+    float64
+        ``τ`` (dimensionless), at most :data:`TAU_OPAQUE`; an opaque segment (any overlap
+        with an ``a = 1`` interval) gives :data:`TAU_OPAQUE`.
     """
     n = sig.shape[0]
     top = np.float64(n - 1)
@@ -101,8 +144,22 @@ def segment_tau(cum, opq, sig, pf, pb, length):
 
 @njit(cache=True, inline="always")
 def table_color(ctab, c, x, y):
-    """Bilinear mean colour of channel c's table ``ctab`` (K, N, N, 3) at table
-    coordinates (x front, y back) in [0, N − 1]."""
+    """Bilinear mean colour from one channel's (front, back) table.
+
+    Parameters
+    ----------
+    ctab : working float array (K, N, N, 3)
+        ``CompositeSegments.ctab``.
+    c : int
+        Channel.
+    x, y : float64
+        Table coordinates of the front and back samples, in [0, N − 1].
+
+    Returns
+    -------
+    tuple of 3 float64
+        The segment's mean straight linear colour ``C / alpha``.
+    """
     nt = ctab.shape[1]
     i = min(int(x), nt - 2)
     jj = min(int(y), nt - 2)
