@@ -84,7 +84,39 @@ class RenderResult:
 
 @dataclass
 class Prepared:
-    """Kernel inputs for one scene and grid (see ``kernels.driver.render_bands``)."""
+    """Kernel inputs for one scene and grid (see ``kernels.driver.render_bands``).
+
+    Attributes
+    ----------
+    kind : NamedTuple
+        The march kind (``kernels.inputs``: ``CompositeOne`` … ``CompositeSegments``).
+    view, vol, chans, cells, ray, extra : NamedTuple
+        The named inputs ``ViewIn``, ``VolumeIn``, ``ChannelsIn``, ``CellsIn``, ``RayIn``,
+        ``ExtraIn``.
+    width, height : int
+        The full image (pixels).
+    dtype : {numpy.float32, numpy.float64}
+        Working precision.
+    camera : Camera
+    grid : Grid
+        The grid rendered (thickened where an axis has one point, :func:`thicken`).
+    transfer : dict of {str: TransferFunction}
+        The kernel's transfer functions (:func:`kernel_transfer`).
+    skip_build_s : float
+        Seconds spent building the macrocell grids.
+    empty_fraction, uniform_fraction : float
+        Fractions of macrocells empty / uniform (0 with skipping off).
+    shading : str
+        The shading model.
+    gradient_fields : list of str
+        Fields whose gradient the kernel reads.
+    gradient_s : float
+        Seconds spent computing gradients (0 when cached or given).
+    nonfinite : dict of {str: int}
+        NaN/Inf voxels per used field.
+    segments : dict
+        Statistics of the segment march (``segments.segment_kind``); empty otherwise.
+    """
 
     kind: tuple
     view: KI.ViewIn
@@ -185,8 +217,25 @@ def _kind(scene: Scene, tfs: dict, shaded: bool, t2: dict, comp: dict, gcomp: di
 
 
 def kernel_transfer(scene: Scene, grid: Grid) -> dict:
-    """``{field: TransferFunction}`` of the entries the kernel reads: all of them in
-    composite mode, the first alone in the others (MIP, MinIP, average, isosurface)."""
+    """The transfer functions of the entries the kernel reads.
+
+    Parameters
+    ----------
+    scene : Scene
+    grid : Grid
+        The grid rendered (its smallest spacing is the default opacity unit).
+
+    Returns
+    -------
+    dict of {str: TransferFunction}
+        All entries in composite mode, the first alone in the others (MIP, MinIP,
+        average, isosurface).
+
+    Raises
+    ------
+    SceneError
+        For a transfer value the transfer function refuses.
+    """
     tfs = scene.transfer_functions(grid)
     if scene.render["mode"] != "composite":
         first = next(iter(tfs))
@@ -195,8 +244,20 @@ def kernel_transfer(scene: Scene, grid: Grid) -> dict:
 
 
 def used_fields(scene: Scene, tfs: dict) -> list[str]:
-    """The scene's fields the kernel samples: those of the entries in ``tfs`` and their
-    colour fields, in the scene's order."""
+    """The scene's fields the kernel samples.
+
+    Parameters
+    ----------
+    scene : Scene
+    tfs : dict
+        The kernel's entries (:func:`kernel_transfer`).
+
+    Returns
+    -------
+    list of str
+        The fields of the entries in ``tfs`` and their colour fields, in the order of
+        ``scene.fields``.
+    """
     return [n for n in scene.fields if n in tfs or any(
         scene.transfer[t].get("color_field") == n for t in tfs)]
 
@@ -208,6 +269,15 @@ def thicken(timestep: Timestep) -> Timestep:
     value constant across the slab: the axis gets two points at ``origin ∓ spacing / 2``
     holding the same values. The chord through it, the closed-form transmittance
     ``(1 − a)^(L / unit)`` and a zero gradient across the slab then hold as for any box.
+
+    Parameters
+    ----------
+    timestep : Timestep
+
+    Returns
+    -------
+    Timestep
+        The same fields on the thickened grid (the same statistics, run and source).
     """
     g = timestep.grid
     reps = tuple(2 if n == 1 else 1 for n in reversed(g.dims))  # [z, y, x] order
@@ -224,9 +294,33 @@ def thicken(timestep: Timestep) -> Timestep:
 
 def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
             gradients=None, buffer_rows: int | None = None) -> Prepared:
-    """Validate ``scene`` against ``timestep`` and build the kernel inputs
-    (``gradients``: see :func:`render`; ``buffer_rows``: the image buffers hold that many
-    rows at a time, as in ``volpipe.render.tiled``, for the memory check)."""
+    """Validate ``scene`` against ``timestep`` and build the kernel inputs.
+
+    Parameters
+    ----------
+    scene : Scene
+    timestep : Timestep
+    camera : Camera, optional
+        As :func:`render`.
+    gradients : dict of {str: array (3, nz, ny, nx)}, optional
+        As :func:`render`.
+    buffer_rows : int, optional
+        The image buffers hold that many rows at a time (as in ``volpipe.render.tiled``),
+        for the memory check.
+
+    Returns
+    -------
+    Prepared
+
+    Raises
+    ------
+    TypeError
+        For a scene or timestep of another type.
+    SceneError
+        As :func:`render`.
+    ValueError
+        For given gradients of the wrong shape.
+    """
     if not isinstance(scene, Scene):
         raise TypeError(f"render: scene must be a volpipe.Scene, got {type(scene).__name__}")
     if not isinstance(timestep, Timestep):
@@ -302,8 +396,17 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
 
 
 def gradient_fields(scene: Scene) -> list[str]:
-    """The transfer entries whose field gradient the kernel reads (nothing else is computed):
-    :func:`volpipe.scene.gradient_fields`, the rule the workflow caches by too."""
+    """The transfer entries whose field gradient the kernel reads (nothing else is computed).
+
+    Parameters
+    ----------
+    scene : Scene
+
+    Returns
+    -------
+    list of str
+        :func:`volpipe.scene.gradient_fields`, the rule the workflow caches by too.
+    """
     from ..scene import gradient_fields as rule
     return rule(scene)
 
@@ -329,8 +432,14 @@ def _check_nonfinite(scene: Scene, timestep: Timestep, used: list[str]) -> dict:
 
 
 def available_memory() -> int:
-    """Bytes this process can still allocate: the machine's available memory, lowered by
-    an address-space limit (``ulimit -v``, RLIMIT_AS) when one is set."""
+    """Bytes this process can still allocate.
+
+    Returns
+    -------
+    int
+        The machine's available memory (``psutil``), lowered by an address-space limit
+        (``ulimit -v``, RLIMIT_AS) less this process's size when one is set.
+    """
     try:
         import psutil
         avail = int(psutil.virtual_memory().available)
@@ -354,12 +463,39 @@ def _fmt_bytes(n: float) -> str:
 
 def check_memory(scene: Scene, grid: Grid, dtype, n_gradients: int, *, n_fields: int = 1,
                  rows: int | None = None) -> int:
-    """Estimate the bytes a render allocates (image RGBA + depth in the working precision,
-    float32 gradient volumes, the interleaved float32 copy of the fields and gradient
-    components when there is more than one component) and raise a clear
-    ``ValueError`` *before* allocating when they exceed :func:`available_memory`.
-    ``rows``: the image is rendered that many rows at a time. Returns the estimate in
-    bytes."""
+    """Refuse, *before* allocating, a render whose buffers exceed :func:`available_memory`.
+
+    The estimate: image RGBA + depth in the working precision, float32 gradient
+    volumes, and the interleaved float32 copy of the fields and gradient components
+    when there is more than one component.
+
+    Parameters
+    ----------
+    scene : Scene
+        Its ``image.width``, ``image.height`` and ``render.precision`` count.
+    grid : Grid
+        The grid rendered.
+    dtype : {numpy.float32, numpy.float64}
+        Working precision (unused: the estimate reads ``render.precision``).
+    n_gradients : int
+        Gradient volumes computed.
+    n_fields : int
+        Fields sampled.
+    rows : int, optional
+        The image is rendered that many rows at a time.
+
+    Returns
+    -------
+    int
+        The estimate (bytes).
+
+    Raises
+    ------
+    SceneError
+        (a ``ValueError``) When it exceeds the available memory, naming
+        ``image.width/image.height``, the supersampling, the precision, the estimate and
+        the available bytes.
+    """
     from .budget import estimate_job_memory
     img = scene.image
     w, h = int(img["width"]), int(img["height"])
@@ -530,14 +666,26 @@ def _uniform_radius(vox: np.ndarray, block: int) -> np.ndarray:
 def channel_luts(scene: Scene, tfs: dict, step: float):
     """Per channel (entry of ``scene.transfer``): the LUT and its normalisations.
 
+    Parameters
+    ----------
+    scene : Scene
+    tfs : dict of {str: TransferFunction}
+        The kernel's transfer functions (:func:`kernel_transfer`), one per channel K.
+    step : float
+        The step (world units) of the ``alpha_step`` column.
+
     Returns
     -------
     lut : float64 ndarray (K, LUT_SIZE, 6)
         ``r, g, b`` (the colour transfer function's), ``a`` (opacity per unit),
         ``sigma = weight · −ln(1 − a) / unit`` and ``alpha_step = −expm1(−sigma · step)``,
         the opacity of one full step (so full steps need no exp per sample).
-    ch_norm : (K, 4) ``lo, inv`` of the opacity then the colour coordinate.
-    ch_log : int64 (K, 2); ch_diffnorm : int64 (K,)
+    ch_norm : float64 ndarray (K, 4)
+        ``lo, inv`` of the opacity then the colour coordinate.
+    ch_log : int64 ndarray (K, 2)
+        1 where the opacity / colour scale is log10.
+    ch_diffnorm : int64 ndarray (K,)
+        1 where the colour coordinate differs from the opacity one.
     """
     nk = len(tfs)
     lut = np.empty((nk, LUT_SIZE, LUT_COLUMNS), dtype=np.float64)
@@ -561,9 +709,22 @@ def channel_luts(scene: Scene, tfs: dict, step: float):
 
 
 def range_colors(scene: Scene, tfs: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Per channel: flags (bit 0 below, bit 1 above) and the linear-RGB colours (K, 2, 3)
-    that values outside the colour range take, where the entry's colour map has them
-    (a ParaView preset's ``UseBelowRangeColor`` / ``UseAboveRangeColor``)."""
+    """Per channel: the colours that values outside the colour range take, where the entry's
+    colour map has them (a ParaView preset's ``UseBelowRangeColor`` / ``UseAboveRangeColor``).
+
+    Parameters
+    ----------
+    scene : Scene
+    tfs : dict of {str: TransferFunction}
+        The kernel's transfer functions, one per channel K.
+
+    Returns
+    -------
+    flags : int64 ndarray (K,)
+        Bit 0: a below-range colour; bit 1: an above-range colour.
+    rgb : float64 ndarray (K, 2, 3)
+        The below- and above-range linear RGB (0 where absent).
+    """
     flags = np.zeros(len(tfs), dtype=np.int64)
     rgb = np.zeros((len(tfs), 2, 3), dtype=np.float64)
     for c, (name, tf) in enumerate(tfs.items()):
@@ -624,7 +785,25 @@ def _run_threads(n: int, fn) -> None:
 
 
 class KernelRun(NamedTuple):
-    """What :func:`run_kernel` returns."""
+    """What :func:`run_kernel` returns.
+
+    Attributes
+    ----------
+    rgba : ndarray (h, w, 4), working precision
+        Linear RGB premultiplied by alpha, and alpha.
+    depth : ndarray (h, w), working precision
+        Ray parameter (world units) of the depth sample; inf for none.
+    samples : int
+        Trilinear (or nearest) samples taken (segments in the segment march).
+    skipped : int
+        Samples jumped over in empty space.
+    closed_form : int
+        Samples of uniform cells composited in closed form.
+    render_s : float
+        Wall time of the ray casting (seconds).
+    compile_s : float
+        Compile or cache load in this process (seconds; 0 when already warm).
+    """
 
     rgba: np.ndarray  # working float (h, w, 4), linear premultiplied
     depth: np.ndarray  # working float (h, w)
@@ -636,8 +815,24 @@ class KernelRun(NamedTuple):
 
 
 def run_kernel(prep: Prepared, *, window=None) -> KernelRun:
-    """Run the kernel over the image, or over ``window`` = (row0, col0, height, width)
-    of it (the same pixels, bit for bit, as those of the whole image)."""
+    """Run the kernel over the image, or over a window of it.
+
+    Parameters
+    ----------
+    prep : Prepared
+        :func:`prepare`'s inputs.
+    window : tuple (row0, col0, height, width), optional
+        The rectangle (pixels); its pixels equal those of the whole image bit for bit.
+
+    Returns
+    -------
+    KernelRun
+
+    Raises
+    ------
+    ValueError
+        For a window that is not four integers inside the image.
+    """
     ft = prep.dtype
     r0, c0, h, w = _check_window(window, prep.width, prep.height)
     view = prep.view._replace(row0=r0, col0=c0)

@@ -177,7 +177,7 @@ def _colour_norm(tf, spec):
 def chord_length_sum(camera, grid, width: int, height: int, ss: int, window=None) -> float:
     """Sum over the render's rays of their chord through the box of grid points.
 
-    Divided by the segments taken, it gives the mean step.
+    Divided by the segments (integrated and skipped), it gives the mean step.
 
     Parameters
     ----------
