@@ -223,10 +223,19 @@ class LevoySurface:
 
     Parameters
     ----------
-    value : float — surface value ``f_v`` (field units)
-    radius : float — thickness ``r`` in **world** units (> 0)
-    opacity : float — ``α_v`` in [0, 1], per opacity unit length
-    color : (r, g, b) — straight linear RGB (≥ 0)
+    value : float
+        Surface value ``f_v`` (field units).
+    radius : float
+        Thickness ``r`` in **world** units (> 0).
+    opacity : float
+        ``α_v`` in [0, 1], per opacity unit length.
+    color : tuple of float (r, g, b)
+        Straight linear RGB (≥ 0).
+
+    Raises
+    ------
+    ValueError
+        For a value that is not finite or outside its range, naming ``levoy.<key>``.
     """
 
     value: float
@@ -247,14 +256,27 @@ class Triangle:
 
     Parameters
     ----------
-    value : float — apex value ``v0`` on the ``|∇f| = 0`` axis
-    width : float — half-width ``w`` (value units) at ``|∇f| = gradient`` (> 0)
-    gradient : float — ``g_top`` (value units per world unit, > 0)
-    opacity : float — ``α_w`` in [0, 1] per opacity unit length
-    color : (r, g, b) — straight linear RGB
-    gradient_range : (gmin, gmax), optional — active |∇f| band (default (0, g_top))
-    falloff : float — fraction of the half-width over which opacity ramps to 0 at
-        the edges (0: hard edges, 1: tent)
+    value : float
+        Apex value ``v0`` on the ``|∇f| = 0`` axis (field units).
+    width : float
+        Half-width ``w`` (field units) at ``|∇f| = gradient`` (> 0).
+    gradient : float
+        ``g_top`` (field units per world unit, > 0).
+    opacity : float
+        ``α_w`` in [0, 1] per opacity unit length.
+    color : tuple of float (r, g, b)
+        Straight linear RGB (≥ 0).
+    gradient_range : tuple of float (gmin, gmax), optional
+        Active ``|∇f|`` band (field units per world unit, ``0 <= gmin < gmax``;
+        default ``(0, g_top)``).
+    falloff : float
+        Fraction of the half-width over which opacity ramps to 0 at the edges, in
+        [0, 1] (0: hard edges, 1: tent).
+
+    Raises
+    ------
+    ValueError
+        For a value that is not finite or outside its range, naming ``triangles.<key>``.
     """
 
     value: float
@@ -428,7 +450,8 @@ def scene_tf2d(scene, grid, *, default_colors=None) -> dict:
     Parameters
     ----------
     scene : volpipe.Scene
-    grid : Grid — its smallest spacing is the voxel of ``radius``
+    grid : Grid
+        Its smallest spacing is the voxel of ``radius`` (world units).
     default_colors : mapping of entry name to callable(value) -> (r, g, b), optional
         Colour of primitives given without one. Default: the entry's own colour at
         the primitive's value — its constant ``color``, or its colour map at the
@@ -437,7 +460,13 @@ def scene_tf2d(scene, grid, *, default_colors=None) -> dict:
 
     Returns
     -------
-    dict of entry name to TransferFunction2D (empty ones included).
+    dict of {str: TransferFunction2D}
+        One per entry, empty ones included.
+
+    Raises
+    ------
+    ValueError
+        For a bad ``levoy`` or ``triangles`` value, naming the scene file and key path.
     """
     out = {}
     where = f"{scene.source}: " if getattr(scene, "source", None) else ""
@@ -464,12 +493,19 @@ def pack(tfs) -> tuple:
 
     Parameters
     ----------
-    tfs : sequence of TransferFunction2D (one per channel; empty ones allowed)
+    tfs : sequence of TransferFunction2D
+        One per channel K; empty ones allowed.
 
     Returns
     -------
-    levoy : float64 (N, LEVOY_COLS); levoy_span : int64 (K, 2) — rows [start, stop) per channel
-    tris : float64 (M, TRIANGLE_COLS); tri_span : int64 (K, 2)
+    levoy : float64 array (N, LEVOY_COLS)
+        Every channel's :meth:`TransferFunction2D.levoy_array` rows, in channel order.
+    levoy_span : int64 array (K, 2)
+        Each channel's rows ``[start, stop)`` of ``levoy``.
+    tris : float64 array (M, TRIANGLE_COLS)
+        Every channel's :meth:`TransferFunction2D.triangle_array` rows.
+    tri_span : int64 array (K, 2)
+        Each channel's rows ``[start, stop)`` of ``tris``.
     """
     ls, ts = [], []
     lspan = np.zeros((len(tfs), 2), dtype=np.int64)
