@@ -68,6 +68,13 @@ def gradient(data, *, spacing=None, dtype=np.float32, out=None) -> np.ndarray:
     numpy.ndarray, shape (3, nz, ny, nx)
         ``(∂f/∂x, ∂f/∂y, ∂f/∂z)`` in value units per world unit, components in
         **x, y, z** order.
+
+    Raises
+    ------
+    VolumeError
+        For data that is not 3-D or not numeric.
+    ValueError
+        For a bad ``spacing``, ``dtype`` or ``out``, or ``spacing`` given with a Volume.
     """
     from ._gradient_kernels import gradient_kernel
     arr, (dx, dy, dz), _ = _prepare(data, spacing)

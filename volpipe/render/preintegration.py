@@ -215,6 +215,12 @@ def build_table(sigma: np.ndarray, rgb: np.ndarray, *, length: float,
     Returns
     -------
     PreintTable
+
+    Raises
+    ------
+    ValueError
+        For a ``size`` outside 2 … TABLE_MAX, shapes other than (n,) and (n, 3) with
+        n >= 2, or a ``length`` that is not > 0.
     """
     t = time.perf_counter()
     sigma = np.asarray(sigma, dtype=np.float64)
