@@ -84,10 +84,8 @@ def gradient_magnitude_kernel(f, dx, dy, dz, out):
 
     Parameters
     ----------
-    f : float32 or float64 array (nz, ny, nx)
-        The field, indexed ``[z, y, x]``.
-    dx, dy, dz : float
-        Grid spacing along x, y, z (world units).
+    f, dx, dy, dz
+        The field and its spacing, as :func:`gradient_kernel`.
     out : float32 or float64 array (nz, ny, nx)
         Written in place: ``|∇f|`` at voxel ``[k, j, i]`` (value units per world unit),
         formed in float64.

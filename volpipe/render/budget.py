@@ -168,11 +168,8 @@ def check_job_memory(scene: Scene, grid: Grid, *, outputs: Iterable[str] = ("png
 
     Parameters
     ----------
-    scene : Scene
-    grid : Grid
-        The volume's grid.
-    outputs : iterable of {"png", "exr", "explorer"}
-        What the job encodes and writes.
+    scene, grid, outputs
+        As :func:`estimate_job_memory`.
     available : int, optional
         Bytes this process can still allocate; default
         :func:`volpipe.render.api.available_memory`.

@@ -177,25 +177,21 @@ def shade_straight(params, r, g, b, gx, gy, gz, dx, dy, dz):
 def shade_premultiplied(params, pr, pg, pb, a, gx, gy, gz, dx, dy, dz):
     """Shaded premultiplied colour ``(α·c)·m + α·s`` of a sample of opacity ``a``.
 
-    A device function in the working precision (the float type of ``gx``).
-
     Parameters
     ----------
     params : float array (N_PARAMS,)
-        From :meth:`Shading.to_array`.
+        As :func:`shade_straight`.
     pr, pg, pb : float
-        Premultiplied linear colour ``α·c`` of the sample.
+        Premultiplied linear colour ``α·c`` of the sample (working precision).
     a : float
         Its opacity ``α`` (weights the specular term).
-    gx, gy, gz : float
-        Gradient at the sample (value units per world unit, x/y/z order).
-    dx, dy, dz : float
-        Unit ray direction (eye → sample), world coordinates.
+    gx, gy, gz, dx, dy, dz : float
+        Gradient and unit ray direction, as :func:`shade_straight`.
 
     Returns
     -------
     tuple of float (r, g, b)
-        The shaded premultiplied colour, unclamped.
+        The shaded premultiplied colour, unclamped, in the float type of ``gx``.
     """
     m, s = lighting_terms(params, gx, gy, gz, dx, dy, dz)
     sa = s * a

@@ -263,7 +263,7 @@ class TransferFunction:
         Parameters
         ----------
         v : array_like
-            Data values.
+            Data values; NaN allowed.
 
         Returns
         -------
@@ -327,9 +327,9 @@ class TransferFunction:
 
         Returns
         -------
-        float64 array v.shape
-            ``v`` itself (linear) or ``log10(v)`` (log10; −inf for values ≤ 0), in scale
-            units.
+        ndarray
+            ``v`` itself (linear) or ``log10(v)`` (log10; −inf for values ≤ 0), float64, in
+            scale units.
         """
         v = np.asarray(v, dtype=np.float64)
         if self.scale == "log10":
@@ -343,12 +343,12 @@ class TransferFunction:
         Parameters
         ----------
         v : array_like
-            Data values.
+            Data values, any shape (NaN stays NaN).
 
         Returns
         -------
-        float64 array v.shape
-            ``x = (s(v) − s(lo)) / (s(hi) − s(lo))`` clamped to [0, 1]; NaN for NaN.
+        float64 ndarray of the shape of ``v``
+            ``x = (s(v) − s(lo)) / (s(hi) − s(lo))`` clamped to [0, 1].
         """
         lo, hi = self.s(self.range[0]), self.s(self.range[1])
         x = (self.s(v) - lo) / (hi - lo)
@@ -364,8 +364,8 @@ class TransferFunction:
 
         Returns
         -------
-        float64 array x.shape
-            Data values.
+        ndarray
+            Data values, float64 (``10 ** s`` for log10).
         """
         lo, hi = self.s(self.range[0]), self.s(self.range[1])
         sv = lo + np.asarray(x, dtype=np.float64) * (hi - lo)
@@ -377,11 +377,11 @@ class TransferFunction:
         Parameters
         ----------
         v : array_like
-            Data values (clamped to the range).
+            Data values, clamped to the range first.
 
         Returns
         -------
-        float64 array v.shape
+        float64 ndarray like ``v``
             ``a`` in [0, 1]: control points plus primitives, clipped.
         """
         x = self.coordinate(v)
@@ -413,7 +413,7 @@ class TransferFunction:
         Parameters
         ----------
         x : array_like
-            LUT coordinates in [0, 1].
+            Coordinates, 0 at ``lo`` and 1 at ``hi``.
 
         Returns
         -------

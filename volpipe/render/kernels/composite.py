@@ -104,12 +104,8 @@ def last_k(k, L, j, step):
     ----------
     k : int
         A sample index with ``u_k < L``.
-    L : float
-        Chord length (world units, working precision).
-    j : float
-        Jitter offset (working precision).
-    step : float
-        Step (world units, working precision).
+    L, j, step : float
+        Chord length, jitter offset and step (working precision; lengths in world units).
 
     Returns
     -------
@@ -455,14 +451,8 @@ def composite_ray(kind, vol, payload, empty, block, rayin, ox, oy, oz, dx, dy, d
     block : int
         Voxels per cell edge.
     rayin : RayIn
-    ox, oy, oz : float64
-        Ray origin (world units).
-    dx, dy, dz : float64
-        Unit ray direction (world coordinates).
-    t0, t1 : float64
-        The ray's chord through the box (ray parameter, world units; ``t1 > t0 >= 0``).
-    h : float64
-        Jitter hash in [0, 1) (0 without jitter).
+    ox, oy, oz, dx, dy, dz, t0, t1, h : float64
+        The ray, its chord and jitter hash, as :func:`ray_frame` takes them.
     out : working float array (8,)
         Written: ``out[0:4]`` premultiplied r, g, b and alpha, ``out[4]`` the depth (ray
         parameter of the first sample with ``A >= 1/2``, world units; inf for none),

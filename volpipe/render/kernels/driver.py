@@ -35,16 +35,16 @@ def march(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1,
     cells : CellsIn
     rayin : RayIn
     extra : ExtraIn
-        The borrowed named inputs.
+        The named inputs, arrays borrowed.
     ox, oy, oz, dx, dy, dz : float64
         Ray origin (world units) and unit direction.
     t0, t1 : float64
-        The ray's chord (ray parameter, world units).
+        Its chord (ray parameter, world units; ``t1 > t0 >= 0``).
     h : float64
-        Jitter hash in [0, 1).
+        Jitter hash in [0, 1), 0 without jitter.
     out : working float array (8,)
-        The march's outputs (``composite.composite_ray``); ``out[7]`` carries the MIP seed
-        from one ray to the next.
+        The march's outputs (r, g, b, a, depth, skipped, closed form); ``out[7]`` carries
+        the MIP seed from one ray to the next.
     vals : working float array (2 · nc,)
         Scratch for the sampled components.
 

@@ -14,34 +14,22 @@ from .sampling import FASTMATH, sample
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
-    """March one ray: the chord-length-weighted mean of the finite samples, through the LUT.
+    """March one ray: the chord-length-weighted mean of its finite samples, through the LUT.
 
     The sums are float64 in both precisions (see :mod:`.composite`).
 
     Parameters
     ----------
     kind : Average
-        The march kind (:mod:`.inputs`).
-    vol : MarchVolume
-    chans : ChannelsIn
-        Borrowed; its first channel's component and LUT.
-    cells : CellsIn
-        Unused.
-    rayin : RayIn
-    extra : ExtraIn
-        Unused.
-    ox, oy, oz : float64
-        Ray origin (world units).
-    dx, dy, dz : float64
-        Unit ray direction (world coordinates).
-    t0, t1 : float64
-        The ray's chord through the box (ray parameter, world units; ``t1 > t0 >= 0``).
-    h : float64
-        Jitter hash in [0, 1) (0 without jitter).
+    vol, chans, cells, rayin, extra : NamedTuple
+        The borrowed named inputs (:mod:`.inputs`); the first channel's component and LUT
+        are read, ``cells`` and ``extra`` are not.
+    ox, oy, oz, dx, dy, dz, t0, t1, h : float64
+        The ray and its chord, as :func:`.composite.ray_frame` takes them.
     out : working float array (8,)
-        Written: ``out[0:4]`` the mean's colour and opacity (premultiplied,
-        :func:`.march_extreme.project`; untouched where no sample is finite), ``out[4]`` its
-        depth (the chord's entry ``t0``), ``out[5]`` 0.
+        Written where a sample is finite: ``out[0:4]`` the mean's premultiplied colour and
+        opacity (:func:`.march_extreme.project`), ``out[4]`` the depth, which is the chord's
+        entry ``t0``; ``out[5]`` 0 always.
 
     Returns
     -------

@@ -102,33 +102,22 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     Parameters
     ----------
     kind : Extreme
-        The march kind (:mod:`.inputs`).
-    vol : MarchVolume
-    chans : ChannelsIn
-        Borrowed; its first channel's component and LUT.
-    cells : CellsIn
-        ``cellval`` (size 1: no skipping) and ``block``.
-    rayin : RayIn
-    extra : ExtraIn
-        Unused.
-    ox, oy, oz : float64
-        Ray origin (world units).
-    dx, dy, dz : float64
-        Unit ray direction (world coordinates).
-    t0, t1 : float64
-        The ray's chord through the box (ray parameter, world units; ``t1 > t0 >= 0``).
-    h : float64
-        Jitter hash in [0, 1) (0 without jitter).
+        ``is_max``: MIP or MinIP.
+    vol, chans, cells, rayin, extra : NamedTuple
+        Borrowed named inputs; reads the first channel, ``cells.cellval`` (size 1: no
+        skipping) and ``cells.block``.
+    ox, oy, oz, dx, dy, dz, t0, t1, h : float64
+        The ray (:func:`.composite.ray_frame`).
     out : working float array (8,)
-        Written: ``out[0:4]`` the extreme's colour and opacity (premultiplied,
-        :func:`project`), ``out[4]`` its depth (ray parameter of its first sample, world
-        units), ``out[5]`` samples skipped. ``out[7]`` holds the previous ray's extreme (ray
-        parameter, inf for none) on entry and this ray's on return.
+        ``out[0:4]``: the extreme's colour and opacity (premultiplied, :func:`project`);
+        ``out[4]``: its depth (ray parameter of its first sample, world units); ``out[5]``:
+        samples skipped. ``out[7]`` holds the previous ray's extreme (ray parameter, inf for
+        none) on entry and this ray's on return.
 
     Returns
     -------
     int
-        Samples taken.
+        Samples taken (seed included).
     """
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step

@@ -22,31 +22,19 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     Parameters
     ----------
     kind : Isosurface
-        The march kind (:mod:`.inputs`).
-    vol : MarchVolume
-    chans : ChannelsIn
-        Borrowed; its first channel's component, gradient components and LUT.
-    cells : CellsIn
-        Unused.
-    rayin : RayIn
-    extra : ExtraIn
-        Its ``shade`` lights the crossing when the model is not none.
-    ox, oy, oz : float64
-        Ray origin (world units).
-    dx, dy, dz : float64
-        Unit ray direction (world coordinates).
-    t0, t1 : float64
-        The ray's chord through the box (ray parameter, world units; ``t1 > t0 >= 0``).
-    h : float64
-        Jitter hash in [0, 1) (0 without jitter).
+    vol, chans, cells, rayin, extra : NamedTuple
+        Borrowed named inputs: the first channel's field, gradient components and LUT,
+        the isovalue and ``extra.shade`` (lights the crossing); ``cells`` is unused.
+    ox, oy, oz, dx, dy, dz, t0, t1, h : float64
+        As :func:`.composite.ray_frame`.
     out : working float array (8,)
-        Written at a crossing: ``out[0:4]`` the TF colour at the isovalue (shaded) with
-        alpha 1, ``out[4]`` the crossing's ray parameter (world units); ``out[5]`` 0.
+        At a crossing ``out[0:4]`` gets the TF colour at the isovalue (shaded) with alpha 1
+        and ``out[4]`` the crossing's ray parameter (world units); ``out[5]`` is set to 0.
 
     Returns
     -------
     int
-        Samples taken (bisection samples not counted).
+        Samples taken, not counting the bisection's.
     """
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step

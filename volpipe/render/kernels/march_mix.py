@@ -35,52 +35,16 @@ def run_mix(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, 
     Parameters
     ----------
     payload : tuple
-        ``(ChannelsIn, ExtraIn, shaded, vals)``: the channels and 2-D primitives (borrowed),
-        whether shading is on, and a working-precision scratch array of at least ``vol.nc``
-        components.
-    vol : MarchVolume
-    nearest : bool
-        Nearest-neighbour instead of trilinear sampling.
-    dx, dy, dz : float
-        Unit ray direction (world coordinates, working precision; shading's view vector).
-    gex, gey, gez : float
-        Grid index coordinates of the chord's entry point (voxels, working precision).
-    gdx, gdy, gdz : float
-        Ray direction in voxels per world unit (working precision).
-    L : float
-        Chord length (world units, working precision).
-    j : float
-        Jitter offset ``1 − h`` (working precision).
-    step : float
-        Step (world units, working precision).
-    et : float
-        Early-termination opacity (1 disables).
-    k : int
-        First sample to take.
-    u : float
-        Its parameter ``u_k`` (working precision).
-    lim : float
-        Stop before the first sample with ``u >= lim`` (at least one sample is taken).
-    T, A : float64
-        Transmittance and opacity so far.
-    cr, cg, cb : float64
-        Premultiplied colour so far.
-    depth_u : float
-        Parameter of the first sample that reached ``A >= 1/2``; negative for none yet.
+        ``(ChannelsIn, ExtraIn, shaded, vals)``: the channels and 2-D primitives
+        (borrowed), whether shading is on, and a working-precision scratch array of at
+        least ``vol.nc`` components.
+    vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et, k, u, lim, T, A, cr, cg, cb, depth_u
+        The ray's state, as for :func:`.march_composite.run_plain`.
 
     Returns
     -------
-    k, u : int, float
-        The next sample to take and its parameter (the terminating one itself on early
-        termination).
-    T, A, cr, cg, cb : float64
-        The accumulators.
-    depth_u : float
-        As the parameter.
-    ns : int
-        Samples taken.
-    done : bool
-        Early termination was reached.
+    k, u, T, A, cr, cg, cb, depth_u, ns, done
+        The state after the samples taken, as :func:`.march_composite.run_plain` returns it.
     """
     chans, extra, shaded, vals = payload
     comp, ccomp, gcomp, norm, log = chans.comp, chans.ccomp, chans.gcomp, chans.norm, chans.log
@@ -207,50 +171,14 @@ def run_multi(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L
     Parameters
     ----------
     payload : tuple
-        ``(ChannelsIn, ExtraIn, shaded, vals)``, as :func:`run_mix`'s.
-    vol : MarchVolume
-    nearest : bool
-        Nearest-neighbour instead of trilinear sampling.
-    dx, dy, dz : float
-        Unit ray direction (world coordinates, working precision; shading's view vector).
-    gex, gey, gez : float
-        Grid index coordinates of the chord's entry point (voxels, working precision).
-    gdx, gdy, gdz : float
-        Ray direction in voxels per world unit (working precision).
-    L : float
-        Chord length (world units, working precision).
-    j : float
-        Jitter offset ``1 − h`` (working precision).
-    step : float
-        Step (world units, working precision).
-    et : float
-        Early-termination opacity (1 disables).
-    k : int
-        First sample to take.
-    u : float
-        Its parameter ``u_k`` (working precision).
-    lim : float
-        Stop before the first sample with ``u >= lim`` (at least one sample is taken).
-    T, A : float64
-        Transmittance and opacity so far.
-    cr, cg, cb : float64
-        Premultiplied colour so far.
-    depth_u : float
-        Parameter of the first sample that reached ``A >= 1/2``; negative for none yet.
+        ``(ChannelsIn, ExtraIn, shaded, vals)``, read as by :func:`run_mix`.
+    vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et, k, u, lim, T, A, cr, cg, cb, depth_u
+        As :func:`run_mix`.
 
     Returns
     -------
-    k, u : int, float
-        The next sample to take and its parameter (the terminating one itself on early
-        termination).
-    T, A, cr, cg, cb : float64
-        The accumulators.
-    depth_u : float
-        As the parameter.
-    ns : int
-        Samples taken.
-    done : bool
-        Early termination was reached.
+    k, u, T, A, cr, cg, cb, depth_u, ns, done
+        As :func:`run_mix`.
     """
     chans, extra, shaded, vals = payload
     comp, gcomp, norm, log, lut = chans.comp, chans.gcomp, chans.norm, chans.log, chans.lut

@@ -48,27 +48,17 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     Parameters
     ----------
     kind : CompositeSegments
-        The march kind (:mod:`.inputs`).
-    vol : MarchVolume
-    chans : ChannelsIn
-        Borrowed; every channel.
-    cells : CellsIn
-        ``empty`` (``cell_runs``; size 1: no skipping) and ``block``.
-    rayin : RayIn
-    extra : ExtraIn
-        Its ``shade`` (the 2-D primitives are refused before).
-    ox, oy, oz : float64
-        Ray origin (world units).
-    dx, dy, dz : float64
-        Unit ray direction (world coordinates).
-    t0, t1 : float64
-        The ray's chord through the box (ray parameter, world units; ``t1 > t0 >= 0``).
-    h : float64
-        Jitter hash in [0, 1) (0 without jitter).
+        Its tables and levels.
+    vol, chans, cells, rayin, extra
+        The borrowed named inputs (:mod:`.inputs`): every channel, ``cells.empty``
+        (``cell_runs``; size 1: no skipping) and ``extra.shade`` (2-D primitives are
+        refused before).
+    ox, oy, oz, dx, dy, dz, t0, t1, h : float64
+        Origin, unit direction, chord and jitter hash (:func:`.composite.ray_frame`).
     out : working float array (8,)
-        Written: ``out[0:4]`` premultiplied r, g, b and alpha, ``out[4]`` the depth (ray
-        parameter of the front of the segment that first brings ``A`` to 1/2, world
-        units; inf for none), ``out[5]`` segments skipped.
+        Written: ``out[0:4]`` premultiplied r, g, b and alpha; ``out[4]`` the depth, the ray
+        parameter of the front of the segment that first brings ``A`` to 1/2 (world units,
+        inf for none); ``out[5]`` the segments skipped.
     vals : working float array (>= 2 · vol.nc,)
         Scratch for the front and back samples' components.
 

@@ -29,12 +29,8 @@ def raw_pos(v, lo, inv, uselog):
 
     Parameters
     ----------
-    v : float
-        Sample value (data units, any precision).
-    lo, inv : float64
-        ``s(lo)`` and ``(n − 1) / (s(hi) − s(lo))`` (``ChannelsIn.norm``).
-    uselog : bool
-        ``s`` is log10: values <= 0 give the bottom of the range (position 0), as the
+    v, lo, inv, uselog
+        As :func:`.classify.lut_pos`; log10 of values <= 0 gives position 0, as the
         look-up does.
 
     Returns

@@ -309,10 +309,8 @@ def sample4(vol, c, gx, gy, gz, nearest):
     vol : MarchVolume
     c : int
         First component (``c + 3 < nc``).
-    gx, gy, gz : float
-        Continuous index coordinates (voxels, working precision).
-    nearest : bool
-        Nearest-neighbour instead of trilinear interpolation.
+    gx, gy, gz, nearest
+        Position and interpolation, as :func:`sample`.
 
     Returns
     -------
@@ -341,11 +339,8 @@ def sample_all(vol, gx, gy, gz, nearest, vals):
 
     Parameters
     ----------
-    vol : MarchVolume
-    gx, gy, gz : float
-        Continuous index coordinates (voxels, working precision).
-    nearest : bool
-        Nearest-neighbour instead of trilinear interpolation.
+    vol, gx, gy, gz, nearest
+        As :func:`sample`.
     vals : working float array (>= nc,)
         Written in place: component ``c`` into ``vals[c]``.
     """
