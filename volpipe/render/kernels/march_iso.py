@@ -17,7 +17,25 @@ ISO_BISECTIONS = 40
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
-    """March one ray; writes (r, g, b, a, depth, 0) into ``out``; returns samples taken."""
+    """March one ray to the first crossing of ``rayin.iso``, bisected ISO_BISECTIONS times.
+
+    Parameters
+    ----------
+    kind : Isosurface
+    vol, chans, cells, rayin, extra : NamedTuple
+        Borrowed named inputs: the first channel's field, gradient components and LUT,
+        the isovalue and ``extra.shade`` (lights the crossing); ``cells`` is unused.
+    ox, oy, oz, dx, dy, dz, t0, t1, h : float64
+        As :func:`.composite.ray_frame`.
+    out : working float array (8,)
+        At a crossing ``out[0:4]`` gets the TF colour at the isovalue (shaded) with alpha 1
+        and ``out[4]`` the crossing's ray parameter (world units); ``out[5]`` is set to 0.
+
+    Returns
+    -------
+    int
+        Samples taken, not counting the bisection's.
+    """
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step
     iso = rayin.iso

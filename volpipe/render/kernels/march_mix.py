@@ -30,9 +30,22 @@ from .sampling import FASTMATH, ft, nearest_offset, stencil, trilerp
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def run_mix(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
             k, u, lim, T, A, cr, cg, cb, depth_u):
-    """Samples k, k+1, … at u, … until u >= lim (at least one) or early termination;
-    returns k, u, T, A, cr, cg, cb, depth_u, samples taken, terminated. ``payload`` is
-    ``(ChannelsIn, ExtraIn, shaded, vals)``, ``vals`` a scratch of ``vol.nc`` components."""
+    """Samples k, k+1, … at u, … until u >= lim (at least one) or early termination.
+
+    Parameters
+    ----------
+    payload : tuple
+        ``(ChannelsIn, ExtraIn, shaded, vals)``: the channels and 2-D primitives
+        (borrowed), whether shading is on, and a working-precision scratch array of at
+        least ``vol.nc`` components.
+    vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et, k, u, lim, T, A, cr, cg, cb, depth_u
+        The ray's state, as for :func:`.march_composite.run_plain`.
+
+    Returns
+    -------
+    k, u, T, A, cr, cg, cb, depth_u, ns, done
+        The state after the samples taken, as :func:`.march_composite.run_plain` returns it.
+    """
     chans, extra, shaded, vals = payload
     comp, ccomp, gcomp, norm, log = chans.comp, chans.ccomp, chans.gcomp, chans.norm, chans.log
     diffnorm, lut, wu = chans.diffnorm, chans.lut, chans.wu
@@ -153,7 +166,20 @@ def run_multi(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L
               k, u, lim, T, A, cr, cg, cb, depth_u):
     """:func:`run_mix` for channels that each colour by their own value through their own
     1-D LUT (no 2-D primitives, colour fields or range colours; shaded or not): the
-    same arithmetic in the same order, without the general case's per-channel tests."""
+    same arithmetic in the same order, without the general case's per-channel tests.
+
+    Parameters
+    ----------
+    payload : tuple
+        ``(ChannelsIn, ExtraIn, shaded, vals)``, read as by :func:`run_mix`.
+    vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et, k, u, lim, T, A, cr, cg, cb, depth_u
+        As :func:`run_mix`.
+
+    Returns
+    -------
+    k, u, T, A, cr, cg, cb, depth_u, ns, done
+        As :func:`run_mix`.
+    """
     chans, extra, shaded, vals = payload
     comp, gcomp, norm, log, lut = chans.comp, chans.gcomp, chans.norm, chans.log, chans.lut
     shade = extra.shade

@@ -43,9 +43,30 @@ from .sampling import FASTMATH, borrow, ft, sample_all
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out, vals):
-    """March one ray over its chord [t0, t1]; writes (r, g, b, a, depth, segments
-    skipped) into ``out``; returns the segments integrated (each one new sample).
-    ``vals``: scratch of at least ``2 · vol.nc`` (front and back components)."""
+    """March one ray over its chord ``[t0, t1]`` segment by segment (module docstring).
+
+    Parameters
+    ----------
+    kind : CompositeSegments
+        Its tables and levels.
+    vol, chans, cells, rayin, extra
+        The borrowed named inputs (:mod:`.inputs`): every channel, ``cells.empty``
+        (``cell_runs``; size 1: no skipping) and ``extra.shade`` (2-D primitives are
+        refused before).
+    ox, oy, oz, dx, dy, dz, t0, t1, h : float64
+        Origin, unit direction, chord and jitter hash (:func:`.composite.ray_frame`).
+    out : working float array (8,)
+        Written: ``out[0:4]`` premultiplied r, g, b and alpha; ``out[4]`` the depth, the ray
+        parameter of the front of the segment that first brings ``A`` to 1/2 (world units,
+        inf for none); ``out[5]`` the segments skipped.
+    vals : working float array (>= 2 · vol.nc,)
+        Scratch for the front and back samples' components.
+
+    Returns
+    -------
+    int
+        Segments integrated (each costs one new sample).
+    """
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step
     one = ft(1.0, step)
