@@ -13,6 +13,12 @@ Layout (``D`` = ``data_dir``, ``R`` = ``reports_dir/<name>``, ``L`` = ``logs_dir
     R/<scene>/<run>/<scene>_<run>.mp4|.gif             animations
     R/<scene>/<run>/<scene>_<run>_sheet.png            contact sheet
     L/<stage>/....log                                  one log per job
+
+Common parameters: ``cfg`` (mapping) is a validated workflow config
+(:func:`volpipe.workflow.config.load_config`); ``sname`` (str) a key of its ``scenes``;
+``run`` (str) a key of its ``runs`` (with ``sname``, one of :func:`scene_runs`); ``tid``
+(int) a timestep id (one of :func:`run_ids`); ``field`` (str) a field name. The functions'
+own entries say only what these select.
 """
 from __future__ import annotations
 
@@ -142,10 +148,8 @@ def run_ids(cfg: Mapping, run: str) -> list[int]:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config (:func:`volpipe.workflow.config.load_config`).
-    run : str
-        A key of ``runs``.
+    cfg, run : mapping, str
+        The config and the run whose ids are selected.
 
     Returns
     -------
@@ -176,12 +180,8 @@ def input_path(cfg: Mapping, run: str, tid: int) -> str:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    run : str
-        A key of ``runs``.
-    tid : int
-        Timestep id.
+    cfg, run, tid : mapping, str, int
+        The config, the run and the id of the input file.
 
     Returns
     -------
@@ -209,10 +209,8 @@ def input_files(cfg: Mapping, run: str) -> list[str]:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    run : str
-        A key of ``runs``.
+    cfg, run : mapping, str
+        The config and the run whose input files are listed.
 
     Returns
     -------
@@ -236,10 +234,8 @@ def scene_base(cfg: Mapping, sname: str) -> dict:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
+    cfg, sname : mapping, str
+        The config and the scene whose file is read.
 
     Returns
     -------
@@ -259,10 +255,8 @@ def scene_fields(cfg: Mapping, sname: str) -> list[str]:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
+    cfg, sname : mapping, str
+        The config and the scene whose fields are listed.
 
     Returns
     -------
@@ -276,10 +270,8 @@ def scene_runs(cfg: Mapping, sname: str) -> list[str]:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
+    cfg, sname : mapping, str
+        The config and the scene whose ``runs`` key is read.
 
     Returns
     -------
@@ -295,12 +287,8 @@ def scene_ids(cfg: Mapping, sname: str, run: str) -> list[int]:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        One of :func:`scene_runs`.
+    cfg, sname, run : mapping, str, str
+        The config, the scene and one of its runs (:func:`scene_runs`).
 
     Returns
     -------
@@ -321,10 +309,8 @@ def scene_cameras(cfg: Mapping, sname: str) -> int | None:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
+    cfg, sname : mapping, str
+        The config and the scene whose ``orbit`` is read.
 
     Returns
     -------
@@ -340,10 +326,8 @@ def gradient_fields(cfg: Mapping, sname: str) -> list[str]:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
+    cfg, sname : mapping, str
+        The config and the scene; its mode and shading decide.
 
     Returns
     -------
@@ -360,10 +344,8 @@ def gradient_fields_for_run(cfg: Mapping, run: str) -> list[str]:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    run : str
-        A key of ``runs``.
+    cfg, run : mapping, str
+        The config and the run the gradient caches are for.
 
     Returns
     -------
@@ -383,14 +365,8 @@ def gradient_stats_path(cfg: Mapping, run: str, tid: int, field: str) -> str:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    run : str
-        A key of ``runs``.
-    tid : int
-        Timestep id.
-    field : str
-        Field name.
+    cfg, run, tid, field : mapping, str, int, str
+        The config and the store entry (run, timestep id, field) measured.
 
     Returns
     -------
@@ -405,10 +381,8 @@ def fields_for_run(cfg: Mapping, run: str) -> list[str]:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    run : str
-        A key of ``runs``.
+    cfg, run : mapping, str
+        The config and the run whose scenes are pooled.
 
     Returns
     -------
@@ -455,12 +429,8 @@ def store_dir(cfg: Mapping, run: str, tid: int) -> str:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    run : str
-        A key of ``runs``.
-    tid : int
-        Timestep id.
+    cfg, run, tid : mapping, str, int
+        The config, and the run and timestep id of the entry.
 
     Returns
     -------
@@ -475,14 +445,8 @@ def store_file(cfg: Mapping, run: str, tid: int, field: str, ext: str = "npy") -
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    run : str
-        A key of ``runs``.
-    tid : int
-        Timestep id.
-    field : str
-        Field name.
+    cfg, run, tid, field : mapping, str, int, str
+        The config and the store entry (run, timestep id, field).
     ext : str
         Suffix without the dot: ``'npy'`` (the array), ``'json'`` (its metadata), ...
 
@@ -498,10 +462,8 @@ def stats_path(cfg: Mapping, run: str) -> str:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    run : str
-        A key of ``runs``.
+    cfg, run : mapping, str
+        The config and the run the statistics pool.
 
     Returns
     -------
@@ -543,14 +505,8 @@ def job_spec(cfg: Mapping, sname: str, run: str, tid: int, camera: int | None = 
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        One of :func:`scene_runs`.
-    tid : int
-        Timestep id.
+    cfg, sname, run, tid : mapping, str, str, int
+        The config and the job: scene, run and timestep id.
     camera : int, optional
         Orbit camera index (``0 <= camera < cameras``); ``None`` for the scene's own camera.
 
@@ -613,14 +569,8 @@ def frame_path(cfg: Mapping, sname: str, run: str, tid: int, camera: int | None 
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        A key of ``runs``.
-    tid : int
-        Timestep id.
+    cfg, sname, run, tid : mapping, str, str, int
+        The config and the job (scene, run, timestep id) of the frame.
     camera : int, optional
         Orbit camera index; ``None`` for a fixed camera.
     ext : str
@@ -641,12 +591,8 @@ def frame_paths(cfg: Mapping, sname: str, run: str, *, ext: str = "png",
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        A key of ``runs``.
+    cfg, sname, run : mapping, str, str
+        The config, and the scene and run whose frames are listed.
     ext : str
         ``'png'`` or ``'exr'``.
     first_camera_only : bool
@@ -667,12 +613,8 @@ def animation_path(cfg: Mapping, sname: str, run: str, fmt: str) -> str:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        A key of ``runs``.
+    cfg, sname, run : mapping, str, str
+        The config, and the scene and run animated.
     fmt : str
         ``'mp4'`` or ``'gif'``.
 
@@ -689,12 +631,8 @@ def sheet_path(cfg: Mapping, sname: str, run: str) -> str:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        A key of ``runs``.
+    cfg, sname, run : mapping, str, str
+        The config, and the scene and run the sheet tiles.
 
     Returns
     -------
@@ -711,11 +649,8 @@ def grid_points(cfg: Mapping, run: str) -> tuple[int, int]:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config (``convert.downsample`` shrinks each axis to
-        ``ceil(n / k)``).
-    run : str
-        A key of ``runs``.
+    cfg, run : mapping, str
+        The config and the run whose grid is sized.
 
     Returns
     -------
@@ -745,10 +680,8 @@ def mem_mb_convert(cfg: Mapping, run: str) -> int:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config (``resources.mem_factor``, ``resources.mem_min_mb``).
-    run : str
-        A key of ``runs``.
+    cfg, run : mapping, str
+        The config and the run being converted.
 
     Returns
     -------
@@ -770,10 +703,8 @@ def mem_mb_gradients(cfg: Mapping, run: str) -> int:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    run : str
-        A key of ``runs``.
+    cfg, run : mapping, str
+        The config and the run whose fields get gradients.
 
     Returns
     -------
@@ -792,12 +723,8 @@ def mem_mb_render(cfg: Mapping, sname: str, run: str) -> int:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        A key of ``runs``.
+    cfg, sname, run : mapping, str, str
+        The config, and the scene and run of the render jobs.
 
     Returns
     -------
@@ -824,10 +751,8 @@ def compare_settings(cfg: Mapping, sname: str) -> dict:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
+    cfg, sname : mapping, str
+        The config and the scene whose overrides apply.
 
     Returns
     -------
@@ -857,12 +782,8 @@ def compare_ids(cfg: Mapping, sname: str, run: str) -> list[int]:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        One of :func:`scene_runs`.
+    cfg, sname, run : mapping, str, str
+        The config, the compared scene and one of its runs.
 
     Returns
     -------
@@ -905,10 +826,8 @@ def compare_camera(cfg: Mapping, sname: str) -> int | None:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
+    cfg, sname : mapping, str
+        The config and the compared scene.
 
     Returns
     -------
@@ -923,14 +842,8 @@ def compare_path(cfg: Mapping, sname: str, run: str, tid: int, mapper: str, what
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        A key of ``runs``.
-    tid : int
-        Timestep id.
+    cfg, sname, run, tid : mapping, str, str, int
+        The config and the compared job: scene, run and timestep id.
     mapper : str
         VTK mapper (``'gpu'``, ``'fixed_point'``, ...).
     what : {'png', 'exr', 'json', 'metrics', 'heatmap'}
@@ -954,7 +867,7 @@ def compare_targets(cfg: Mapping) -> list[str]:
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config; the scenes with ``compare`` enabled count.
 
     Returns
     -------
@@ -977,12 +890,8 @@ def figure_timestep(cfg: Mapping, sname: str, run: str) -> int:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        One of :func:`scene_runs`.
+    cfg, sname, run : mapping, str, str
+        The config, and the scene and run the report draws.
 
     Returns
     -------
@@ -998,10 +907,8 @@ def transfer_fields(cfg: Mapping, sname: str) -> list[str]:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
+    cfg, sname : mapping, str
+        The config and the scene whose ``transfer`` is read.
 
     Returns
     -------
@@ -1016,12 +923,8 @@ def figure_paths(cfg: Mapping, sname: str, run: str) -> dict:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        A key of ``runs``.
+    cfg, sname, run : mapping, str, str
+        The config, and the scene and run whose transfer functions are drawn.
 
     Returns
     -------
@@ -1041,12 +944,8 @@ def scene_figure_ids(cfg: Mapping, sname: str, run: str) -> list[int]:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        One of :func:`scene_runs`.
+    cfg, sname, run : mapping, str, str
+        The config, and the scene and run of the composed figure.
 
     Returns
     -------
@@ -1071,12 +970,8 @@ def scene_figure_paths(cfg: Mapping, sname: str, run: str) -> list[str]:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        A key of ``runs``.
+    cfg, sname, run : mapping, str, str
+        The config, and the scene and run whose figure files are listed.
 
     Returns
     -------
@@ -1096,12 +991,8 @@ def legend_path(cfg: Mapping, sname: str, run: str) -> str:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    sname : str
-        A key of ``scenes``.
-    run : str
-        A key of ``runs``.
+    cfg, sname, run : mapping, str, str
+        The config, and the scene and run the legend belongs to.
 
     Returns
     -------
@@ -1117,7 +1008,7 @@ def colormap_names(cfg: Mapping) -> dict:
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config; the scenes' transfer entries are read.
 
     Returns
     -------
@@ -1159,14 +1050,8 @@ def gradient_cache_path(cfg: Mapping, run: str, tid: int, field: str) -> str:
 
     Parameters
     ----------
-    cfg : mapping
-        Validated workflow config.
-    run : str
-        A key of ``runs``.
-    tid : int
-        Timestep id.
-    field : str
-        Field name.
+    cfg, run, tid, field : mapping, str, int, str
+        The config and the cached store entry (run, timestep id, field).
 
     Returns
     -------
