@@ -149,7 +149,7 @@ def run_ids(cfg: Mapping, run: str) -> list[int]:
     Parameters
     ----------
     cfg, run : mapping, str
-        The config and the run whose ids are selected.
+        The config, and the run whose ``select`` applies.
 
     Returns
     -------
@@ -181,7 +181,7 @@ def input_path(cfg: Mapping, run: str, tid: int) -> str:
     Parameters
     ----------
     cfg, run, tid : mapping, str, int
-        The config, the run and the id of the input file.
+        The config, run and timestep id.
 
     Returns
     -------
@@ -210,7 +210,7 @@ def input_files(cfg: Mapping, run: str) -> list[str]:
     Parameters
     ----------
     cfg, run : mapping, str
-        The config and the run whose input files are listed.
+        The config and the run; its ``source`` decides.
 
     Returns
     -------
@@ -235,7 +235,7 @@ def scene_base(cfg: Mapping, sname: str) -> dict:
     Parameters
     ----------
     cfg, sname : mapping, str
-        The config and the scene whose file is read.
+        The config and the scene (``scenes.<sname>.file``, ``set``).
 
     Returns
     -------
@@ -256,7 +256,7 @@ def scene_fields(cfg: Mapping, sname: str) -> list[str]:
     Parameters
     ----------
     cfg, sname : mapping, str
-        The config and the scene whose fields are listed.
+        The config and the scene.
 
     Returns
     -------
@@ -271,7 +271,7 @@ def scene_runs(cfg: Mapping, sname: str) -> list[str]:
     Parameters
     ----------
     cfg, sname : mapping, str
-        The config and the scene whose ``runs`` key is read.
+        The config and the scene (``scenes.<sname>.runs``).
 
     Returns
     -------
@@ -345,7 +345,7 @@ def gradient_fields_for_run(cfg: Mapping, run: str) -> list[str]:
     Parameters
     ----------
     cfg, run : mapping, str
-        The config and the run the gradient caches are for.
+        The config and the run the ``gradients`` stage caches for.
 
     Returns
     -------
@@ -382,7 +382,7 @@ def fields_for_run(cfg: Mapping, run: str) -> list[str]:
     Parameters
     ----------
     cfg, run : mapping, str
-        The config and the run whose scenes are pooled.
+        The config and the run; each scene that renders it adds its fields.
 
     Returns
     -------
@@ -430,7 +430,7 @@ def store_dir(cfg: Mapping, run: str, tid: int) -> str:
     Parameters
     ----------
     cfg, run, tid : mapping, str, int
-        The config, and the run and timestep id of the entry.
+        The config and the entry's run and timestep id.
 
     Returns
     -------
@@ -463,7 +463,7 @@ def stats_path(cfg: Mapping, run: str) -> str:
     Parameters
     ----------
     cfg, run : mapping, str
-        The config and the run the statistics pool.
+        The config and the pooled run.
 
     Returns
     -------
@@ -592,7 +592,7 @@ def frame_paths(cfg: Mapping, sname: str, run: str, *, ext: str = "png",
     Parameters
     ----------
     cfg, sname, run : mapping, str, str
-        The config, and the scene and run whose frames are listed.
+        The config, scene and run (orbits list every camera).
     ext : str
         ``'png'`` or ``'exr'``.
     first_camera_only : bool
@@ -632,7 +632,7 @@ def sheet_path(cfg: Mapping, sname: str, run: str) -> str:
     Parameters
     ----------
     cfg, sname, run : mapping, str, str
-        The config, and the scene and run the sheet tiles.
+        The config, and the scene and run whose frames the sheet tiles.
 
     Returns
     -------
@@ -650,7 +650,7 @@ def grid_points(cfg: Mapping, run: str) -> tuple[int, int]:
     Parameters
     ----------
     cfg, run : mapping, str
-        The config and the run whose grid is sized.
+        The config and the run (its source, resolution or first file).
 
     Returns
     -------
@@ -704,7 +704,7 @@ def mem_mb_gradients(cfg: Mapping, run: str) -> int:
     Parameters
     ----------
     cfg, run : mapping, str
-        The config and the run whose fields get gradients.
+        The config and the run of the job.
 
     Returns
     -------
@@ -724,7 +724,7 @@ def mem_mb_render(cfg: Mapping, sname: str, run: str) -> int:
     Parameters
     ----------
     cfg, sname, run : mapping, str, str
-        The config, and the scene and run of the render jobs.
+        The config and the jobs' scene and run.
 
     Returns
     -------
@@ -752,7 +752,7 @@ def compare_settings(cfg: Mapping, sname: str) -> dict:
     Parameters
     ----------
     cfg, sname : mapping, str
-        The config and the scene whose overrides apply.
+        The config; the scene's ``compare`` overrides apply.
 
     Returns
     -------
@@ -891,7 +891,7 @@ def figure_timestep(cfg: Mapping, sname: str, run: str) -> int:
     Parameters
     ----------
     cfg, sname, run : mapping, str, str
-        The config, and the scene and run the report draws.
+        The config, and the scene and run drawn.
 
     Returns
     -------
@@ -908,7 +908,7 @@ def transfer_fields(cfg: Mapping, sname: str) -> list[str]:
     Parameters
     ----------
     cfg, sname : mapping, str
-        The config and the scene whose ``transfer`` is read.
+        The config and the scene (its ``transfer`` mapping).
 
     Returns
     -------
@@ -924,7 +924,7 @@ def figure_paths(cfg: Mapping, sname: str, run: str) -> dict:
     Parameters
     ----------
     cfg, sname, run : mapping, str, str
-        The config, and the scene and run whose transfer functions are drawn.
+        The config, and the scene and run whose ``transfer`` entries are drawn.
 
     Returns
     -------
@@ -945,7 +945,7 @@ def scene_figure_ids(cfg: Mapping, sname: str, run: str) -> list[int]:
     Parameters
     ----------
     cfg, sname, run : mapping, str, str
-        The config, and the scene and run of the composed figure.
+        The config, and the figure's scene and run.
 
     Returns
     -------
@@ -971,7 +971,7 @@ def scene_figure_paths(cfg: Mapping, sname: str, run: str) -> list[str]:
     Parameters
     ----------
     cfg, sname, run : mapping, str, str
-        The config, and the scene and run whose figure files are listed.
+        The config, scene and run (``figure.formats`` decides).
 
     Returns
     -------
@@ -992,7 +992,7 @@ def legend_path(cfg: Mapping, sname: str, run: str) -> str:
     Parameters
     ----------
     cfg, sname, run : mapping, str, str
-        The config, and the scene and run the legend belongs to.
+        Config, scene and run of the legend.
 
     Returns
     -------

@@ -1,11 +1,13 @@
 """The input, params and output functions the rule files use (kept out of the ``.smk``
-files so they hold rules only). Each factory takes the validated config and returns
-what Snakemake calls with the job's wildcards."""
+files so they hold rules only). Each factory takes the validated config ``cfg``
+(:func:`volpipe.workflow.config.load_config`) and returns what Snakemake calls with the
+job's wildcards ``w`` (``w.scene``, ``w.run``, ``w.tid``, ``w.cam``, ``w.field`` as the rule
+has them)."""
 from __future__ import annotations
 
 import json
 import os
-from typing import Mapping
+from typing import Any, Callable, Mapping
 
 from . import plan
 from .config import ConfigError
@@ -62,7 +64,7 @@ def convert_options(cfg: Mapping) -> str:
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config; its ``convert`` section is read.
 
     Returns
     -------
@@ -76,13 +78,13 @@ def convert_options(cfg: Mapping) -> str:
     return " ".join(parts)
 
 
-def stats_entries(cfg: Mapping):
+def stats_entries(cfg: Mapping) -> Callable[[Any], list[str]]:
     """Input function of the ``stats`` rule: every selected store entry of the run.
 
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config; ``runs.<run>.select`` picks the entries.
 
     Returns
     -------
@@ -94,7 +96,7 @@ def stats_entries(cfg: Mapping):
     return f
 
 
-def render_inputs(cfg: Mapping, *, gradients: bool = False):
+def render_inputs(cfg: Mapping, *, gradients: bool = False) -> Callable[[Any], dict]:
     """Input function of a render rule.
 
     Parameters
@@ -123,13 +125,14 @@ def render_inputs(cfg: Mapping, *, gradients: bool = False):
     return f
 
 
-def render_spec(cfg: Mapping):
+def render_spec(cfg: Mapping) -> Callable[[Any], str]:
     """Params function of a render rule: the job spec as canonical JSON.
 
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config, from which :func:`~volpipe.workflow.plan.job_spec`
+        builds the spec.
 
     Returns
     -------
@@ -171,7 +174,7 @@ def render_outputs(cfg: Mapping, stem: str) -> dict:
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config (``render.exr``).
+        Validated workflow config; ``render.exr`` adds an EXR output.
     stem : str
         Frame path without suffix (wildcards left in).
 
@@ -214,13 +217,13 @@ def render_extra(w, input, output) -> str:
     return " ".join(parts)
 
 
-def labels(cfg: Mapping, section: str):
+def labels(cfg: Mapping, section: str) -> Callable[[Any, Any], str]:
     """Params function: the JSON list of burnt-in labels / captions for a scene's frames.
 
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config (its ``<section>.label`` format).
     section : {'animate', 'contact_sheet'}
         Config section whose ``label`` format is used (``{run}``, ``{scene}``,
         ``{timestep}``, ``{camera}``).
@@ -252,13 +255,13 @@ def labels(cfg: Mapping, section: str):
     return f
 
 
-def products_meta(cfg: Mapping):
+def products_meta(cfg: Mapping) -> Callable[[Any], str]:
     """Params function: provenance of an animation / contact sheet.
 
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config (its ``name``; the scene's timesteps and cameras).
 
     Returns
     -------
@@ -278,13 +281,13 @@ def products_meta(cfg: Mapping):
     return f
 
 
-def compare_spec(cfg: Mapping):
+def compare_spec(cfg: Mapping) -> Callable[[Any], str]:
     """Params function: the job spec of the compared frame, as canonical JSON.
 
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config, for the scene's compared camera.
 
     Returns
     -------
@@ -298,13 +301,13 @@ def compare_spec(cfg: Mapping):
     return f
 
 
-def compared_frame(cfg: Mapping, ext: str):
+def compared_frame(cfg: Mapping, ext: str) -> Callable[[Any], str]:
     """Input function: volpipe's frame that a comparison uses.
 
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config (the scene's compared camera and frame paths).
     ext : {'exr', 'png'}
         Which file of the frame.
 
@@ -319,13 +322,13 @@ def compared_frame(cfg: Mapping, ext: str):
     return f
 
 
-def compare_background(cfg: Mapping):
+def compare_background(cfg: Mapping) -> Callable[[Any], str]:
     """Params function: the scene's background for ``volpipe compare``.
 
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config (``image.background`` after the keyframes).
 
     Returns
     -------
@@ -340,13 +343,13 @@ def compare_background(cfg: Mapping):
     return f
 
 
-def figure_spec(cfg: Mapping):
+def figure_spec(cfg: Mapping) -> Callable[[Any], str]:
     """Params function: the job spec at the timestep the report draws transfer functions for.
 
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config (the figure timestep and the compared camera).
 
     Returns
     -------
@@ -361,13 +364,13 @@ def figure_spec(cfg: Mapping):
     return f
 
 
-def figure_inputs(cfg: Mapping, kind: str):
+def figure_inputs(cfg: Mapping, kind: str) -> Callable[[Any], dict]:
     """Input function of a transfer-function figure rule.
 
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config, for the figure timestep's store entry and statistics.
     kind : {'tf', 'tf2d'}
         1-D figure (over the value histogram) or 2-D (over value and |∇f|).
 
@@ -393,13 +396,13 @@ def _figure_camera_frame(cfg: Mapping, s: str, r: str, t: int) -> str:
                            "exr" if cfg["render"]["exr"] else "png")
 
 
-def scene_figure_inputs(cfg: Mapping):
+def scene_figure_inputs(cfg: Mapping) -> Callable[[Any], dict]:
     """Input function of a scene's composed figure.
 
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config (``figure.timesteps``, ``render.exr``, the ranges).
 
     Returns
     -------
@@ -418,13 +421,13 @@ def scene_figure_inputs(cfg: Mapping):
     return f
 
 
-def scene_figure_args(cfg: Mapping):
+def scene_figure_args(cfg: Mapping) -> Callable[[Any, Any, Any], str]:
     """Params function: the ``volpipe workflow figure`` arguments of a scene and run.
 
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config (its ``figure`` settings are passed on).
 
     Returns
     -------
@@ -452,13 +455,13 @@ def scene_figure_args(cfg: Mapping):
     return f
 
 
-def legend_input(cfg: Mapping, section: str):
+def legend_input(cfg: Mapping, section: str) -> Callable[[Any], list[str]]:
     """Input function: the legend image an animation / contact sheet appends.
 
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config; ``<section>.legend`` switches the legend on.
     section : {'animate', 'contact_sheet'}
         Config section whose ``legend`` switch is read.
 
@@ -497,7 +500,7 @@ def report_inputs(cfg: Mapping) -> list[str]:
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config (each scene's and run's enabled products).
 
     Returns
     -------
@@ -529,7 +532,7 @@ def all_targets(cfg: Mapping) -> list[str]:
     Parameters
     ----------
     cfg : mapping
-        Validated workflow config.
+        Validated workflow config (``report.enabled``, figures and comparisons).
 
     Returns
     -------

@@ -347,10 +347,9 @@ def job_scene(spec: Mapping, store_dir: str | os.PathLike, *, stats=None, progre
 
     Parameters
     ----------
-    spec : mapping
-        From :func:`volpipe.workflow.plan.job_spec`.
-    store_dir : path-like
-        The timestep's store entry.
+    spec, store_dir : mapping, path-like
+        A job spec (:func:`volpipe.workflow.plan.job_spec`) and the store entry of its
+        timestep.
     stats : path-like, optional
         The run's ``stats.json`` (for 'global' ranges).
     progress : tqdm.tqdm, optional
@@ -523,10 +522,9 @@ def reference_job(spec: Mapping, store_dir: str | os.PathLike, out_png: str | os
 
     Parameters
     ----------
-    spec : mapping
-        From :func:`volpipe.workflow.plan.job_spec`.
-    store_dir : path-like
-        The timestep's store entry.
+    spec, store_dir : mapping, path-like
+        A job spec (:func:`volpipe.workflow.plan.job_spec`) and the store entry of its
+        timestep.
     out_png : path-like
         sRGB 8-bit PNG.
     mapper : str
@@ -581,10 +579,9 @@ def transfer_figures(spec: Mapping, store_dir: str | os.PathLike, outputs: Mappi
 
     Parameters
     ----------
-    spec : mapping
-        From :func:`volpipe.workflow.plan.job_spec`.
-    store_dir : path-like
-        The timestep's store entry.
+    spec, store_dir : mapping, path-like
+        A job spec (:func:`volpipe.workflow.plan.job_spec`) and the store entry of its
+        timestep.
     outputs : mapping of str to str
         ``{'tf:<field>': png}`` — the 1-D transfer function of that entry over its field's
         histogram pooled over the run (``stats.json``; the log10 histogram for ``scale:
