@@ -7,7 +7,9 @@ precision (float32 or float64); the volume data is always float32.
 
 The *kind* tuples pick the ray march: each is its own Numba type, so the driver
 (:func:`volpipe.render.kernels.driver.render_bands`) is compiled once per kind that a
-scene uses, and only that march is compiled into it.
+scene uses, and only that march is compiled into it. The kinds without parameters
+(``CompositeOne`` … ``Isosurface``) subclass one tuple whose ``tag`` field is unused: the
+subclass itself is the kind.
 """
 from __future__ import annotations
 
@@ -207,56 +209,44 @@ class ExtraIn(NamedTuple):
 
 # --- ray-march kinds (one compiled driver each) -----------------------------------
 
-class CompositeOne(NamedTuple):
+class _Kind(NamedTuple):
+    """A march kind without parameters; its subclasses differ only by type.
+
+    Attributes
+    ----------
+    tag : int
+        Unused (a NamedTuple needs a field); the type itself is the kind.
+    """
+
+    tag: int = 0
+
+
+class CompositeOne(_Kind):
     """Composite, one field and channel, colour by its own coordinate, no 2-D
-    primitives, unshaded: :mod:`volpipe.render.kernels.march_composite`.
+    primitives, unshaded: :mod:`volpipe.render.kernels.march_composite`."""
 
-    Attributes
-    ----------
-    tag : int
-        Unused (a NamedTuple needs a field); the type itself is the kind.
-    """
-
-    tag: int = 0
+    __slots__ = ()
 
 
-class CompositeOneShaded(NamedTuple):
-    """:class:`CompositeOne` with shading; the gradient rides in components 1–3.
+class CompositeOneShaded(_Kind):
+    """:class:`CompositeOne` with shading; the gradient rides in components 1–3."""
 
-    Attributes
-    ----------
-    tag : int
-        Unused (a NamedTuple needs a field); the type itself is the kind.
-    """
-
-    tag: int = 0
+    __slots__ = ()
 
 
-class CompositeMix(NamedTuple):
+class CompositeMix(_Kind):
     """Composite, the general case: several channels mixed as media, colour from
-    another field or range, 2-D primitives, shading: :mod:`.march_mix`.
+    another field or range, 2-D primitives, shading: :mod:`.march_mix`."""
 
-    Attributes
-    ----------
-    tag : int
-        Unused (a NamedTuple needs a field); the type itself is the kind.
-    """
-
-    tag: int = 0
+    __slots__ = ()
 
 
-class CompositeMulti(NamedTuple):
+class CompositeMulti(_Kind):
     """:class:`CompositeMix` where every channel colours by its own value through its own
     1-D LUT (no 2-D primitives, colour fields or range colours), shaded or not:
-    :func:`.march_mix.run_multi`, the same arithmetic without the per-channel tests.
+    :func:`.march_mix.run_multi`, the same arithmetic without the per-channel tests."""
 
-    Attributes
-    ----------
-    tag : int
-        Unused (a NamedTuple needs a field); the type itself is the kind.
-    """
-
-    tag: int = 0
+    __slots__ = ()
 
 
 class Extreme(NamedTuple):
@@ -271,28 +261,16 @@ class Extreme(NamedTuple):
     is_max: bool = True
 
 
-class Average(NamedTuple):
-    """Length-weighted average of the first entry's field: :mod:`.march_average`.
+class Average(_Kind):
+    """Length-weighted average of the first entry's field: :mod:`.march_average`."""
 
-    Attributes
-    ----------
-    tag : int
-        Unused (a NamedTuple needs a field); the type itself is the kind.
-    """
-
-    tag: int = 0
+    __slots__ = ()
 
 
-class Isosurface(NamedTuple):
-    """First crossing of the isovalue, bisected: :mod:`.march_iso`.
+class Isosurface(_Kind):
+    """First crossing of the isovalue, bisected: :mod:`.march_iso`."""
 
-    Attributes
-    ----------
-    tag : int
-        Unused (a NamedTuple needs a field); the type itself is the kind.
-    """
-
-    tag: int = 0
+    __slots__ = ()
 
 
 class CompositeSegments(NamedTuple):
