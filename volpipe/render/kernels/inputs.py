@@ -57,12 +57,10 @@ class MarchVolume(NamedTuple):
     ----------
     data : float32 (nz * ny * nx * nc,)
         ``VolumeIn.data``, borrowed (``sampling.borrow``: no reference count).
-    nc, nx, ny, nz : int
-        Components per voxel and grid points per axis.
     box_lo, box_hi, inv_sp : tuple of 3 float64
         As ``VolumeIn``'s (x, y, z; world units, and voxels per world unit).
-    finite : bool
-        No component holds a NaN/Inf voxel.
+    nc, nx, ny, nz, finite : int, int, int, int, bool
+        As ``VolumeIn``'s.
     """
 
     data: np.ndarray
