@@ -32,7 +32,7 @@ def linear_to_srgb(v: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     v : array_like, any shape
-        Linear values, nominally in [0, 1].
+        Linear values, nominally in [0, 1] (what :func:`srgb_to_linear` returns).
 
     Returns
     -------

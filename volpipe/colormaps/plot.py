@@ -29,7 +29,7 @@ def plot_report(report: Report, path: str | os.PathLike) -> Path:
     Returns
     -------
     pathlib.Path
-        ``path``.
+        ``path``, the written PNG.
 
     Raises
     ------

@@ -188,7 +188,11 @@ def spec_files(spec) -> list[str]:
     return []
 
 
-def _keys(spec: Mapping, key: str, forms: dict, what: str) -> str:
+def _keys(spec, key: str, forms: dict, what: str, *, bare: str) -> str:
+    """The form (``'points'``, ``'preset'`` or ``'lut'``) of a colormap / opacity mapping;
+    ``bare`` names the other thing ``spec`` may be (the error for a non-mapping)."""
+    if not isinstance(spec, Mapping):
+        raise SpecError(f"{key}: got {spec!r}, expected {bare} or a mapping")
     if "points" in spec and "file" in spec:
         raise SpecError(f"{key}: got both points and file; expected one of them")
     if "points" in spec:
@@ -331,9 +335,8 @@ def resolve_colormap(spec: Mapping, *, base_dir=None, key: str = "colormap") -> 
     FileNotFoundError
         For a missing file.
     """
-    if not isinstance(spec, Mapping):
-        raise SpecError(f"{key}: got {spec!r}, expected a colormap name or a mapping")
-    form = _keys(spec, key, COLORMAP_KEYS, "a ParaView preset .json or a LUT .csv/.txt")
+    form = _keys(spec, key, COLORMAP_KEYS, "a ParaView preset .json or a LUT .csv/.txt",
+                 bare="a colormap name")
     if form == "points":
         space = spec.get("space", "rgb")
         if space not in SPACES:
@@ -394,10 +397,8 @@ def preset_opacity(pr, *, rescale: bool = True) -> OpacityNodes:
 
     Parameters
     ----------
-    pr : volpipe.colormaps.presets.Preset
-        A preset with ``opacity_points``.
-    rescale : bool, default True
-        As for :func:`preset_colors`.
+    pr, rescale : volpipe.colormaps.presets.Preset, bool
+        As for :func:`preset_colors`; ``pr`` has ``opacity_points``.
 
     Returns
     -------
@@ -432,9 +433,7 @@ def resolve_opacity(spec: Mapping, *, base_dir=None, key: str = "opacity") -> Op
     FileNotFoundError
         For a missing file.
     """
-    if not isinstance(spec, Mapping):
-        raise SpecError(f"{key}: got {spec!r}, expected control points or a mapping")
-    form = _keys(spec, key, OPACITY_KEYS, "a ParaView preset .json")
+    form = _keys(spec, key, OPACITY_KEYS, "a ParaView preset .json", bare="control points")
     if form == "points":
         a = _point_rows(spec["points"], f"{key}.points", width=2, names="[x, opacity]",
                         value_range=(0.0, 1.0))
@@ -468,7 +467,7 @@ def lut_srgb(spec, n: int = 1024, *, base_dir=None) -> np.ndarray:
     Returns
     -------
     numpy.ndarray, shape (n, 3), float64
-        sRGB-encoded colours in [0, 1].
+        sRGB-encoded colours, a mapping's clipped to [0, 1].
 
     Raises
     ------

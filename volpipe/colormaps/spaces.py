@@ -152,6 +152,7 @@ def space_to_linear(jab: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
     jab : array_like, shape (..., 3)
         Coordinates in ``space`` (reference scale).
     space : {"CAM16UCS", "CIELab", "Oklab"}
+        The space (see the module docstring's table).
 
     Returns
     -------
@@ -189,9 +190,8 @@ def space_to_srgb(jab: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
 
     Parameters
     ----------
-    jab : array_like, shape (..., 3)
-        Coordinates in ``space`` (reference scale).
-    space : {"CAM16UCS", "CIELab", "Oklab"}
+    jab, space : array_like (..., 3), {"CAM16UCS", "CIELab", "Oklab"}
+        As :func:`space_to_linear`; the result is then sRGB-encoded.
 
     Returns
     -------
@@ -239,9 +239,8 @@ def jab_to_jch(jab: np.ndarray, space: Space = "CAM16UCS") -> np.ndarray:
 
     Parameters
     ----------
-    jab : array_like, shape (..., 3)
-        Coordinates in ``space`` (reference scale).
-    space : {"CAM16UCS", "CIELab", "Oklab"}
+    jab, space : array_like (..., 3), {"CAM16UCS", "CIELab", "Oklab"}
+        As :func:`space_to_linear`; ``space`` also fixes the neutral axis.
 
     Returns
     -------

@@ -61,7 +61,7 @@ def design_table(spec) -> np.ndarray:
     Parameters
     ----------
     spec : volpipe.colormaps.maps.MapSpec
-        The map.
+        The map; what is designed is its :func:`design_record`.
 
     Returns
     -------

@@ -145,7 +145,7 @@ def write_figure(panels, path: str | os.PathLike, *, annotations: Annotations | 
     Returns
     -------
     pathlib.Path
-        ``path``.
+        ``path``, the written figure.
 
     Raises
     ------
@@ -376,7 +376,7 @@ def write_legends(legends, path: str | os.PathLike, *, width_px: int = 512,
     Returns
     -------
     pathlib.Path
-        ``path``.
+        ``path``, the written legend image.
 
     Raises
     ------

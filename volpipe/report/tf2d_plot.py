@@ -252,7 +252,7 @@ def plot_value_gradient(counts, value_edges, gradient_edges, path: str | os.Path
     Returns
     -------
     pathlib.Path
-        ``path``.
+        ``path``, once the figure is written.
 
     Raises
     ------
