@@ -57,7 +57,7 @@ def load_schema(name: str) -> dict:
     Raises
     ------
     FileNotFoundError
-        When volpipe ships no schema of that name.
+        When volpipe ships no schema named ``name``.
 
     Examples
     --------

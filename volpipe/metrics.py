@@ -478,7 +478,8 @@ def lightness_difference_map(a, b, *, space: Space | tuple[Space, Space] = "auto
     Parameters
     ----------
     a, b, space, background
-        As :func:`compare` (images of the same size).
+        The images (same size), their colour spaces and the background, as in
+        :func:`compare`.
 
     Returns
     -------

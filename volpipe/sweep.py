@@ -295,14 +295,13 @@ def point_scene(cfg: Mapping, point: Mapping):
 
     Parameters
     ----------
-    cfg : Mapping
-        A loaded one-scene sweep.
-    point : Mapping
-        One of :func:`points` (its ``settings``).
+    cfg, point : Mapping, Mapping
+        The sweep, as for :func:`base_scene`, and one of :func:`points` (its ``settings``).
 
     Returns
     -------
     Scene
+        :func:`base_scene` with the point's settings as overrides.
 
     Raises
     ------

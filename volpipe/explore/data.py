@@ -277,10 +277,8 @@ class DataDir:
 
         Parameters
         ----------
-        i : int
-            Timestep index.
-        field : str
-            Field name.
+        i, field : int, str
+            As for :meth:`histogram`.
         bins : int, default 128
             Bins per axis (2..1024).
 

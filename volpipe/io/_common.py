@@ -20,7 +20,7 @@ from ..errors import FormatError
 __all__ = ["FormatError", "atomic_path", "atomic_paths", "atomic_write_bytes", "atomic_write_text",
            "write_json",
            "timestep_from_name", "run_from_path", "CONTEST_UNITS", "NON_FIELD_ARRAYS",
-           "select_names", "require_file"]
+           "select_names", "require_file", "header_numbers"]
 
 
 # Units of the SciVis 2018 contest arrays (docs/formats.md); fields not listed get "".
@@ -109,6 +109,45 @@ def select_names(available, wanted, *, path) -> list[str]:
     if missing:
         raise KeyError(f"{path}: field(s) {missing} not found; the file has {available}")
     return wanted
+
+
+def header_numbers(path, key: str, text: str | None, n: int, *, kind: type = float,
+                   note: str = "") -> list:
+    """The ``n`` numbers of one ``key = text`` line of a text header (``.fld``, ``.mhd``).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file, for the error message.
+    key : str
+        The key as the file spells it, for the error message.
+    text : str or None
+        The value; None (a missing key) is an error like a bad value.
+    n : int
+        How many numbers the value must hold.
+    kind : {float, int}
+        The numbers' type.
+    note : str
+        Appended to the error message (why ``n``).
+
+    Returns
+    -------
+    list of float or list of int
+        The ``n`` numbers in the file's order.
+
+    Raises
+    ------
+    FormatError
+        Naming the file, the key, the value and how many numbers were expected.
+    """
+    try:
+        vals = [kind(v) for v in text.split()]
+    except (AttributeError, ValueError):
+        vals = []
+    if len(vals) != n:
+        what = "integers" if kind is int else "numbers"
+        raise FormatError(f"{path}: {key}={text!r}, expected {n} {what}{note}")
+    return vals
 
 
 def require_file(path: str | os.PathLike, *, what: str | None = None) -> Path:

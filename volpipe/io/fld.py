@@ -27,7 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from ..volume import Grid, Timestep, Volume
-from ._common import FormatError, atomic_path, require_file, select_names, timestep_from_name
+from ._common import (FormatError, atomic_path, header_numbers, require_file, select_names,
+                      timestep_from_name)
 
 __all__ = ["read_fld", "write_fld", "FLD_TYPES"]
 
@@ -68,13 +69,7 @@ def _int_key(path, keys, name, default=None) -> int:
 def _floats_key(path, keys, name, n):
     if name not in keys:
         return None
-    try:
-        vals = [float(v) for v in keys[name].split()]
-    except ValueError:
-        vals = []
-    if len(vals) != n:
-        raise FormatError(f"{path}: {name}={keys[name]!r}, expected {n} numbers (nspace={n})")
-    return vals
+    return header_numbers(path, name, keys[name], n, note=f" (nspace={n})")
 
 
 def read_fld(path: str | os.PathLike, *, fields=None) -> Timestep:

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from ..volume import Grid, Timestep, Volume
-from ._common import (FormatError, atomic_write_bytes, require_file, select_names,
-                      timestep_from_name)
+from ._common import (FormatError, atomic_write_bytes, header_numbers, require_file,
+                      select_names, timestep_from_name)
 
 __all__ = ["read_mhd", "write_mhd", "read_nrrd", "write_nrrd", "read_raw", "write_raw",
            "read_dat", "write_dat", "RAW_NAME_RE", "RAW_DTYPES"]
@@ -198,25 +198,12 @@ def read_mhd(path: str | os.PathLike, *, fields=None) -> Timestep:
         raise FormatError(f"{path}: no ElementDataFile line; not a MetaImage header")
 
     def ints(key, n):
-        try:
-            vals = [int(v) for v in keys[key].split()]
-        except (KeyError, ValueError):
-            vals = []
-        if len(vals) != n:
-            raise FormatError(f"{path}: {names.get(key, key)}={keys.get(key)!r}, expected {n} "
-                              "integers")
-        return vals
+        return header_numbers(path, names.get(key, key), keys.get(key), n, kind=int)
 
     def floats(key, n, default):
         for k in key:
             if k in keys:
-                try:
-                    vals = [float(v) for v in keys[k].split()]
-                except ValueError:
-                    vals = []
-                if len(vals) != n:
-                    raise FormatError(f"{path}: {names[k]}={keys[k]!r}, expected {n} numbers")
-                return vals
+                return header_numbers(path, names[k], keys[k], n)
         return default
 
     ndims = ints("ndims", 1)[0]
@@ -301,7 +288,7 @@ def write_mhd(timestep: Timestep, path: str | os.PathLike, *, dtype: str = "floa
     Raises
     ------
     ValueError
-        For an unknown dtype, or values the dtype cannot hold.
+        For an unknown dtype, or values that the dtype cannot hold.
 
     Examples
     --------

@@ -81,7 +81,7 @@ def plot_error_vs_size(path, size_rows, *, metric: str) -> Path:
     size_rows : list of dict
         Volpipe's records that vary the image size only, by size.
     metric : str
-        The error metric.
+        The error metric (a key of the records).
 
     Returns
     -------

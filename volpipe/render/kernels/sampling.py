@@ -306,9 +306,8 @@ def sample4(vol, c, gx, gy, gz, nearest):
 
     Parameters
     ----------
-    vol : MarchVolume
-    c : int
-        First component (``c + 3 < nc``).
+    vol, c : MarchVolume, int
+        The volume and the first component (``c + 3 < nc``).
     gx, gy, gz, nearest
         Position and interpolation, as :func:`sample`.
 
