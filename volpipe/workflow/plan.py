@@ -210,7 +210,7 @@ def input_files(cfg: Mapping, run: str) -> list[str]:
     Parameters
     ----------
     cfg, run : mapping, str
-        The config and the run; its ``source`` decides.
+        The config and the run; its ``source`` (synth or files) says where the inputs are.
 
     Returns
     -------
@@ -327,7 +327,7 @@ def gradient_fields(cfg: Mapping, sname: str) -> list[str]:
     Parameters
     ----------
     cfg, sname : mapping, str
-        The config and the scene; its mode and shading decide.
+        The config and the scene; its render mode and shading decide.
 
     Returns
     -------
@@ -366,7 +366,7 @@ def gradient_stats_path(cfg: Mapping, run: str, tid: int, field: str) -> str:
     Parameters
     ----------
     cfg, run, tid, field : mapping, str, int, str
-        The config and the store entry (run, timestep id, field) measured.
+        The config and the store entry (run, timestep id, field) whose gradient is measured.
 
     Returns
     -------
