@@ -14,8 +14,28 @@ from .sampling import FASTMATH, sample
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
-    """March one ray; writes (r, g, b, a, depth, 0) into ``out``; returns samples taken.
-    The sums are float64 in both precisions (see :mod:`.composite`)."""
+    """March one ray: the chord-length-weighted mean of its finite samples, through the LUT.
+
+    The sums are float64 in both precisions (see :mod:`.composite`).
+
+    Parameters
+    ----------
+    kind : Average
+    vol, chans, cells, rayin, extra : NamedTuple
+        The borrowed named inputs (:mod:`.inputs`); the first channel's component and LUT
+        are read, ``cells`` and ``extra`` are not.
+    ox, oy, oz, dx, dy, dz, t0, t1, h : float64
+        The ray and its chord, as :func:`.composite.ray_frame` takes them.
+    out : working float array (8,)
+        Written where a sample is finite: ``out[0:4]`` the mean's premultiplied colour and
+        opacity (:func:`.march_extreme.project`), ``out[4]`` the depth, which is the chord's
+        entry ``t0``; ``out[5]`` 0 always.
+
+    Returns
+    -------
+    int
+        Samples taken.
+    """
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step
     c = chans.comp[0]

@@ -22,7 +22,17 @@ from .sampling import FASTMATH, ft, sample, sample4
 
 
 def as_params(shade):  # pragma: no cover - overloaded
-    """The shading parameter array (N_PARAMS,) as a tuple of floats; ``None`` stays."""
+    """The shading parameters as a tuple of floats (``None`` stays ``None``).
+
+    Parameters
+    ----------
+    shade : float array (N_PARAMS,) or None
+        ``volpipe.render.shading.Shading.to_array`` in the working precision.
+
+    Returns
+    -------
+    tuple of N_PARAMS floats, or None
+    """
     raise NotImplementedError
 
 
@@ -46,7 +56,24 @@ def _as_params(shade):
 
 
 def value_and_gradient(shade, vol, gx, gy, gz, nearest):  # pragma: no cover - overloaded
-    """Component 0 and, when shaded, its gradient (components 1–3) at one sample."""
+    """Component 0 and, when shaded, its gradient (components 1–3) from one stencil.
+
+    Parameters
+    ----------
+    shade : tuple or None
+        The shading parameters (:func:`as_params`); ``None`` samples the value only.
+    vol : MarchVolume
+        The volume.
+    gx, gy, gz : float (working precision)
+        Continuous grid index (x, y, z).
+    nearest : bool
+        Nearest-voxel instead of trilinear sampling.
+
+    Returns
+    -------
+    (v, gx, gy, gz) : floats (working precision)
+        The value and its gradient (world units); zeros for the gradient unshaded.
+    """
     raise NotImplementedError
 
 
@@ -61,7 +88,19 @@ def _value_and_gradient(shade, vol, gx, gy, gz, nearest):
 
 
 def lights(shade, alpha):  # pragma: no cover - overloaded
-    """Whether a sample of opacity ``alpha`` is lit and composited."""
+    """Whether a sample is lit and composited.
+
+    Parameters
+    ----------
+    shade : tuple or None
+        The shading parameters; ``None``: always (a compile-time ``True``).
+    alpha : float (working precision)
+        The sample's segment opacity; shaded samples of zero opacity are skipped.
+
+    Returns
+    -------
+    bool
+    """
     raise NotImplementedError
 
 
@@ -75,7 +114,24 @@ def _lights(shade, alpha):
 
 
 def lit_colour(shade, r, g, b, gxv, gyv, gzv, dx, dy, dz):  # pragma: no cover - overloaded
-    """Straight colour (r, g, b) lit by the shading parameters (unchanged unshaded)."""
+    """A sample's straight colour lit by the shading parameters.
+
+    Parameters
+    ----------
+    shade : tuple or None
+        The shading parameters; ``None`` returns the colour unchanged.
+    r, g, b : float (working precision)
+        Straight linear colour from the LUT.
+    gxv, gyv, gzv : float (working precision)
+        The sample's gradient (world units).
+    dx, dy, dz : float (working precision)
+        Unit ray direction, world coordinates.
+
+    Returns
+    -------
+    (r, g, b) : floats (working precision)
+        ``c · m + s`` with ``(m, s)`` of ``volpipe.render.shading.lighting_terms``.
+    """
     raise NotImplementedError
 
 
@@ -114,8 +170,8 @@ def run_one(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, 
     L, j, step, et : float (working precision)
         Chord length (world units), jitter offset, step Δs (world units) and the early
         termination opacity (>= 1: off).
-    k : int64
-        Index of the first sample; ``u`` its parameter (world units).
+    k, u : int64, float (working precision)
+        Index and parameter (world units) of the first sample.
     lim : float (working precision)
         Stop before the first sample at or beyond it.
     T, A, cr, cg, cb : float64

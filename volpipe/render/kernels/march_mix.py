@@ -187,7 +187,18 @@ def media_loop(payload, general, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, g
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def run_mix(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
             k, u, lim, T, A, cr, cg, cb, depth_u):
-    """:func:`media_loop` for ``CompositeMix`` (parameters and returns as there)."""
+    """:func:`media_loop` for ``CompositeMix``.
+
+    Parameters
+    ----------
+    payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et, k, u, lim, T, A, cr, cg, cb, depth_u
+        As for :func:`media_loop`.
+
+    Returns
+    -------
+    tuple
+        As :func:`media_loop`.
+    """
     return media_loop(payload, True, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L,
                       j, step, et, k, u, lim, T, A, cr, cg, cb, depth_u)
 
@@ -195,7 +206,18 @@ def run_mix(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def run_multi(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
               k, u, lim, T, A, cr, cg, cb, depth_u):
-    """:func:`media_loop` for ``CompositeMulti``: every channel colours by its own value
-    through its own 1-D LUT (parameters and returns as there)."""
+    """:func:`media_loop` for ``CompositeMulti``, whose every channel colours by its
+    own value through its own 1-D LUT.
+
+    Parameters
+    ----------
+    payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et, k, u, lim, T, A, cr, cg, cb, depth_u
+        As for :func:`media_loop` (``general`` false).
+
+    Returns
+    -------
+    tuple
+        As there.
+    """
     return media_loop(payload, False, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz,
                       L, j, step, et, k, u, lim, T, A, cr, cg, cb, depth_u)
