@@ -39,8 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    from .render.startup import skip_blas_probe
-    skip_blas_probe()  # a command line process runs volpipe's kernels only (render/startup.py)
+    from .startup import lean_process
+    lean_process()  # a command line process runs volpipe's kernels only (volpipe/startup.py)
     try:
         return int(args.func(args) or 0)
     except (UserError, ValueError, KeyError, FileNotFoundError, OSError) as exc:
@@ -50,5 +50,15 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+def program() -> None:
+    """The ``volpipe`` program (console script and ``python -m volpipe.cli``): :func:`main`
+    on ``sys.argv``, then the exit without Python's module teardown
+    (``volpipe.startup.end_process``, about half a second less per process)."""
+    status = main()
+    from .startup import end_process
+    end_process(status)
+    sys.exit(status)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    program()

@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+from ..startup import process_seconds
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -30,7 +32,8 @@ def register(subparsers) -> None:
                    help="override a scene key, value parsed as YAML (repeatable), "
                         "e.g. --set render.step=0.25 --set camera.azimuth=45")
     p.add_argument("--timings", action="store_true",
-                   help="print load, compile (or cache load) and render times separately")
+                   help="print load, compile (or cache load), render and write times "
+                        "separately, and the total since the process started")
     p.set_defaults(func=run)
 
 
@@ -49,7 +52,7 @@ def parse_overrides(items) -> dict:
 BANDED_ABOVE_PIXELS = 4096 * 4096
 
 
-def _run_banded(args, scene, ts, load_s: float, t_start: float) -> int:
+def _run_banded(args, scene, ts, load_s: float) -> int:
     """``volpipe render`` of a large image: bands of rows streamed into the outputs."""
     from .. import __version__
     from ..io._common import atomic_paths
@@ -71,7 +74,7 @@ def _run_banded(args, scene, ts, load_s: float, t_start: float) -> int:
     if args.timings:
         print(f"load {load_s:.3f} s  compile/cache {st['compile_s']:.3f} s  "
               f"render {st['render_s']:.3f} s in {st['bands']} bands of {st['band_rows']} rows  "
-              f"total {time.perf_counter() - t_start:.3f} s", file=sys.stderr)
+              f"total {process_seconds():.3f} s", file=sys.stderr)
     return 0
 
 
@@ -81,7 +84,6 @@ def sidecar_path(out: str | None, exr: str | None) -> Path:
 
 
 def run(args) -> int:
-    t_start = time.perf_counter()
     from .. import __version__
     from ..io import read
     from ..io._common import atomic_paths
@@ -108,7 +110,7 @@ def run(args) -> int:
     img = scene.image
     if (not args.annotated and not img["bbox"]
             and int(img["width"]) * int(img["height"]) > BANDED_ABOVE_PIXELS):
-        return _run_banded(args, scene, ts, load_s, t_start)
+        return _run_banded(args, scene, ts, load_s)
     check_job_memory(scene, ts.grid, outputs=outputs)
     res = render(scene, ts)
     meta = {"volpipe:scene": scene.source or "", "volpipe:input": str(args.input)}
@@ -158,7 +160,7 @@ def run(args) -> int:
     if args.timings:
         print(f"load {load_s:.3f} s  compile/cache {st['compile_s']:.3f} s  "
               f"render {st['render_s']:.3f} s  write {write_s:.3f} s  "
-              f"total {time.perf_counter() - t_start:.3f} s", file=sys.stderr)
+              f"total {process_seconds():.3f} s", file=sys.stderr)
         print(f"{st['samples']} samples, {st['rays']} rays, "
               f"{st['samples_per_s'] / 1e6:.1f} Msamples/s, mode {st['mode']}, "
               f"{st['precision']}", file=sys.stderr)

@@ -58,7 +58,10 @@ class RendererInTreeLocator(_RendererStampMixin, caching.InTreeCacheLocator):
 
 
 def install() -> None:
-    """Put the renderer's locators first (once)."""
+    """Put the renderer's locators first (once), and apply the command line's start-up
+    skips when it asked for them (``volpipe/startup.py``)."""
+    from ..startup import apply
+    apply()
     classes = caching.CacheImpl._locator_classes
     for cls in (RendererInTreeLocator, RendererUserLocator):
         if cls not in classes:

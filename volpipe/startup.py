@@ -1,0 +1,148 @@
+"""What a command-line process pays around its work, and what it can skip.
+
+A ``volpipe`` process runs only volpipe's own kernels, from Numba's on-disk cache when it
+is warm (``volpipe warmup``). Two things Numba does for every process are not needed for
+that, and the command line (:func:`lean_process`, called by ``volpipe.cli.main``) skips
+them; library users, who may run their own Numba code beside volpipe's, are untouched:
+
+- **The registry refresh on the first cache load.** ``numba.core.caching.Cache``
+  refreshes the CPU target before loading a cached function: it imports and registers
+  every typing and lowering implementation Numba has (``numba.np.arraymath``,
+  ``linalg``, ``random``, ``typed``, ``npyimpl``, ...), about 0.3–0.45 s on the 2-core
+  development machine. Cached machine code needs none of them: it links against
+  Numba's runtime (NRT, initialised here) and C helpers (registered when Numba is
+  imported), and the environments of the implementations it inlined import their own
+  modules when they are rebuilt. A cache hit therefore initialises the runtime only;
+  the first *compilation* still refreshes in full (``numba.core.compiler`` does so for
+  every compile), so a cache miss compiles exactly as without this.
+- **The BLAS probe.** ``numba.np.arraymath``, loaded by that full refresh, probes for
+  BLAS by importing ``scipy.linalg.cython_blas``: 0.5–0.8 s of SciPy for a library no
+  volpipe kernel calls (they use no ``np.dot``, ``@`` or ``np.linalg``). The refresh runs
+  with that import failing, so Numba reports ``np.dot`` inside jitted code as
+  unavailable, in this process only; a later real import of SciPy's BLAS works.
+
+:func:`lean_process` only marks the process (Numba is not imported by it, so commands that
+render nothing do not pay for Numba); :func:`apply` installs both when the renderer's
+cache set-up (``volpipe/render/_numba_cache.py``) first imports Numba, or at once when
+Numba is loaded already.
+
+At the other end, :func:`end_process` lets the ``volpipe`` program exit without Python's
+teardown of its modules: garbage collections over every object Numba and the renderer
+made (0.4–0.7 s per process measured), for memory the system frees anyway.
+
+:func:`process_seconds` is what ``--timings`` reports as ``total``. See docs/workflow.md
+("Start-up cost and the Numba cache").
+"""
+from __future__ import annotations
+
+import atexit
+import os
+import sys
+import threading
+import time
+from contextlib import contextmanager
+
+_IMPORTED = time.perf_counter()
+
+_PROBE = "scipy.linalg.cython_blas"
+_requested = False
+_applied = False
+
+
+def lean_process() -> None:
+    """Mark this process as running volpipe's kernels only (the command line does): the
+    skips of the module docstring apply from the first Numba import on."""
+    global _requested
+    _requested = True
+    if "volpipe.render._numba_cache" in sys.modules:
+        apply()
+
+
+def is_lean() -> bool:
+    """True once :func:`apply` has installed the skips in this process."""
+    return _applied
+
+
+@contextmanager
+def blas_probe_skipped():
+    """Within the block, importing ``scipy.linalg.cython_blas`` fails at once
+    (``ImportError``) unless it is loaded already; afterwards it imports as usual."""
+    if _PROBE in sys.modules:
+        yield
+        return
+    sys.modules[_PROBE] = None  # import fails with ImportError (Python's import system)
+    try:
+        yield
+    finally:
+        if sys.modules.get(_PROBE, 0) is None:
+            del sys.modules[_PROBE]
+
+
+def apply() -> bool:
+    """Install the skips if :func:`lean_process` asked for them (once); True when they are
+    installed. Leaves Numba as it is when its cache class lacks the methods used here."""
+    global _applied
+    if _applied or not _requested:
+        return _applied
+    from numba.core import caching
+    from numba.core.cpu import CPUContext
+    from numba.core.runtime import rtsys
+    cache_cls = caching.Cache
+    if not all(hasattr(cache_cls, m) for m in ("_load_overload",
+                                               "_guard_against_spurious_io_errors")):
+        return False  # another Numba layout: keep its own behaviour
+
+    def load_overload(self, sig, target_context):
+        rtsys.initialize(target_context)  # what cached machine code links against
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
+        return None  # the guard swallowed a spurious I/O error: compile instead
+
+    full_registries = CPUContext.load_additional_registries
+
+    def load_additional_registries(self):
+        if "numba.np.arraymath" in sys.modules:  # probed already (or by a library user)
+            return full_registries(self)
+        with blas_probe_skipped():
+            return full_registries(self)
+
+    cache_cls.load_overload = load_overload
+    CPUContext.load_additional_registries = load_additional_registries
+    _applied = True
+    return True
+
+
+def process_seconds() -> float:
+    """Seconds since this process started: from ``/proc/self/stat`` on Linux (steps of
+    one clock tick, 10 ms), elsewhere since this module was imported (at the start of
+    ``volpipe.cli.main``)."""
+    try:
+        with open("/proc/self/stat", "rb") as f:
+            # fields after the command name, which may hold spaces: field 22 is starttime
+            start_ticks = int(f.read().rsplit(b")", 1)[1].split()[19])
+        return time.clock_gettime(time.CLOCK_BOOTTIME) - start_ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return time.perf_counter() - _IMPORTED
+
+
+def end_process(status: int) -> None:
+    """End the ``volpipe`` program with exit ``status`` as Python would, without its
+    module teardown.
+
+    Runs the exit handlers (:mod:`atexit`: logging, temporary directories, process
+    pools...) and flushes standard output and error, then ends the process
+    (:func:`os._exit`), so the interpreter does not collect and free its objects one by
+    one. Files volpipe writes are closed (and renamed into place) before a command
+    returns. Returns without doing anything, leaving the usual exit, while a non-daemon
+    thread is still running (Python would wait for it).
+    """
+    main = threading.main_thread()
+    if any(t is not main and t.is_alive() and not t.daemon for t in threading.enumerate()):
+        return
+    atexit._run_exitfuncs()  # the interpreter's own exit step (CPython's atexit module)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe (`volpipe info x | head`) or stream
+            pass
+    os._exit(status)
