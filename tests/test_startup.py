@@ -66,33 +66,135 @@ def test_every_command_parses_its_help(capsys):
         assert f"usage: volpipe {name}" in capsys.readouterr().out
 
 
-def test_render_path_imports_no_figure_or_colour_science(tmp_path):
+# What a cache hit no longer loads in a command-line process (volpipe/startup.py): Numba's
+# registry refresh, with the implementation modules it imports, and SciPy's BLAS.
+NOT_ON_A_CACHE_HIT = ("numba.np.arraymath", "numba.np.linalg", "numba.np.npyimpl",
+                      "numba.np.random.generator_methods", "numba.np.polynomial",
+                      "numba.typed.typeddict", "numba.cpython.listobj", "numba.misc.gdb_hook")
+
+
+def _cli_render_code(vti, out, *extra) -> str:
+    return ("from volpipe.cli import main\n"
+            f"assert main(['render', 'configs/scenes/water_asteroid.yaml', {str(vti)!r}, "
+            f"'--out', {str(out)!r}, '--set', 'image.width=8', '--set', 'image.height=8'"
+            + "".join(f", {e!r}" for e in extra) + "]) == 0\n")
+
+
+@pytest.fixture(scope="module")
+def tiny_vti(tmp_path_factory):
     from volpipe.synth import write_run
-    (vti,) = write_run(tmp_path, run="yA31", resolution=12, timesteps=[20000], fields=["v02", "v03"],
-                       progress=False)
+    (vti,) = write_run(tmp_path_factory.mktemp("in"), run="yA31", resolution=12,
+                       timesteps=[20000], fields=["v02", "v03"], progress=False)
+    return vti
+
+
+def test_render_path_imports_no_figure_or_colour_science(tiny_vti, tmp_path):
     out = tmp_path / "x.png"
-    mods = _modules_after(
-        "from volpipe.cli import main\n"
-        f"assert main(['render', 'configs/scenes/water_asteroid.yaml', {str(vti)!r}, '--out', "
-        f"{str(out)!r}, '--set', 'image.width=8', '--set', 'image.height=8']) == 0")
+    mods = _modules_after(_cli_render_code(tiny_vti, out))
     assert out.is_file()
     assert "numba" in mods and "volpipe.render.api" in mods  # it did render
     assert sorted(set(NOT_ON_RENDER_PATH) & mods) == []
     # none of SciPy's heavy parts (Numba imports the bare package): the macrocell grids are
-    # volpipe's own, and the command line skips Numba's BLAS probe (volpipe/render/startup.py)
+    # volpipe's own, and the command line skips Numba's BLAS probe (volpipe/startup.py),
+    # also when this render compiled (a cold cache)
     heavy = ("scipy.linalg", "scipy.ndimage", "scipy.sparse", "scipy.special")
     assert sorted(m for m in mods if m.startswith(heavy)) == []
 
 
-def test_skipping_the_blas_probe_leaves_scipy_importable():
+def test_cache_hit_skips_numbas_registries_with_the_same_pixels(tiny_vti, tmp_path):
+    # The same render through the API twice in fresh interpreters: as a library (Numba's
+    # usual cache load, which also fills the cache when it is cold) and as the command line
+    # runs it (volpipe.startup.lean_process). The second is a cache hit: it loads none of
+    # Numba's registries, and its pixels are the library's, bit for bit.
+    def render(lean: bool, name: str):
+        code = ("import numpy as np, volpipe.startup as su\n"
+                + ("su.lean_process()\n" if lean else "")
+                + "from volpipe import Scene, read\nfrom volpipe.render.api import render\n"
+                "s = Scene.from_yaml('configs/scenes/water_asteroid.yaml').with_overrides("
+                "{'image.width': '8', 'image.height': '8'})\n"
+                f"r = render(s, read({str(tiny_vti)!r}, fields=s.fields))\n"
+                f"np.save({str(tmp_path / name)!r}, r.rgba)\n"
+                f"assert su.is_lean() is {lean}\n")
+        return _modules_after(code, env={"NUMBA_DEBUG_CACHE": "1"}), np.load(tmp_path / name)
+    lib_mods, lib = render(False, "lib.npy")
+    cli_mods, cli = render(True, "cli.npy")
+    assert lib.dtype == np.float32 and lib[..., 3].max() > 0
+    np.testing.assert_array_equal(cli, lib)
+    assert set(NOT_ON_A_CACHE_HIT) <= lib_mods  # Numba's usual first load has them
+    assert sorted(set(NOT_ON_A_CACHE_HIT) & cli_mods) == []
+    assert not [m for m in cli_mods if m.startswith("scipy.linalg")]
+
+
+def test_commands_that_render_nothing_import_no_numba(tiny_vti):
+    mods = _modules_after(f"from volpipe.cli import main\nassert main(['info', {str(tiny_vti)!r}]) == 0")
+    assert "volpipe.commands.info" in mods
+    assert "numba" not in mods and "llvmlite" not in mods
+
+
+def test_a_full_refresh_skips_the_blas_probe_and_leaves_scipy_importable():
+    # What a compile in a command-line process runs (Numba refreshes its registries for
+    # every compile): numba.np.arraymath loads without SciPy's BLAS.
     mods = _modules_after(
-        "from volpipe.render.startup import skip_blas_probe\n"
-        "assert skip_blas_probe() is True\n"
+        "import sys, volpipe.startup as su\n"
+        "su.lean_process()\n"
+        "import volpipe.render.macrocells  # the renderer's cache set-up applies the skips\n"
+        "assert su.is_lean()\n"
+        "from numba.core.registry import cpu_target\n"
+        "cpu_target.target_context.refresh()\n"
         "import numba.np.arraymath as am\n"
         "assert am._HAVE_BLAS is False\n"
-        "assert skip_blas_probe() is False  # already loaded: nothing to do\n"
+        "assert not [m for m in sys.modules if m.startswith('scipy.linalg')]\n"
         "import scipy.linalg.cython_blas  # a later real import works")
     assert "scipy.linalg.cython_blas" in mods
+
+
+def _program(code: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, timeout=600)
+
+
+def test_end_process_runs_exit_handlers_flushes_and_keeps_the_status():
+    proc = _program("import atexit, sys\n"
+                    "atexit.register(lambda: print('handler ran'))\n"
+                    "from volpipe.startup import end_process\n"
+                    "print('out', end=''); print('err', end='', file=sys.stderr)\n"
+                    "end_process(3)\n"
+                    "print('not reached')")
+    assert (proc.returncode, proc.stdout, proc.stderr) == (3, "outhandler ran\n", "err")
+
+
+def test_end_process_leaves_the_usual_exit_while_a_thread_runs():
+    # Python waits for non-daemon threads at exit; end_process then returns and does too.
+    proc = _program("import threading, time\n"
+                    "from volpipe.startup import end_process\n"
+                    "t = threading.Thread(target=lambda: (time.sleep(0.5), print('thread done')))\n"
+                    "t.start()\n"
+                    "end_process(4)\n"
+                    "print('returned')\n"
+                    "raise SystemExit(5)")
+    assert (proc.returncode, proc.stdout) == (5, "returned\nthread done\n")
+
+
+def test_program_exit_status_and_output(tiny_vti, capsys):
+    # `python -m volpipe.cli` (volpipe.cli.program): the same output and status as main().
+    from volpipe.cli import main
+    assert main(["info", str(tiny_vti)]) == 0
+    expected = capsys.readouterr().out
+    ok = subprocess.run([sys.executable, "-m", "volpipe.cli", "info", str(tiny_vti)],
+                        capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert (ok.returncode, ok.stdout) == (0, expected)
+    bad = subprocess.run([sys.executable, "-m", "volpipe.cli", "info", "/nonexistent/x.vti"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert bad.returncode == 2 and "volpipe info: error:" in bad.stderr
+    assert "Traceback" not in bad.stderr
+
+
+def test_process_seconds_counts_from_the_process_start():
+    # a lower bound only: the process started before this code's first line
+    proc = _program("import time\nt0 = time.perf_counter()\ntime.sleep(0.2)\n"
+                    "from volpipe.startup import process_seconds\n"
+                    "s = process_seconds()\nassert s >= time.perf_counter() - t0 >= 0.2, s\n")
+    assert proc.returncode == 0, proc.stderr
 
 
 def test_warmup_list_and_bad_input(capsys):
