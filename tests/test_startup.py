@@ -175,6 +175,15 @@ def test_end_process_leaves_the_usual_exit_while_a_thread_runs():
     assert (proc.returncode, proc.stdout) == (5, "returned\nthread done\n")
 
 
+def test_end_process_leaves_the_usual_exit_under_a_profiler(tmp_path):
+    script = tmp_path / "s.py"
+    script.write_text("from volpipe.startup import end_process\nend_process(0)\nprint('returned')\n")
+    proc = subprocess.run([sys.executable, "-m", "cProfile", "-o", str(tmp_path / "p.out"),
+                           str(script)], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert proc.returncode == 0 and proc.stdout == "returned\n", proc.stderr
+    assert (tmp_path / "p.out").stat().st_size > 0  # cProfile wrote its file at the end
+
+
 def test_program_exit_status_and_output(tiny_vti, capsys):
     # `python -m volpipe.cli` (volpipe.cli.program): the same output and status as main().
     from volpipe.cli import main

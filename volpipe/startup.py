@@ -134,8 +134,12 @@ def end_process(status: int) -> None:
     (:func:`os._exit`), so the interpreter does not collect and free its objects one by
     one. Files volpipe writes are closed (and renamed into place) before a command
     returns. Returns without doing anything, leaving the usual exit, while a non-daemon
-    thread is still running (Python would wait for it).
+    thread is still running (Python would wait for it) or a profiler or tracer is on
+    (``python -m cProfile -o … -m volpipe.cli …`` writes its file after the program
+    returns).
     """
+    if sys.getprofile() is not None or sys.gettrace() is not None:
+        return
     main = threading.main_thread()
     if any(t is not main and t.is_alive() and not t.daemon for t in threading.enumerate()):
         return
