@@ -51,9 +51,16 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def program() -> None:
-    """The ``volpipe`` program (console script and ``python -m volpipe.cli``): :func:`main`
-    on ``sys.argv``, then the exit without Python's module teardown
-    (``volpipe.startup.end_process``, about half a second less per process)."""
+    """The ``volpipe`` program (console script and ``python -m volpipe.cli``).
+
+    :func:`main` on ``sys.argv``, then the exit without Python's module teardown
+    (``volpipe.startup.end_process``: 0.4–0.7 s less per rendering process measured).
+
+    Raises
+    ------
+    SystemExit
+        With main's status, where ``end_process`` leaves the usual exit.
+    """
     status = main()
     from .startup import end_process
     end_process(status)

@@ -59,12 +59,18 @@ def lean_process() -> None:
 
 
 def is_lean() -> bool:
-    """True once :func:`apply` has installed the skips in this process."""
+    """Whether the skips are installed in this process.
+
+    Returns
+    -------
+    bool
+        True once :func:`apply` has installed them.
+    """
     return _applied
 
 
 @contextmanager
-def blas_probe_skipped():
+def _blas_probe_skipped():
     """Within the block, importing ``scipy.linalg.cython_blas`` fails at once
     (``ImportError``) unless it is loaded already; afterwards it imports as usual."""
     if _PROBE in sys.modules:
@@ -79,8 +85,14 @@ def blas_probe_skipped():
 
 
 def apply() -> bool:
-    """Install the skips if :func:`lean_process` asked for them (once); True when they are
-    installed. Leaves Numba as it is when its cache class lacks the methods used here."""
+    """Install the skips if :func:`lean_process` asked for them (once).
+
+    Returns
+    -------
+    bool
+        True when they are installed; False when they were not asked for, or when
+        Numba's cache class lacks the methods used here (Numba is then left as it is).
+    """
     global _applied
     if _applied or not _requested:
         return _applied
@@ -103,7 +115,7 @@ def apply() -> bool:
     def load_additional_registries(self):
         if "numba.np.arraymath" in sys.modules:  # probed already (or by a library user)
             return full_registries(self)
-        with blas_probe_skipped():
+        with _blas_probe_skipped():
             return full_registries(self)
 
     cache_cls.load_overload = load_overload
@@ -113,9 +125,14 @@ def apply() -> bool:
 
 
 def process_seconds() -> float:
-    """Seconds since this process started: from ``/proc/self/stat`` on Linux (steps of
-    one clock tick, 10 ms), elsewhere since this module was imported (at the start of
-    ``volpipe.cli.main``)."""
+    """Wall time since this process started.
+
+    Returns
+    -------
+    float
+        Seconds: from ``/proc/self/stat`` on Linux (in steps of one clock tick, 10 ms),
+        elsewhere since this module was imported (before a command runs).
+    """
     try:
         with open("/proc/self/stat", "rb") as f:
             # fields after the command name, which may hold spaces: field 22 is starttime
@@ -126,9 +143,15 @@ def process_seconds() -> float:
 
 
 def end_process(status: int) -> None:
-    """End the ``volpipe`` program with exit ``status`` as Python would, without its
-    module teardown.
+    """End the ``volpipe`` program as Python would, without its module teardown.
 
+    Parameters
+    ----------
+    status : int
+        The exit status.
+
+    Notes
+    -----
     Runs the exit handlers (:mod:`atexit`: logging, temporary directories, process
     pools...) and flushes standard output and error, then ends the process
     (:func:`os._exit`), so the interpreter does not collect and free its objects one by

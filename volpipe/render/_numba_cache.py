@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import os
 from pathlib import Path
 
 from numba.core import caching
@@ -20,20 +19,22 @@ from numba.core import caching
 ROOT = Path(__file__).resolve().parent
 
 
-@functools.lru_cache(maxsize=4)
-def _stamp(key) -> bytes:
+@functools.cache
+def renderer_stamp() -> bytes:
+    """The stamp of every cached renderer function.
+
+    Returns
+    -------
+    bytes
+        SHA-256 over the paths and contents of the ``.py`` files under
+        ``volpipe/render/``, read once per process (as Numba reads its own stamp once
+        per function, when the function is defined).
+    """
     h = hashlib.sha256()
-    for path, _, _ in key:
+    for path in sorted(str(p) for p in ROOT.rglob("*.py")):
         h.update(path.encode())
         h.update(Path(path).read_bytes())
     return h.digest()
-
-
-def renderer_stamp() -> bytes:
-    """SHA-256 over the renderer's sources (re-read when a file's mtime or size changes)."""
-    files = sorted(str(p) for p in ROOT.rglob("*.py"))
-    key = tuple((f, os.stat(f).st_mtime_ns, os.stat(f).st_size) for f in files)
-    return _stamp(key)
 
 
 class _RendererStampMixin:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from numba import get_num_threads
+import numba
 
 from .camera import Camera
 from ..scene import Scene, SceneError
@@ -331,11 +331,13 @@ def _check_nonfinite(scene: Scene, timestep: Timestep, used: list[str]) -> dict:
 def available_memory() -> int:
     """Bytes this process can still allocate: the machine's available memory, lowered by
     an address-space limit (``ulimit -v``, RLIMIT_AS) when one is set."""
-    try:
-        import psutil
-        avail = int(psutil.virtual_memory().available)
-    except Exception:  # pragma: no cover - psutil is a snakemake dependency
-        avail = int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    avail = _meminfo_available()
+    if avail is None:  # pragma: no cover - not Linux
+        try:
+            import psutil
+            avail = int(psutil.virtual_memory().available)
+        except Exception:  # psutil is a snakemake dependency
+            avail = int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
     try:
         import resource
         soft = resource.getrlimit(resource.RLIMIT_AS)[0]
@@ -346,6 +348,20 @@ def available_memory() -> int:
     except (OSError, ValueError, ImportError):  # pragma: no cover - non-Linux
         pass
     return avail
+
+
+def _meminfo_available() -> int | None:
+    """Linux's estimate of the memory available to new processes (``MemAvailable`` of
+    ``/proc/meminfo``, what ``psutil.virtual_memory().available`` reads there, without
+    psutil's import in every process); None elsewhere."""
+    try:
+        with open("/proc/meminfo", "rb") as fh:
+            for line in fh:
+                if line.startswith(b"MemAvailable:"):
+                    return int(line.split()[1]) * 1024  # kB
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
 
 
 def _fmt_bytes(n: float) -> str:
@@ -623,6 +639,18 @@ def _run_threads(n: int, fn) -> None:
         raise errors[0]
 
 
+def _kernel_threads() -> int:
+    """Threads a render uses: ``numba.get_num_threads()`` once Numba's threading layer runs
+    (``numba.set_num_threads`` lowers it), else ``NUMBA_NUM_THREADS``. The kernels run on
+    volpipe's own threads, so asking Numba before its layer started would start it
+    (0.05–0.09 s per process measured) for nothing."""
+    try:
+        numba.threading_layer()
+    except ValueError:  # no threading layer started in this process
+        return int(numba.config.NUMBA_NUM_THREADS)
+    return numba.get_num_threads()
+
+
 class KernelRun(NamedTuple):
     """What :func:`run_kernel` returns."""
 
@@ -654,7 +682,7 @@ def run_kernel(prep: Prepared, *, window=None) -> KernelRun:
         _WARM.add(sig)
     rgba = np.zeros((h, w, 4), dtype=ft)
     depth = np.zeros((h, w), dtype=ft)
-    nthreads = max(1, get_num_threads())
+    nthreads = max(1, _kernel_threads())
     nb = 4 * nthreads  # interleaved bands of tiles (the parallel grain)
     counts = np.zeros((nb, 3), dtype=np.int64)
     t = time.perf_counter()
