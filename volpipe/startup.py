@@ -8,7 +8,7 @@ them; library users, who may run their own Numba code beside volpipe's, are unto
 - **The registry refresh on the first cache load.** ``numba.core.caching.Cache``
   refreshes the CPU target before loading a cached function: it imports and registers
   every typing and lowering implementation Numba has (``numba.np.arraymath``,
-  ``linalg``, ``random``, ``typed``, ``npyimpl``, ...), about 0.3–0.45 s on the 2-core
+  ``linalg``, ``random``, ``typed``, ``npyimpl``, ...), about 0.3–0.55 s on the 2-core
   development machine. Cached machine code needs none of them: it links against
   Numba's runtime (NRT, initialised here) and C helpers (registered when Numba is
   imported), and the environments of the implementations it inlined import their own
