@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import os
 from pathlib import Path
 
 from numba.core import caching
@@ -20,27 +19,22 @@ from numba.core import caching
 ROOT = Path(__file__).resolve().parent
 
 
-@functools.lru_cache(maxsize=4)
-def _stamp(key) -> bytes:
-    h = hashlib.sha256()
-    for path, _, _ in key:
-        h.update(path.encode())
-        h.update(Path(path).read_bytes())
-    return h.digest()
-
-
+@functools.cache
 def renderer_stamp() -> bytes:
-    """SHA-256 over the renderer's sources (re-read when a file's mtime or size changes).
+    """The stamp of every cached renderer function.
 
     Returns
     -------
     bytes
-        The 32-byte digest of the path and contents of every ``.py`` file under
-        ``volpipe/render/``, sorted by path.
+        SHA-256 over the paths and contents of the ``.py`` files under
+        ``volpipe/render/``, read once per process (as Numba reads its own stamp once
+        per function, when the function is defined).
     """
-    files = sorted(str(p) for p in ROOT.rglob("*.py"))
-    key = tuple((f, os.stat(f).st_mtime_ns, os.stat(f).st_size) for f in files)
-    return _stamp(key)
+    h = hashlib.sha256()
+    for path in sorted(str(p) for p in ROOT.rglob("*.py")):
+        h.update(path.encode())
+        h.update(Path(path).read_bytes())
+    return h.digest()
 
 
 class _RendererStampMixin:
@@ -65,7 +59,10 @@ class RendererInTreeLocator(_RendererStampMixin, caching.InTreeCacheLocator):
 
 
 def install() -> None:
-    """Put the renderer's locators first (once)."""
+    """Put the renderer's locators first (once), and apply the command line's start-up
+    skips when it asked for them (``volpipe/startup.py``)."""
+    from ..startup import apply
+    apply()
     classes = caching.CacheImpl._locator_classes
     for cls in (RendererInTreeLocator, RendererUserLocator):
         if cls not in classes:
