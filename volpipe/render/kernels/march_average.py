@@ -34,7 +34,7 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     Returns
     -------
     int
-        Samples taken.
+        Samples taken, finite or not (only finite ones enter the mean).
     """
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step
