@@ -61,7 +61,7 @@ class ConvergedReference:
     scene: Scene
     converged: bool
     epsilon: float
-    levels: list = field(default_factory=list)
+    levels: list[dict] = field(default_factory=list)
 
     @property
     def change(self) -> float:
