@@ -148,6 +148,24 @@ def test_lab_of_known_display_colours():
     assert lab[2] == pytest.approx([0, 0, 0], abs=1e-9)
 
 
+def test_lab_and_ciede2000_equal_colour_science():
+    """volpipe's NumPy Lab and scikit-image's CIEDE2000 against colour-science's
+    ``XYZ_to_Lab`` / ``delta_E('CIE 2000')`` on random colours, both Lab branches (dark
+    values below (24/116)^3 included) and out-of-gamut values (clipped)."""
+    import colour
+
+    rng = np.random.default_rng(7)
+    rgb = np.concatenate([rng.uniform(0, 1, (2000, 3)), rng.uniform(0, 0.004, (500, 3)),
+                          rng.uniform(-0.5, 1.5, (500, 3))])
+    ours = linear_rgb_to_lab(rgb)
+    xyz = np.clip(rgb, 0, 1) @ metrics._SRGB_TO_XYZ.T
+    ref = colour.XYZ_to_Lab(xyz, illuminant=metrics._WHITE_XY)
+    np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-9)
+    other = linear_rgb_to_lab(np.clip(rgb + rng.normal(0, 0.05, rgb.shape), 0, 1))
+    np.testing.assert_allclose(metrics._delta_e2000(ours, other),
+                               colour.delta_E(ref, other, method="CIE 2000"), rtol=0, atol=1e-9)
+
+
 def test_p95_and_max_over_pixels():
     # 400 pixels, 20 (5 %) differing by L* 50 -> 60: sorted, index 0.95 * 399 = 379.05 lies
     # 5 % of the way from the last zero (379) to the first difference (380).

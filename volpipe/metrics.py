@@ -11,7 +11,7 @@ metric                colour space and settings
 ``ssim``              CIE L* (D65) of the composited image, ``data_range=100``,
                       Gaussian window sigma 1.5, population covariance (the
                       settings of Wang et al. 2004), scikit-image
-``delta_e2000_*``     CIEDE2000 (colour-science ``delta_E(method='CIE 2000')``)
+``delta_e2000_*``     CIEDE2000 (scikit-image ``deltaE_ciede2000``)
                       on CIE Lab: linear sRGB -> XYZ (D65, IEC 61966-2-1 matrix,
                       no adaptation) -> Lab (white = the display white, D65);
                       mean, 95th percentile
@@ -193,8 +193,8 @@ def to_linear_rgb(image, *, space: Space = "auto", background: Sequence[float] =
         raise ValueError(f"{name} {label!r}: alpha must lie in [0, 1], found "
                          f"[{alpha.min():.6g}, {alpha.max():.6g}]")
     if space == "srgb":
-        from colour.models import eotf_sRGB
-        colour = eotf_sRGB(np.clip(colour, 0.0, 1.0))
+        from volpipe.colormaps import srgb_to_linear
+        colour = srgb_to_linear(np.clip(colour, 0.0, 1.0))
         # Straight alpha: colour is the colour of the covered part.
         return colour if alpha is None else colour * alpha + bg * (1.0 - alpha)
     # Linear premultiplied: colour already carries alpha.
@@ -218,6 +218,10 @@ def _background(background) -> np.ndarray:
 def linear_rgb_to_lab(rgb: np.ndarray) -> np.ndarray:
     """Linear sRGB to CIE Lab (D65).
 
+    CIE 1976 L*a*b* against the display's white, written out in NumPy (the formula of
+    colour-science's ``XYZ_to_Lab``, which ``tests/test_metrics.py`` checks it against):
+    importing colour-science takes about 1 s, more than a comparison's arithmetic.
+
     Parameters
     ----------
     rgb : numpy.ndarray, shape (..., 3)
@@ -229,16 +233,18 @@ def linear_rgb_to_lab(rgb: np.ndarray) -> np.ndarray:
     numpy.ndarray, float64, shape (..., 3)
         L* in [0, 100], a*, b*.
     """
-    import colour
-
     xyz = np.clip(rgb, 0.0, 1.0) @ _SRGB_TO_XYZ.T
-    return colour.XYZ_to_Lab(xyz, illuminant=_WHITE_XY)
+    t = xyz / _WHITE_XYZ
+    # f(t) = t^(1/3) above (24/116)^3, else the linear segment (841/108) t + 16/116
+    f = np.where(t > (24.0 / 116.0) ** 3, np.cbrt(t), (841.0 / 108.0) * t + 16.0 / 116.0)
+    return np.stack([116.0 * f[..., 1] - 16.0, 500.0 * (f[..., 0] - f[..., 1]),
+                     200.0 * (f[..., 1] - f[..., 2])], axis=-1)
 
 
 def _delta_e2000(lab_a: np.ndarray, lab_b: np.ndarray) -> np.ndarray:
-    import colour
+    from skimage.color import deltaE_ciede2000  # Sharma et al.'s CIEDE2000, kL = kC = kH = 1
 
-    return np.asarray(colour.delta_E(lab_a, lab_b, method="CIE 2000"), dtype=np.float64)
+    return np.asarray(deltaE_ciede2000(lab_a, lab_b), dtype=np.float64)
 
 
 def _check_sizes(a: np.ndarray, b: np.ndarray, label_a: str, label_b: str) -> None:
@@ -367,11 +373,12 @@ def compare(a, b, *, space: Space | tuple[Space, Space] = "auto",
 
 def _flip_mean(rgb_a: np.ndarray, rgb_b: np.ndarray, ppd: float) -> float:
     import flip_evaluator
-    from colour.models import eotf_inverse_sRGB
+
+    from volpipe.colormaps import linear_to_srgb
 
     # LDR-FLIP takes sRGB-encoded display values in [0, 1]; reference first.
-    ref = np.ascontiguousarray(eotf_inverse_sRGB(np.clip(rgb_a, 0, 1)), dtype=np.float32)
-    test = np.ascontiguousarray(eotf_inverse_sRGB(np.clip(rgb_b, 0, 1)), dtype=np.float32)
+    ref = np.ascontiguousarray(linear_to_srgb(np.clip(rgb_a, 0, 1)), dtype=np.float32)
+    test = np.ascontiguousarray(linear_to_srgb(np.clip(rgb_b, 0, 1)), dtype=np.float32)
     _, mean, _ = flip_evaluator.evaluate(ref, test, "LDR", inputsRGB=True, applyMagma=False,
                                          computeMeanError=True, parameters={"ppd": float(ppd)})
     return float(mean)
