@@ -5,13 +5,20 @@ STAMP := $(VENV)/.installed
 export VTK_DEFAULT_OPENGL_WINDOW := vtkEGLRenderWindow
 export NUMBA_CACHE_DIR := $(CURDIR)/.numba_cache
 export MPLBACKEND := Agg
+# Every job is a fresh Python process: without bytecode caches each would compile the
+# sources it imports again (0.1-0.2 s a process for volpipe's own, more for the
+# dependencies pip installs uncompiled below), so a PYTHONDONTWRITEBYTECODE from the
+# environment is not passed on.
+unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: run test setup clean
 
 $(STAMP): pyproject.toml
 	test -x $(VENV)/bin/python || $(PY) -m venv $(VENV)
 	$(VENV)/bin/python -m pip install -q --upgrade pip
-	$(VENV)/bin/python -m pip install -q -e '.[test]'
+	# --no-compile: Python writes the bytecode of the modules a run imports when it first
+	# imports them, instead of pip compiling every file of every package (half the install).
+	$(VENV)/bin/python -m pip install -q --no-compile -e '.[test]'
 	touch $(STAMP)
 
 # Installs, then compiles the renderer's standard modes into the Numba cache

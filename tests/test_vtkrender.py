@@ -401,3 +401,53 @@ def test_shading_parameters_reach_vtk():
         assert plain.properties["f"].GetShade() == 0
     finally:
         plain.close()
+
+
+@pytest.mark.parametrize("mapper", ["fixed_point", "gpu"])
+def test_the_window_renders_as_a_pyvista_plotter_does(mapper):
+    """The VTK render builds its window from vtkmodules alone; the same volumes, light and
+    camera in ``pyvista.Plotter(off_screen=True, lighting="none")`` (what it used before)
+    give the same pixels, shaded and unshaded."""
+    import pyvista as pv
+    from volpipe.render.shading import Shading
+
+    class ShadedScene(Scene):
+        shading = Shading(ambient=0.2, diffuse=0.6, specular=0.3, shininess=20.0)
+
+    z = np.linspace(0, 1, GRID.shape[0], dtype=np.float32)[:, None, None]
+    ts = _timestep(GRID, f=z * np.float32(0.8) + np.float32(0.1))
+    base = _scene(CAMERAS["persp-oblique"], size=(40, 32),
+                  transfer={"f": {"range": [0, 1], "colormap": "viridis",
+                                  "opacity": [[0, 0.0], [1, 0.6]]}})
+    for scene in (base, ShadedScene(base.to_dict())):
+        vs = build_vtk_scene(scene, ts, mapper=mapper)
+        pl = pv.Plotter(off_screen=True, window_size=(40, 32), lighting="none")
+        try:
+            vs.render()
+            ours = vs.read_rgba()
+            pl.render_window.SetMultiSamples(0)
+            pl.render_window.SetAlphaBitPlanes(1)
+            pl.set_background((0.0, 0.0, 0.0))
+            pl.renderer.SetBackgroundAlpha(0.0)
+            lights = vs.renderer.GetLights()
+            for i in range(lights.GetNumberOfItems()):
+                pl.renderer.AddLight(lights.GetItemAsObject(i))
+            for vol in vs.volumes:
+                vs.renderer.RemoveVolume(vol)
+                pl.renderer.AddVolume(vol)
+            pl.renderer.GetActiveCamera().DeepCopy(vs.renderer.GetActiveCamera())
+            pl.renderer.ResetCameraClippingRange()
+            pl.render_window.Render()
+            theirs = VtkSceneLike(pl, vs).read_rgba()
+        finally:
+            pl.close()
+            vs.close()
+        assert ours[..., 3].max() > 0.1
+        np.testing.assert_array_equal(ours, theirs)
+
+
+def VtkSceneLike(pl, vs):
+    """A VtkScene reading the plotter's window (same read-back code)."""
+    from volpipe.peers.vtkrender import VtkScene
+    return VtkScene(pl.render_window, pl.renderer, [], {}, {}, vs.camera, vs.width, vs.height,
+                    vs.supersample, [])

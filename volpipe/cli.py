@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from . import __version__
@@ -77,10 +78,14 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+_FORWARD_ENV = "VOLPIPE_JOB_SERVER"  # volpipe.jobserver.ENV_SOCKET, without importing it
+
+
 def program() -> None:
     """The ``volpipe`` program (console script and ``python -m volpipe.cli``).
 
-    :func:`main` on ``sys.argv``, then the exit without Python's module teardown
+    :func:`main` on ``sys.argv`` (in a workflow job whose environment names a job server,
+    run by that server: ``volpipe/jobserver.py``), then the exit without Python's module teardown
     (``volpipe.startup.end_process``: 0.4–0.7 s less per rendering process measured).
 
     Raises
@@ -88,7 +93,13 @@ def program() -> None:
     SystemExit
         With main's status, where ``end_process`` leaves the usual exit.
     """
-    status = main()
+    argv = sys.argv[1:]
+    status = None
+    if _FORWARD_ENV in os.environ and argv[:2] not in (["workflow", "serve"], ["workflow", "run"]):
+        from .jobserver import forward
+        status = forward(argv)  # a workflow job, run by the job server (volpipe/jobserver.py)
+    if status is None:
+        status = main(argv)
     from .startup import end_process
     end_process(status)
     sys.exit(status)

@@ -113,7 +113,16 @@ def _volumes(scene) -> "Timestep":
     return Timestep(fields, timestep=0, run="warmup")
 
 
-def warm_scene(scene_dict: Mapping, *, workdir: str | os.PathLike, source: str = "warmup") -> dict:
+def _numpy_gradient(vol) -> np.ndarray:
+    """(3, nz, ny, nx) float32 (x, y, z) gradient by ``numpy.gradient``: the numbers of
+    :func:`volpipe.render.gradient.gradient`, without its parallel kernel."""
+    dx, dy, dz = vol.grid.spacing
+    gz, gy, gx = np.gradient(np.asarray(vol.data, dtype=np.float64), dz, dy, dx, edge_order=1)
+    return np.ascontiguousarray(np.stack([gx, gy, gz]), dtype=np.float32)
+
+
+def warm_scene(scene_dict: Mapping, *, workdir: str | os.PathLike, source: str = "warmup",
+               parallel: bool = True) -> dict:
     """Render one scene (at 16×16 on synthetic data) as the CLI and the workflow would.
 
     Renders from volumes in memory, then from a memory-mapped store entry written under
@@ -128,6 +137,11 @@ def warm_scene(scene_dict: Mapping, *, workdir: str | os.PathLike, source: str =
         An existing directory for the store entry and gradient files.
     source : str
         What to call the scene in errors.
+    parallel : bool
+        False: call no parallel kernel (the gradients rendered with come from
+        ``numpy.gradient``), since the first parallel call starts Numba's threading layer
+        (OpenMP), which a process that forks afterwards (the job server,
+        volpipe/jobserver.py) must not have started.
 
     Returns
     -------
@@ -148,23 +162,27 @@ def warm_scene(scene_dict: Mapping, *, workdir: str | os.PathLike, source: str =
     t0 = time.perf_counter()
     scene = Scene.from_dict(_tiny(dict(scene_dict)), source=source)
     ts = _volumes(scene)
-    compile_s = api.render(scene, ts).stats["compile_s"]
+    # In memory, the renderer computes the gradients it needs (in the same array type)
+    kw = {} if parallel else {"gradients": {f: _numpy_gradient(ts[f]) for f in scene.fields}}
+    compile_s = api.render(scene, ts, **kw).stats["compile_s"]
     entry = Path(workdir) / "store"
     write_store(ts, entry, source=source)
     mapped = read_store(entry, fields=list(scene.fields))
-    compile_s += api.render(scene, mapped).stats["compile_s"]
+    compile_s += api.render(scene, mapped, **kw).stats["compile_s"]
     # As the workflow's render jobs: gradients from memory-mapped caches (the renderer
     # takes those of the fields it shades or gives 2-D transfer functions, ignores others).
     grads = {}
     for f in scene.fields:
         path = Path(workdir) / f"{f}.grad.npy"
-        np.save(path, gradient(mapped[f], dtype=np.float32))
+        np.save(path, gradient(mapped[f], dtype=np.float32) if parallel
+                else _numpy_gradient(mapped[f]))
         grads[f] = np.load(path, mmap_mode="r")
     compile_s += api.render(scene, mapped, gradients=grads).stats["compile_s"]
     return {"seconds": time.perf_counter() - t0, "compile_s": float(compile_s)}
 
 
-def warmup(scenes: Mapping[str, Mapping], *, progress=None) -> dict[str, dict]:
+def warmup(scenes: Mapping[str, Mapping], *, progress=None,
+           parallel: bool = True) -> dict[str, dict]:
     """Render every scene of ``{name: scene dict}`` with :func:`warm_scene`.
 
     Parameters
@@ -173,6 +191,8 @@ def warmup(scenes: Mapping[str, Mapping], *, progress=None) -> dict[str, dict]:
         Name → scene dict (e.g. :func:`standard_scenes`).
     progress : callable, optional
         ``progress(name, result)``, called after each scene.
+    parallel : bool
+        As :func:`warm_scene`.
 
     Returns
     -------
@@ -184,7 +204,8 @@ def warmup(scenes: Mapping[str, Mapping], *, progress=None) -> dict[str, dict]:
         for i, (name, d) in enumerate(scenes.items()):
             work = Path(tmp) / str(i)
             work.mkdir()
-            out[name] = warm_scene(d, workdir=work, source=f"warmup scene {name!r}")
+            out[name] = warm_scene(d, workdir=work, source=f"warmup scene {name!r}",
+                                   parallel=parallel)
             if progress is not None:
                 progress(name, out[name])
     return out

@@ -9,7 +9,8 @@
 - ``volpipe workflow figure --spec J --store D --frame F ... --out fig.pdf`` composes one
   scene's figure over timesteps; ``volpipe workflow legend`` draws its legends as a PNG;
 - ``volpipe workflow check CONFIG`` validates a config and prints the planned jobs;
-- ``volpipe workflow run CONFIG [-- SNAKEMAKE ARGS]`` runs Snakemake on a config.
+- ``volpipe workflow run CONFIG [-- SNAKEMAKE ARGS]`` runs Snakemake on a config, its
+  local jobs forked from a job server (``volpipe workflow serve``, volpipe/jobserver.py).
 """
 from __future__ import annotations
 
@@ -126,8 +127,17 @@ def register(subparsers) -> None:
     x = sub.add_parser("run", help="run the Snakemake workflow on a config (local profile)")
     x.add_argument("config", metavar="CONFIG.yaml")
     x.add_argument("--cores", type=int, default=2)
+    x.add_argument("--no-job-server", action="store_true",
+                   help="run every job in its own fresh Python process instead of forking it "
+                        "from a job server that loaded volpipe once (volpipe/jobserver.py)")
     x.add_argument("snakemake_args", nargs="*", help="further Snakemake arguments (after --)")
     x.set_defaults(func=_run)
+
+    sv = sub.add_parser("serve", help="the job server `workflow run` starts: volpipe loaded "
+                                      "once, each local job a fork of it")
+    sv.add_argument("--config", metavar="CONFIG.yaml",
+                    help="a workflow config whose scenes' kernels are loaded first")
+    sv.set_defaults(func=_serve)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
@@ -278,4 +288,20 @@ def _run(args) -> int:
            "--configfile", args.config, "--cores", str(args.cores),
            "--profile", str(root / "workflow" / "profiles" / "local"), *args.snakemake_args]
     print(" ".join(cmd), file=sys.stderr)
-    return subprocess.call(cmd, env=os.environ.copy())
+    if args.no_job_server:
+        return subprocess.call(cmd, env=os.environ.copy())
+    from ..jobserver import started
+    with started(args.config) as env:
+        return subprocess.call(cmd, env=env)
+
+
+def _serve(args) -> int:
+    import os
+    from ..jobserver import ENV_SOCKET, ENV_TOKEN, serve
+    path, token = os.environ.get(ENV_SOCKET), os.environ.get(ENV_TOKEN)
+    if not path or not token:
+        raise ValueError(f"{ENV_SOCKET} and {ENV_TOKEN}: both must be set (`volpipe workflow "
+                         "run` sets them); the job server needs a socket path and a token")
+    from ..cli import main
+    serve(path, token, run=main, config=args.config)
+    return 0

@@ -1,9 +1,14 @@
-"""The VTK render: the same scene through pyvista/VTK, a peer volpipe's images are compared with.
+"""The VTK render: the same scene through VTK's volume mappers (the ones pyvista's
+``add_volume`` wraps), a peer volpipe's images are compared with.
 
 :func:`vtk_render` builds, for a :class:`~volpipe.scene.Scene` and a
-:class:`~volpipe.volume.Timestep`, a pyvista off-screen plotter (EGL where
+:class:`~volpipe.volume.Timestep`, an off-screen ``vtkRenderWindow`` (EGL where
 ``VTK_DEFAULT_OPENGL_WINDOW=vtkEGLRenderWindow``; no display needed) whose VTK
-objects receive exactly what volpipe's renderer uses, and reads the image back:
+objects receive exactly what volpipe's renderer uses, and reads the image back.
+It imports only the ``vtkmodules`` it uses, not pyvista's plotting (which imports
+matplotlib.pyplot) or the whole ``vtk`` package: 2.4 s less per VTK render job
+(docs/workflow.md). The window is set up as ``pyvista.Plotter(off_screen=True,
+lighting="none")`` sets it up, and the images are equal to that plotter's bit for bit.
 
 * **camera**: position, focal point, view up, vertical view angle or parallel
   scale and projection, set on the ``vtkCamera`` verbatim (both follow VTK's
@@ -71,7 +76,7 @@ class VtkResult:
     camera : Camera
         The camera VTK was given.
     metadata : dict
-        JSON-ready: ``mapper``, ``mapper_class``, ``vtk_version``, ``pyvista_version``,
+        JSON-ready: ``mapper``, ``mapper_class``, ``vtk_version``, ``render_window``,
         ``render_ms`` (each timed render), ``render_ms_median``,
         ``first_render_ms`` (includes texture upload and shader compile),
         ``sample_distance`` (world), ``opacity_unit`` (per field), ``jitter``,
@@ -85,14 +90,16 @@ class VtkResult:
 
 @dataclass
 class VtkScene:
-    """The live pyvista/VTK objects of a VTK render (for inspection and tests).
+    """The live VTK objects of a VTK render (for inspection and tests).
 
     Call :meth:`close` when done (frees the OpenGL context).
 
     Attributes
     ----------
-    plotter : pyvista.Plotter
+    render_window : vtkRenderWindow
         Off-screen, ``width × supersample`` by ``height × supersample`` pixels.
+    renderer : vtkRenderer
+        The window's one renderer, holding the volumes, the light and the camera.
     volumes : list of vtkVolume
         One per transfer entry rendered.
     properties, mappers : dict
@@ -107,7 +114,8 @@ class VtkScene:
         Where VTK differs from volpipe.
     """
 
-    plotter: object
+    render_window: object
+    renderer: object
     volumes: list
     properties: dict
     mappers: dict
@@ -116,16 +124,6 @@ class VtkScene:
     height: int
     supersample: int
     notes: list
-
-    @property
-    def render_window(self):
-        """The plotter's ``vtkRenderWindow``."""
-        return self.plotter.render_window
-
-    @property
-    def renderer(self):
-        """The plotter's ``vtkRenderer``."""
-        return self.plotter.renderer
 
     def render(self) -> float:
         """Render once (explicitly: a screenshot alone does not re-render).
@@ -149,11 +147,11 @@ class VtkScene:
             the box filter); row 0 at the top.
         """
         from vtkmodules.util.numpy_support import vtk_to_numpy
-        import vtk
+        from vtkmodules.vtkCommonCore import vtkFloatArray
 
         n = self.supersample
         w, h = self.width * n, self.height * n
-        buf = vtk.vtkFloatArray()
+        buf = vtkFloatArray()
         self.render_window.GetRGBAPixelData(0, 0, w - 1, h - 1, 0, buf)
         rgba = vtk_to_numpy(buf).reshape(h, w, 4)[::-1].astype(np.float32)
         if n > 1:
@@ -161,8 +159,11 @@ class VtkScene:
         return np.ascontiguousarray(rgba, dtype=np.float32)
 
     def close(self) -> None:
-        """Close the plotter (frees the OpenGL context)."""
-        self.plotter.close()
+        """Release the window's OpenGL context and drop the VTK objects."""
+        if self.render_window is not None:
+            self.render_window.Finalize()
+        self.render_window = self.renderer = None
+        self.volumes, self.properties, self.mappers = [], {}, {}
 
 
 def _headless_default() -> None:
@@ -179,18 +180,19 @@ def _check_mapper(mapper: str) -> str:
 
 
 def _new_mapper(kind: str, mode: str, jitter: bool, step_world: float, notes: list):
-    import vtk
-
     if kind == "gpu":
-        m = vtk.vtkOpenGLGPUVolumeRayCastMapper()
+        from vtkmodules.vtkRenderingVolumeOpenGL2 import vtkOpenGLGPUVolumeRayCastMapper
+        m = vtkOpenGLGPUVolumeRayCastMapper()
         m.SetUseJittering(bool(jitter))
         m.SetLockSampleDistanceToInputSpacing(False)
     elif kind == "smart":
-        m = vtk.vtkSmartVolumeMapper()
+        from vtkmodules.vtkRenderingVolumeOpenGL2 import vtkSmartVolumeMapper
+        m = vtkSmartVolumeMapper()
         m.SetUseJittering(bool(jitter))
         m.SetInteractiveAdjustSampleDistances(False)
     else:
-        m = vtk.vtkFixedPointVolumeRayCastMapper()
+        from vtkmodules.vtkRenderingVolume import vtkFixedPointVolumeRayCastMapper
+        m = vtkFixedPointVolumeRayCastMapper()
         m.SetLockSampleDistanceToInputSpacing(False)
         m.SetInteractiveSampleDistance(step_world)
         if jitter:
@@ -238,7 +240,8 @@ def _vtk_values(tf: TransferFunction, data: np.ndarray, notes: list,
 def _transfer_to_vtk(tf: TransferFunction, *, weight: float, mode: str, has_bad: bool):
     """``(vtkColorTransferFunction, vtkPiecewiseFunction)`` from volpipe's baked LUT,
     nodes at the LUT positions in scale units."""
-    import vtk
+    from vtkmodules.vtkCommonDataModel import vtkPiecewiseFunction
+    from vtkmodules.vtkRenderingCore import vtkColorTransferFunction
 
     lut = tf.bake(LUT_SIZE)
     lo_s, inv, _ = tf.normalisation(LUT_SIZE)
@@ -248,10 +251,10 @@ def _transfer_to_vtk(tf: TransferFunction, *, weight: float, mode: str, has_bad:
         a = 1.0 - (1.0 - a) ** weight if weight > 0 else np.zeros_like(a)
     if mode == "isosurface":
         a = np.ones_like(a)  # volpipe shades the surface opaque
-    ctf = vtk.vtkColorTransferFunction()
+    ctf = vtkColorTransferFunction()
     ctf.SetColorSpaceToRGB()
     ctf.SetClamping(True)
-    pwf = vtk.vtkPiecewiseFunction()
+    pwf = vtkPiecewiseFunction()
     pwf.SetClamping(True)
     if has_bad:
         below = lo_s - (pos[-1] - lo_s)
@@ -300,7 +303,7 @@ def _shading(scene: Scene):
 
 def build_vtk_scene(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
                     camera: Camera | None = None) -> VtkScene:
-    """The pyvista/VTK objects that render ``scene`` like volpipe does (not yet rendered).
+    """The VTK objects that render ``scene`` like volpipe does (not yet rendered).
 
     Parameters
     ----------
@@ -330,8 +333,15 @@ def build_vtk_scene(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
         with fewer than 2 points along an axis.
     """
     _headless_default()
-    import pyvista as pv
-    import vtk
+    # Importing these registers the OpenGL implementations of VTK's render window,
+    # renderer and volume mappers (object factory overrides); each import is only the
+    # module it names.
+    import vtkmodules.vtkRenderingOpenGL2  # noqa: F401
+    import vtkmodules.vtkRenderingVolumeOpenGL2  # noqa: F401
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonDataModel import vtkImageData
+    from vtkmodules.vtkRenderingCore import (vtkLight, vtkRenderWindow, vtkRenderer, vtkVolume,
+                                             vtkVolumeProperty)
 
     _check_mapper(mapper)
     if not isinstance(scene, Scene):
@@ -367,14 +377,21 @@ def build_vtk_scene(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
         notes.append(f"render.early_termination {r['early_termination']}: VTK stops at its own "
                      "fixed threshold (GPU: alpha > 1 - 1/255)")
 
-    pl = pv.Plotter(off_screen=True, window_size=(width * n, height * n), lighting="none")
-    pl.render_window.SetMultiSamples(0)
-    pl.render_window.SetAlphaBitPlanes(1)
-    pl.set_background((0.0, 0.0, 0.0))
-    pl.renderer.SetBackgroundAlpha(0.0)
+    # What pyvista.Plotter(off_screen=True, lighting="none") sets up, without its
+    # interactor and overlay renderers (which draw nothing here).
+    window = vtkRenderWindow()
+    window.SetOffScreenRendering(1)
+    window.SetMultiSamples(0)
+    window.SetAlphaBitPlanes(1)
+    window.SetSize(width * n, height * n)
+    ren = vtkRenderer()
+    ren.SetBackground(0.0, 0.0, 0.0)
+    ren.SetBackgroundAlpha(0.0)
+    ren.SetAutomaticLightCreation(False)  # lighting="none": only the scene's light
+    window.AddRenderer(ren)
     shading = _shading(scene)
     if shading is not None:
-        light = vtk.vtkLight()
+        light = vtkLight()
         if getattr(shading, "light", "headlight") == "headlight":
             light.SetLightTypeToHeadlight()
         else:
@@ -384,7 +401,7 @@ def build_vtk_scene(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
             light.SetPosition(*(-d))  # VTK: light at position shining to the focal point
             light.SetFocalPoint(0.0, 0.0, 0.0)
         light.SetIntensity(1.0)
-        pl.renderer.AddLight(light)
+        ren.AddLight(light)
         notes.append(f"shading {shading.model}: VTK computes its own gradients (central "
                      "differences of the scalars it gets) and uses its own Phong variant")
 
@@ -393,12 +410,18 @@ def build_vtk_scene(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
         spec = scene.transfer[name]
         raw = timestep[name].data
         values, has_bad = _vtk_values(tf, raw, notes, name)
-        image = pv.ImageData(dimensions=grid.dims, spacing=grid.spacing, origin=grid.origin)
-        image.point_data[name] = values  # x fastest, as [z, y, x] C order flattens
-        image.point_data.active_scalars_name = name
+        image = vtkImageData()
+        image.SetDimensions(*grid.dims)
+        image.SetSpacing(*grid.spacing)
+        image.SetOrigin(*grid.origin)
+        # x fastest, as [z, y, x] C order flattens; VTK copies the array (deep=True),
+        # so nothing it holds points into memory freed later.
+        scalars = numpy_to_vtk(values, deep=True)
+        scalars.SetName(name)
+        image.GetPointData().SetScalars(scalars)
         ctf, pwf = _transfer_to_vtk(tf, weight=float(spec.get("weight", 1.0)), mode=mode,
                                     has_bad=has_bad)
-        prop = vtk.vtkVolumeProperty()
+        prop = vtkVolumeProperty()
         prop.SetColor(ctf)
         prop.SetScalarOpacity(pwf)
         prop.SetScalarOpacityUnitDistance(tf.opacity_unit)
@@ -419,24 +442,24 @@ def build_vtk_scene(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
             prop.ShadeOff()
         m = _new_mapper(mapper, mode, bool(r["jitter"]), step_world, notes)
         m.SetInputData(image)
-        vol = vtk.vtkVolume()
+        vol = vtkVolume()
         vol.SetMapper(m)
         vol.SetProperty(prop)
-        pl.renderer.AddVolume(vol)
+        ren.AddVolume(vol)
         volumes.append(vol)
         props[name] = prop
         mappers[name] = m
     if len(volumes) > 1:
         notes.append(f"{len(volumes)} fields as {len(volumes)} separate vtkVolumes: VTK composites "
                      "them one over the other, volpipe mixes them per sample")
-    _set_camera(pl.renderer.GetActiveCamera(), cam)
-    pl.renderer.ResetCameraClippingRange()
-    return VtkScene(pl, volumes, props, mappers, cam, width, height, n, notes)
+    _set_camera(ren.GetActiveCamera(), cam)
+    ren.ResetCameraClippingRange()
+    return VtkScene(window, ren, volumes, props, mappers, cam, width, height, n, notes)
 
 
 def vtk_render(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
                      camera: Camera | None = None, repeats: int = 5) -> VtkResult:
-    """Render ``scene`` with pyvista/VTK like volpipe renders it (see the module docstring).
+    """Render ``scene`` with VTK like volpipe renders it (see the module docstring).
 
     Parameters
     ----------
@@ -455,8 +478,7 @@ def vtk_render(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
         As :func:`build_vtk_scene`, or ``repeats`` < 1.
     """
     _headless_default()
-    import pyvista as pv
-    import vtk
+    from vtkmodules.vtkCommonCore import vtkVersion
 
     if not (isinstance(repeats, int) and repeats >= 1):
         raise ValueError(f"repeats: got {repeats!r}, expected an integer >= 1")
@@ -469,8 +491,7 @@ def vtk_render(scene: Scene, timestep: Timestep, *, mapper: Mapper = "gpu",
         meta = {
             "mapper": mapper,
             "mapper_class": type(next(iter(vs.mappers.values()))).__name__,
-            "vtk_version": vtk.vtkVersion.GetVTKVersion(),
-            "pyvista_version": pv.__version__,
+            "vtk_version": vtkVersion.GetVTKVersion(),
             "render_window": type(vs.render_window).__name__,
             "first_render_ms": first * 1e3,
             "render_ms": [t * 1e3 for t in times],
@@ -512,10 +533,10 @@ def vtk_project(vs: VtkScene, points) -> np.ndarray:
     ndarray, shape (N, 2), float64
         (row, col) in pixels of the final image.
     """
-    import vtk
+    from vtkmodules.vtkRenderingCore import vtkCoordinate
 
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    coord = vtk.vtkCoordinate()
+    coord = vtkCoordinate()
     coord.SetCoordinateSystemToWorld()
     out = np.empty((len(pts), 2))
     h = vs.height * vs.supersample

@@ -15,7 +15,8 @@ from __future__ import annotations
 from numba import njit, types
 from numba.extending import overload
 
-from ..shading import N_PARAMS, lighting_terms
+from ..shading import N_PARAMS
+from .lighting import lighting_terms
 from .classify import L_B, L_G, L_R, lerp, lut_index, lut_pos
 from .composite import composite_sample, last_k, step_alpha, u_at
 from .sampling import FASTMATH, ft, sample, sample4
@@ -130,7 +131,7 @@ def lit_colour(shade, r, g, b, gxv, gyv, gzv, dx, dy, dz):  # pragma: no cover -
     Returns
     -------
     (r, g, b) : floats (working precision)
-        ``c · m + s`` with ``(m, s)`` of ``volpipe.render.shading.lighting_terms``.
+        ``c · m + s`` with ``(m, s)`` of ``volpipe.render.kernels.lighting.lighting_terms``.
     """
     raise NotImplementedError
 

@@ -7,7 +7,8 @@ import math
 
 from numba import njit
 
-from ..shading import P_MODEL, MODEL_NONE, lighting_terms
+from ..shading import P_MODEL, MODEL_NONE
+from .lighting import lighting_terms
 from .classify import L_B, L_G, L_R, lut_at, lut_pos, range_color
 from .composite import ray_frame, u_at
 from .sampling import FASTMATH, ft, sample

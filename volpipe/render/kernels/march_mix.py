@@ -6,7 +6,7 @@ Per sample, one stencil interpolates every component of the voxel (fields and
 gradients, :func:`.sampling.sample_all`). Each channel maps its value to its LUT
 row (:mod:`.classify`); the exact 2-D primitives (``volpipe.render.transfer2d``,
 float64) over (value, |∇f|) add one more medium to the channel (extinction added,
-colour extinction-weighted); shading (``volpipe.render.shading.lighting_terms``)
+colour extinction-weighted); shading (``volpipe.render.kernels.lighting.lighting_terms``)
 turns its straight colour ``c`` into ``c·m + s``. The channels then mix as media:
 ``sigma = sum sigma_k``, colour ``sum sigma_k c_k / sigma``, and the segment's opacity
 is ``1 - exp(-sigma Δs)``; for a full step the product of the channels' baked
@@ -24,9 +24,9 @@ import math
 import numpy as np
 from numba import njit
 
-from ..shading import lighting_terms
+from .lighting import lighting_terms
 from ..transfer import SIGMA_MAX
-from ..transfer2d import tf2d_eval_rows
+from .tf2d import tf2d_eval_rows
 from .classify import L_ASTEP, L_B, L_G, L_R, L_SIGMA, lerp3, lut_index, lut_pos, range_color
 from .composite import composite_sample, partial_alpha, u_at
 from .sampling import FASTMATH, ft, nearest_offset, stencil, trilerp

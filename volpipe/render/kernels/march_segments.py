@@ -34,7 +34,8 @@ import numpy as np
 from numba import njit
 
 from ..macrocells import cell_of, cube_exit_t
-from ..shading import MODEL_NONE, P_MODEL, lighting_terms
+from ..shading import MODEL_NONE, P_MODEL
+from .lighting import lighting_terms
 from .classify import L_B, L_G, L_R, L_SIGMA, lerp3, lut_index, lut_pos, range_color
 from .composite import last_k, over_mix, ray_frame, skip_empty, u_at, write_out
 from .march_mix import add_medium
