@@ -27,8 +27,8 @@ W, H = 40, 32          # tiny.yaml's image size
 IDS = ["00000", "49978"]
 
 
-def snakemake(workdir: Path, *args, check=True, timeout=900):
-    env = dict(os.environ)
+def snakemake(workdir: Path, *args, check=True, timeout=900, env=None):
+    env = dict(os.environ if env is None else env)
     env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".numba_cache"))
     env.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
     env.setdefault("MPLBACKEND", "Agg")
@@ -63,10 +63,14 @@ def _copy_configs(dst: Path) -> None:
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
+    # As `volpipe workflow run` (so `make run`) runs it: the jobs forked from a job server.
+    from volpipe.jobserver import started
     work = tmp_path_factory.mktemp("wf")
     _copy_configs(work)
-    snakemake(work, "--configfile", "configs/tiny.yaml", "--profile",
-              ROOT / "workflow/profiles/local", "--cores", "2")
+    with started(str(work / "configs" / "tiny.yaml"), log=work / "jobserver.log") as env:
+        code, out = snakemake(work, "--configfile", "configs/tiny.yaml", "--profile",
+                              ROOT / "workflow/profiles/local", "--cores", "2", env=env)
+    (work / "first_run.log").write_text(out)
     return work
 
 
@@ -116,6 +120,25 @@ def test_every_expected_output_exists_and_is_valid(tiny):
     # gradients only for the shaded field
     grads = sorted(p.name for p in (tiny / "data/yA31/store/full").rglob("*.gradient.json"))
     assert grads == ["prs.gradient.json", "prs.gradient.json"]
+
+
+def test_the_job_server_ran_every_job_and_fresh_processes_give_the_same_images(tiny, tmp_path):
+    # Every job of the first run went through the server (its count equals Snakemake's)...
+    done = re.findall(r"(\d+) of \1 steps \(100%\) done", (tiny / "first_run.log").read_text())
+    served = re.findall(r"served (\d+) job", (tiny / "jobserver.log").read_text())
+    assert done and served and int(served[-1]) == int(done[-1]) - 1  # all but the `all` rule
+    # ...and the same config without it (each job a fresh process) writes the same images.
+    _copy_configs(tmp_path)
+    snakemake(tmp_path, "--configfile", "configs/tiny.yaml", "--profile",
+              ROOT / "workflow/profiles/local", "--cores", "2")
+    ours = sorted(p.relative_to(_rep(tiny)) for p in _rep(tiny).rglob("*")
+                  if p.suffix in (".png", ".exr", ".gif", ".mp4"))
+    theirs = sorted(p.relative_to(_rep(tmp_path)) for p in _rep(tmp_path).rglob("*")
+                    if p.suffix in (".png", ".exr", ".gif", ".mp4"))
+    assert ours == theirs and len(ours) > 20
+    differ = [str(p) for p in ours
+              if (_rep(tiny) / p).read_bytes() != (_rep(tmp_path) / p).read_bytes()]
+    assert differ == []
 
 
 def test_gradient_cache_is_the_gradient_of_the_stored_field(tiny):

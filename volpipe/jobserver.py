@@ -292,7 +292,7 @@ def serve(path: str, token: str, *, run, config: str | None = None) -> None:
     finally:
         os.umask(old)
     listener.listen(64)
-    stop = []
+    stop, served = [], 0
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # the children are reaped by the kernel
     try:
@@ -320,9 +320,11 @@ def serve(path: str, token: str, *, run, config: str | None = None) -> None:
                     _child(conn, listener, token, run)
                 finally:
                     os._exit(1)  # a child never returns to this loop
+            served += 1
             conn.close()
     finally:
         listener.close()
+        print(f"volpipe job server: served {served} job(s)", file=sys.stderr, flush=True)
         try:
             os.unlink(path)
         except OSError:
@@ -337,6 +339,9 @@ class started:
     ----------
     config : str, optional
         Workflow config whose scenes' kernels the server loads first.
+    log : path-like, optional
+        File for the server's own messages (ready, jobs served); default: this process's
+        standard error.
 
     Examples
     --------
@@ -344,8 +349,9 @@ class started:
     ...     subprocess.call(["snakemake", ...], env=env)
     """
 
-    def __init__(self, config: str | None = None):
+    def __init__(self, config: str | None = None, *, log=None):
         self.config = config
+        self.log = log
         self.proc = None
         self.dir = None
 
@@ -360,7 +366,12 @@ class started:
         cmd = [sys.executable, "-m", "volpipe.cli", "workflow", "serve"]
         if self.config:
             cmd += ["--config", self.config]
-        self.proc = subprocess.Popen(cmd, env=env)
+        err = open(self.log, "ab") if self.log else None
+        try:
+            self.proc = subprocess.Popen(cmd, env=env, stderr=err)
+        finally:
+            if err:
+                err.close()
         # The server binds its socket before it preloads (a fraction of a second); jobs
         # that start before that run in their own processes.
         import time
