@@ -7,9 +7,9 @@ matplotlib, SciPy and VTK: 0.5-1.5 s per job, paid 168 times by the default conf
 render kernels take 0.1-1 s). The job server pays that once per workflow run:
 
 - :func:`serve` (``volpipe workflow serve``, started by ``volpipe workflow run`` and so by
-  ``scripts/run.sh``) binds a Unix socket, imports what the job commands use, renders each
-  of the config's scenes once at 16x16 (:func:`volpipe.warmup.warmup`: the kernels are
-  then loaded in this process), and waits.
+  ``scripts/run.sh``) imports what the job commands use, renders each of the config's
+  scenes once at 16x16 (:func:`volpipe.warmup.warmup`: the kernels are then loaded in this
+  process), then binds a Unix socket and waits; :class:`started` returns once it is bound.
 - Each job's ``volpipe`` command line (:func:`volpipe.cli.program`) finds the server in its
   environment (``VOLPIPE_JOB_SERVER``, ``VOLPIPE_JOB_TOKEN``) and :func:`forward` s its
   arguments, working directory, environment and standard streams (file descriptors, over
@@ -49,6 +49,7 @@ __all__ = ["forward", "serve", "started", "ENV_SOCKET", "ENV_TOKEN"]
 
 ENV_SOCKET = "VOLPIPE_JOB_SERVER"
 ENV_TOKEN = "VOLPIPE_JOB_TOKEN"
+READY_TIMEOUT_S = 900.0  # longest wait for the server's preload (an empty Numba cache)
 MAX_REQUEST = 1 << 22  # bytes of one request (argv, cwd, environment); a job spec is ~2 kB
 _LEN = struct.Struct("!I")
 _STATUS = struct.Struct("!i")
@@ -285,19 +286,21 @@ def serve(path: str, token: str, *, run, config: str | None = None) -> None:
     if os.path.exists(path):
         raise ValueError(f"{ENV_SOCKET}: {path!r} exists; expected a new socket path")
     parent = os.getppid()
+    stop, served = [], 0
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    lean_process()
+    # Preloaded first, then bound: the socket appears when the server is ready (started()
+    # waits for it), so no job waits on a server that is still compiling kernels.
+    missing = _preload(config)
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     old = os.umask(0o177)
     try:
-        listener.bind(path)  # bound first: jobs that come early wait in the backlog
+        listener.bind(path)
     finally:
         os.umask(old)
     listener.listen(64)
-    stop, served = [], 0
-    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # the children are reaped by the kernel
     try:
-        lean_process()
-        missing = _preload(config)
         print(f"volpipe job server: ready at {path}"
               + (f" (not preloaded: {', '.join(missing)})" if missing else ""),
               file=sys.stderr, flush=True)
@@ -372,12 +375,13 @@ class started:
         finally:
             if err:
                 err.close()
-        # The server binds its socket before it preloads (a fraction of a second); jobs
-        # that start before that run in their own processes.
+        # The socket appears once the server has preloaded (seconds; longer while it
+        # compiles a config's kernels into an empty cache). Waited for, so that the jobs
+        # find it; if it never comes, they run in their own processes.
         import time
         t0 = time.monotonic()
         while not os.path.exists(env[ENV_SOCKET]) and self.proc.poll() is None \
-                and time.monotonic() - t0 < 10.0:
+                and time.monotonic() - t0 < READY_TIMEOUT_S:
             time.sleep(0.02)
         return env
 
