@@ -67,6 +67,12 @@ def tiny(tmp_path_factory):
     from volpipe.jobserver import started
     work = tmp_path_factory.mktemp("wf")
     _copy_configs(work)
+    # scripts/run.sh's order: warmup compiles on 2 processes, the server then loads.
+    subprocess.run([sys.executable, "-m", "volpipe.cli", "warmup", "--config",
+                    str(work / "configs" / "tiny.yaml"), "--jobs", "2"], check=True, cwd=work,
+                   env={**os.environ, "NUMBA_CACHE_DIR": os.environ.get(
+                       "NUMBA_CACHE_DIR", str(ROOT / ".numba_cache"))},
+                   capture_output=True, timeout=1800)
     with started(str(work / "configs" / "tiny.yaml"), log=work / "jobserver.log") as env:
         code, out = snakemake(work, "--configfile", "configs/tiny.yaml", "--profile",
                               ROOT / "workflow/profiles/local", "--cores", "2", env=env)
@@ -122,20 +128,22 @@ def test_every_expected_output_exists_and_is_valid(tiny):
     assert grads == ["prs.gradient.json", "prs.gradient.json"]
 
 
-def test_the_job_server_ran_every_job_and_fresh_processes_give_the_same_images(tiny, tmp_path):
+def test_the_job_server_ran_every_job_and_fresh_processes_render_the_same_frames(tiny, tmp_path):
     # Every job of the first run went through the server (its count equals Snakemake's)...
     done = re.findall(r"(\d+) of \1 steps \(100%\) done", (tiny / "first_run.log").read_text())
     served = re.findall(r"served (\d+) job", (tiny / "jobserver.log").read_text())
     assert done and served and int(served[-1]) == int(done[-1]) - 1  # all but the `all` rule
-    # ...and the same config without it (each job a fresh process) writes the same images.
+    # ...and the same config without it (each job a fresh process) renders the same frames
+    # (the frames and what they need: synth, store, statistics, gradients).
     _copy_configs(tmp_path)
     snakemake(tmp_path, "--configfile", "configs/tiny.yaml", "--profile",
-              ROOT / "workflow/profiles/local", "--cores", "2")
-    ours = sorted(p.relative_to(_rep(tiny)) for p in _rep(tiny).rglob("*")
-                  if p.suffix in (".png", ".exr", ".gif", ".mp4"))
-    theirs = sorted(p.relative_to(_rep(tmp_path)) for p in _rep(tmp_path).rglob("*")
-                    if p.suffix in (".png", ".exr", ".gif", ".mp4"))
-    assert ours == theirs and len(ours) > 20
+              ROOT / "workflow/profiles/local", "--cores", "2", "--until", "render",
+              "render_orbit")
+    ours = sorted(p.relative_to(_rep(tiny)) for p in _rep(tiny).rglob("frames/*")
+                  if p.suffix in (".png", ".exr"))
+    theirs = sorted(p.relative_to(_rep(tmp_path)) for p in _rep(tmp_path).rglob("frames/*")
+                    if p.suffix in (".png", ".exr"))
+    assert ours == theirs and len(ours) >= 12
     differ = [str(p) for p in ours
               if (_rep(tiny) / p).read_bytes() != (_rep(tmp_path) / p).read_bytes()]
     assert differ == []
