@@ -29,7 +29,9 @@ setup: $(STAMP)
 run: $(STAMP)
 	bash scripts/run.sh
 
-test: $(STAMP)
+# The Numba cache is warmed first, on 2 processes (the suite then compiles little, on one):
+# 8 min 23 s in all from an empty cache against 9 min 18 s for pytest alone (docs/workflow.md).
+test: setup
 	$(VENV)/bin/python -m pytest -q $(PYTEST_ARGS)
 
 # Generated data and outputs (all git-ignored); the venv and Numba cache stay.

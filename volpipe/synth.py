@@ -271,7 +271,10 @@ def _smoothstep(a, b, x):
 def _blast_profile(xi):
     """Friedlander-like shell in ``xi = (r - R) / width``: 1 at the front, decaying behind it
     with a negative phase (minimum −e⁻² at xi = −2), the front smoothed over 0.35 width."""
-    return np.where(xi <= 0, (1.0 + xi) * np.exp(np.maximum(xi, -30.0)), np.exp(-(xi / 0.35) ** 2))
+    # |xi| clipped at 30 before squaring: exp(-(30/0.35)^2) is already 0.0 in float64, and
+    # an unclipped square of a huge xi (any seed and resolution) would overflow.
+    return np.where(xi <= 0, (1.0 + xi) * np.exp(np.maximum(xi, -30.0)),
+                    np.exp(-(np.minimum(np.abs(xi), 30.0) / 0.35) ** 2))
 
 
 def _below(h, y, cell):
