@@ -50,6 +50,7 @@ __all__ = ["forward", "serve", "started", "ENV_SOCKET", "ENV_TOKEN"]
 ENV_SOCKET = "VOLPIPE_JOB_SERVER"
 ENV_TOKEN = "VOLPIPE_JOB_TOKEN"
 READY_TIMEOUT_S = 900.0  # longest wait for the server's preload (an empty Numba cache)
+REQUEST_TIMEOUT_S = 30.0  # for a connected client to send its whole request
 MAX_REQUEST = 1 << 22  # bytes of one request (argv, cwd, environment); a job spec is ~2 kB
 _LEN = struct.Struct("!I")
 _STATUS = struct.Struct("!i")
@@ -106,6 +107,7 @@ def forward(argv: list[str]) -> int | None:
         sent = sock.sendmsg([data], [(socket.SOL_SOCKET, socket.SCM_RIGHTS, fds)])
         sock.sendall(data[sent:])
         if sock.recv(1) != _ACCEPTED:
+            sock.close()
             return None
     except OSError:
         sock.close()
@@ -167,9 +169,14 @@ def _watch(conn: socket.socket, state: dict) -> None:
 
 def _run_child(conn: socket.socket, token: str, state: dict, run) -> int:
     """In the forked child: take the job's streams, directory and environment, run it."""
-    loaded = _load_request(conn, token)
+    conn.settimeout(REQUEST_TIMEOUT_S)  # a client that connects and sends nothing is dropped
+    try:
+        loaded = _load_request(conn, token)
+    except OSError:  # including the timeout
+        loaded = None
     if loaded is None:
         return 2
+    conn.settimeout(None)
     req, fds = loaded
     for fd, std in zip(fds, _STDIO):
         os.dup2(fd, std)
