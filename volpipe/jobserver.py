@@ -204,7 +204,6 @@ def _child(conn: socket.socket, listener: socket.socket, token: str, run) -> Non
     """Run one job in this forked child and end the process (never returns): the exit
     handlers and the streams are done before the status goes back, so the job's log is
     complete when the job process exits."""
-    import atexit
     status, state = 1, {"done": False, "accepted": False}
     try:
         listener.close()
@@ -220,14 +219,10 @@ def _child(conn: socket.socket, listener: socket.socket, token: str, run) -> Non
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # no interrupt past this point
         state["done"] = True
         try:
-            atexit._run_exitfuncs()  # as the interpreter's exit would (volpipe/startup.py)
-        except BaseException:  # noqa: BLE001
+            from .startup import run_exit_steps
+            run_exit_steps()  # as volpipe.startup.end_process, before the status goes back
+        except BaseException:  # noqa: BLE001 - the status is still sent, the child still ends
             pass
-        for stream in (sys.stdout, sys.stderr):
-            try:
-                stream.flush()
-            except (OSError, ValueError):
-                pass
         if state["accepted"]:
             try:
                 conn.sendall(_STATUS.pack(status))

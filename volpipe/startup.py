@@ -166,10 +166,16 @@ def end_process(status: int) -> None:
     main = threading.main_thread()
     if any(t is not main and t.is_alive() and not t.daemon for t in threading.enumerate()):
         return
+    run_exit_steps()
+    os._exit(status)
+
+
+def run_exit_steps() -> None:
+    """What an exit does before the process ends: the exit handlers (:mod:`atexit`), then
+    flushing standard output and error (a stream that cannot be flushed is skipped)."""
     atexit._run_exitfuncs()  # the interpreter's own exit step (CPython's atexit module)
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
         except (OSError, ValueError):  # a closed pipe (`volpipe info x | head`) or stream
             pass
-    os._exit(status)
