@@ -87,7 +87,7 @@ def test_kind_and_float32_within_the_stated_bound_of_float64(case, ts):
 @pytest.mark.parametrize("case", ["mixed", "mixed_shaded"])
 def test_the_multi_field_march_equals_the_general_one(case, ts):
     """CompositeMulti is the general march without its per-channel tests: the same image."""
-    from volpipe.render.api import prepare, run_kernel
+    from volpipe.render.api import _root, prepare, run_kernel
     from volpipe.render.kernels.inputs import CompositeMix
     prep = prepare(_scene(case, "float64", jitter=True, seed=2), ts)
     assert type(prep.kind).__name__ == "CompositeMulti"
@@ -97,6 +97,76 @@ def test_the_multi_field_march_equals_the_general_one(case, ts):
     assert multi.samples == general.samples and multi.closed_form == general.closed_form
     np.testing.assert_allclose(multi.rgba, general.rgba, rtol=0, atol=1e-13)
     np.testing.assert_array_equal(np.isfinite(multi.depth), np.isfinite(general.depth))
+
+
+CULL_CAMERAS = {
+    "orbit": {"azimuth": 30, "elevation": 20, "distance": 2.2},
+    "below": {"azimuth": 200, "elevation": -50, "distance": 1.4},
+    "ortho": {"azimuth": 75, "elevation": 10, "distance": 2.0, "projection": "orthographic"},
+    "inside": {"azimuth": 10, "elevation": 5, "distance": 0.2},  # corners behind: no bound
+}
+
+
+@pytest.mark.parametrize("camera", sorted(CULL_CAMERAS))
+@pytest.mark.parametrize("fields, render", [
+    (["v03"], {}), (["v03"], {"jitter": True, "seed": 4}),
+    (["v03", "tev"], {"precision": "float64"})])
+def test_pixels_whose_rays_meet_no_visible_cell_equal_the_marched_ones(camera, fields, render,
+                                                                      ts, monkeypatch):
+    """Pixels outside the projected box of the visible cells are not marched: the image,
+    depth and sample count (taken + skipped + closed form) equal a render marching every
+    pixel, with supersampling, jitter, perspective and orthographic cameras."""
+    from volpipe.render import api
+    opac = {"range": [0, 1], "colormap": "volpipe:asteroid", "opacity": [[0.3, 0], [0.6, 0.5]]}
+    tev = {**TEV, "opacity": [[0.0, 0.0], [0.5, 0.0], [0.7, 0.3]]}
+    scene = Scene.from_dict({
+        "fields": fields, "camera": CULL_CAMERAS[camera],
+        "image": {"width": 40, "height": 32, "supersample": 2},
+        "render": {"macrocell": 4, **render},
+        "transfer": {"v03": opac, **({"tev": tev} if "tev" in fields else {})}})
+    prep = api.prepare(scene, ts)
+    vis = prep.view.visible
+    culled = ((vis[0] > 0) or (vis[1] < 39) or (vis[2] > 0) or (vis[3] < 31))
+    assert culled == (camera != "inside"), vis
+    got = api.render(scene, ts)
+    monkeypatch.setattr(api, "visible_rect", lambda *a, **k: api._ALL_VISIBLE.copy())
+    ref = api.render(scene, ts)
+    np.testing.assert_array_equal(got.rgba, ref.rgba)
+    np.testing.assert_array_equal(got.depth, ref.depth)
+    total = [r.stats["samples"] + r.stats["samples_skipped"] + r.stats["samples_closed_form"]
+             for r in (got, ref)]
+    assert total[0] == total[1]
+    if culled:
+        assert ref.rgba[..., 3].max() > 0  # something is visible
+        assert got.stats["samples"] < ref.stats["samples"]
+
+
+@pytest.mark.parametrize("case", ["shaded", "mixed_shaded"])
+def test_a_second_render_reuses_the_interleaved_copy_of_fields_and_gradients(case, ts,
+                                                                              monkeypatch):
+    """The gradient components reach the interleaving as fresh views of the cached gradients
+    on every call: the copy (and the uniform cells built from it) is still reused, and a
+    new timestep's fields are not mistaken for it."""
+    from volpipe.render import macrocells
+    from volpipe.render.api import _root, prepare, run_kernel
+    from volpipe.synth import generate
+    scene = _scene(case, "float32")
+    first = prepare(scene, ts)
+    built = []
+    real = macrocells.uniform_radius
+    monkeypatch.setattr(macrocells, "uniform_radius",
+                        lambda *a, **k: built.append(1) or real(*a, **k))
+    second = prepare(scene, ts)
+    assert first.vol.nc > 2  # fields and gradients interleaved, a copy
+    assert _root(first.vol.data) is _root(second.vol.data)
+    assert built == []  # the uniform cells of the same copy are not built again
+    np.testing.assert_array_equal(run_kernel(first).rgba, run_kernel(second).rgba)
+    other = generate("yA31", 30000, resolution=24, fields=["v02", "v03", "tev"])
+    third = prepare(scene, other)
+    assert built == [1]
+    assert not np.shares_memory(third.vol.data, first.vol.data)
+    ref = third.vol.data.reshape(24, 24, 24, -1)[..., 0]
+    np.testing.assert_array_equal(ref, other["v02"].data)
 
 
 @pytest.mark.parametrize("case", ["one_jitter_ss", "shaded", "mixed", "mip", "iso"])

@@ -13,8 +13,8 @@ import pytest
 
 import volpipe
 from volpipe import Grid, Scene, Timestep, Volume
-from volpipe.render.macrocells import (UNIFORM_BASE, build_uniform, cell_runs, n_cells,
-                                       uniform_radius)
+from volpipe.render.macrocells import (UNIFORM_BASE, build_constant, build_uniform, cell_runs,
+                                       n_cells, uniform_radius)
 
 
 def _brute_uniform(vox, block):
@@ -66,6 +66,54 @@ def test_uniform_cells_and_radii_match_brute_force(seed, block):
         assert rad[c] == r, c
 
 
+def _brute_radius(vox, uni, rel, block, cap):
+    """Per uniform cell: grow r while every cell of the radius-r cube is uniform, reads
+    the same components and holds the same constants in them."""
+    out = np.zeros(uni.shape, np.int32)
+    first = vox[::block, ::block, ::block][:uni.shape[0], :uni.shape[1], :uni.shape[2]]
+    for c in np.ndindex(uni.shape):
+        if not uni[c]:
+            continue
+        r = 1
+        while r <= cap:
+            ok = True
+            for d in np.ndindex(uni.shape):
+                if max(abs(a - b) for a, b in zip(d, c)) <= r:
+                    same = (np.array_equal(rel[d], rel[c])
+                            and np.array_equal(first[d][rel[c]], first[c][rel[c]]))
+                    ok &= bool(uni[d]) and same
+            if not ok:
+                break
+            r += 1
+        out[c] = r
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_components_that_do_not_matter_in_a_cell_do_not_break_its_uniformity(seed):
+    """``relevant`` leaves out, per cell, the components no visible channel reads there."""
+    block = 4
+    vox = _blocky(seed, nc=3, block=block)
+    rng = np.random.default_rng(seed + 10)
+    vox[..., 2] += rng.random(vox.shape[:3], dtype=np.float32)  # a component varying everywhere
+    const = build_constant(vox, block=block)
+    for c in range(3):
+        np.testing.assert_array_equal(const[..., c], _brute_uniform(vox[..., c:c + 1], block))
+    assert not const[..., 2].any()
+    np.testing.assert_array_equal(build_uniform(vox, block=block), const.all(axis=3))
+    rel = np.ones(const.shape, bool)
+    rel[..., 2] = rng.random(const.shape[:3]) < 0.3  # component 2 matters in a few cells
+    uni = build_uniform(vox, block=block, constant=const, relevant=rel)
+    np.testing.assert_array_equal(uni, np.all(const | ~rel, axis=3))
+    assert uni.sum() > build_uniform(vox, block=block).sum()
+    rad = uniform_radius(vox, uni, block=block, cap=3, relevant=rel)
+    np.testing.assert_array_equal(rad, _brute_radius(vox, uni, rel, block, 3))
+    with pytest.raises(ValueError, match="relevant has shape"):
+        uniform_radius(vox, uni, block=block, relevant=rel[..., :2])
+    with pytest.raises(ValueError, match="relevant has shape"):
+        build_uniform(vox, block=block, relevant=rel[:1])
+
+
 def test_a_nan_cell_is_never_uniform_and_bad_shapes_are_errors():
     vox = np.zeros((9, 9, 9, 1), np.float32)
     vox[1, 1, 1, 0] = np.nan
@@ -106,6 +154,20 @@ def _slab_timestep(n=33):
 OPAC = [[0.0, 0.0], [0.1, 0.0], [0.5, 0.03], [1.0, 0.2]]
 
 
+def _veiled_timestep(n=33):
+    """:func:`_slab_timestep` with the second field noisy inside the constant slab, but
+    below the value where its transfer function becomes visible (``VEILED``)."""
+    ts = _slab_timestep(n)
+    a, b = ts["a"].data, ts["b"].data.copy()
+    rng = np.random.default_rng(11)
+    slab = (a == np.float32(0.8))
+    b[slab] = rng.random(int(slab.sum()), dtype=np.float32) * 0.4
+    return Timestep({"a": ts["a"], "b": Volume(b, ts["a"].grid, name="b")})
+
+
+VEILED = {"range": [0, 1], "colormap": "magma", "opacity": [[0, 0], [0.5, 0.0], [1, 0.4]]}
+
+
 def _scene(**over):
     d = {"fields": ["a"], "image": {"width": 24, "height": 20},
          "camera": {"azimuth": 20, "elevation": 70, "distance": 2.4},
@@ -128,12 +190,19 @@ CASES = {
                            "b": {"range": [0, 1], "colormap": "magma",
                                  "opacity": [[0, 0], [0.2, 0.1], [1, 0.4]]}}},
     "float32": {"render": {"precision": "float32"}},
+    # b varies inside a's constant slab but is transparent there: the slab stays uniform
+    "veiled": {"fields": ["a", "b"],
+               "transfer": {"a": {"range": [0, 1], "colormap": "viridis", "opacity": OPAC},
+                            "b": VEILED}},
+    "veiled_shaded": {"fields": ["a", "b"], "shading": {"model": "phong"},
+                      "transfer": {"a": {"range": [0, 1], "colormap": "viridis",
+                                         "opacity": OPAC}, "b": VEILED}},
 }
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_closed_form_uniform_cells_equal_sampling_every_step(case):
-    ts = _slab_timestep()
+    ts = _veiled_timestep() if case.startswith("veiled") else _slab_timestep()
     s = _scene(**CASES[case])
     on = volpipe.render(s, ts)
     off = volpipe.render(s.with_overrides({"render.empty_space_skipping": False}), ts)

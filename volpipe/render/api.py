@@ -147,28 +147,93 @@ def _view(cam: Camera, width: int, height: int, ss: int) -> KI.ViewIn:
     else:
         scale, persp = cam.parallel_scale, False
     frame = np.concatenate([cam.position, cam.forward, cam.right, cam.up, [scale]]).astype(np.float64)
-    return KI.ViewIn(frame, persp, int(width), int(height), 0, 0, int(ss))
+    return KI.ViewIn(frame, persp, int(width), int(height), 0, 0, int(ss), _ALL_VISIBLE.copy())
 
 
-_VOX_CACHE: dict = {}  # ids of the source arrays -> (weakrefs, interleaved array)
+_ALL_VISIBLE = np.array([-(1 << 62), 1 << 62, -(1 << 62), 1 << 62], dtype=np.int64)
+_NONE_VISIBLE = np.array([0, -1, 0, -1], dtype=np.int64)
+_CULLED_KINDS = (KI.CompositeOne, KI.CompositeOneShaded, KI.CompositeMix, KI.CompositeMulti)
+
+
+def visible_rect(cam: Camera, grid: Grid, empty: np.ndarray, block: int, width: int,
+                 height: int) -> np.ndarray:
+    """The image pixels whose rays may meet a visible macrocell.
+
+    The visible cells' bounding box, widened by one voxel, is projected (its 8 corners,
+    :meth:`Camera.project`); the rays of a pixel lie inside the pixel, so a pixel whose
+    square lies outside the corners' bounding rectangle, widened by one pixel, has no ray
+    that meets a visible cell, and its composite is exactly empty.
+
+    Parameters
+    ----------
+    cam : Camera
+    grid : Grid
+    empty : int32 array (ncz, ncy, ncx)
+        ``macrocells.cell_runs`` codes (> 0: empty); size 1: no skipping, every pixel.
+    block : int
+        Voxels per cell edge.
+    width, height : int
+        The full image (pixels).
+
+    Returns
+    -------
+    int64 array (4,)
+        ``[col_lo, col_hi, row_lo, row_hi]``, inclusive (``ViewIn.visible``); every pixel
+        when a corner lies at or behind a perspective camera.
+    """
+    if empty.size <= 1:
+        return _ALL_VISIBLE.copy()
+    cz, cy, cx = np.nonzero(empty <= 0)
+    if cz.size == 0:
+        return _NONE_VISIBLE.copy()
+    dims = np.asarray(grid.dims)  # (nx, ny, nz)
+    lo = np.array([cx.min(), cy.min(), cz.min()]) * block - 1.0
+    hi = np.minimum((np.array([cx.max(), cy.max(), cz.max()]) + 1) * block, dims - 1) + 1.0
+    idx = np.array([[(hi if (k >> a) & 1 else lo)[a] for a in range(3)] for k in range(8)])
+    corners = np.asarray(grid.origin) + idx * np.asarray(grid.spacing)
+    rc = cam.project(corners, width, height)
+    if not np.all(np.isfinite(rc)):
+        return _ALL_VISIBLE.copy()  # a corner at or behind the camera: no bound
+    if cam.projection == "perspective":
+        depth = (corners - np.asarray(cam.position)) @ np.asarray(cam.forward)
+        if not np.all(depth > 1e-9 * np.linalg.norm(hi - lo)):
+            return _ALL_VISIBLE.copy()
+    r0, c0 = np.floor(rc.min(axis=0)) - 1
+    r1, c1 = np.floor(rc.max(axis=0)) + 1
+    return np.array([c0, c1, r0, r1], dtype=np.int64)
+
+
+_VOX_CACHE: dict = {}  # identities of the source arrays -> (weakrefs, interleaved array)
+
+
+def _root(a: np.ndarray) -> np.ndarray:
+    """The array that owns ``a``'s memory (``a`` itself if it owns it)."""
+    while isinstance(a.base, np.ndarray):
+        a = a.base
+    return a
 
 
 def _interleave(arrays: list) -> np.ndarray:
     """``(nz, ny, nx, C)`` float32 with ``arrays[c]`` (each (nz, ny, nx)) as component c: a
     sample's stencil then touches the same cache lines for every component. A view (no
-    copy) for one array; the last result is cached (once per timestep and scene kind)."""
+    copy) for one array; the last result is cached (once per timestep and scene kind).
+
+    The cache key is each array's owner, address, shape and strides, not the array object:
+    the gradient components come as fresh views of the cached gradients on every call."""
     if len(arrays) == 1:
         return np.ascontiguousarray(arrays[0], dtype=np.float32)[..., None]
-    key = tuple(id(a) for a in arrays)
+    roots = [_root(a) for a in arrays]
+    key = tuple((id(r), a.__array_interface__["data"][0], a.shape, a.strides, a.dtype.str)
+                for r, a in zip(roots, arrays))
     hit = _VOX_CACHE.get(key)
-    if hit is not None and all(r() is a for r, a in zip(hit[0], arrays)):
+    if hit is not None and all(w() is r for w, r in zip(hit[0], roots)):
         return hit[1]
     _VOX_CACHE.clear()  # drop the old copy before allocating a new one
     out = np.empty(arrays[0].shape + (len(arrays),), dtype=np.float32)
     for c, a in enumerate(arrays):
         out[..., c] = a
     try:
-        _VOX_CACHE[key] = (tuple(weakref.ref(a) for a in arrays), out)
+        _VOX_CACHE[key] = (tuple(weakref.ref(r) for r in roots), out)
     except TypeError:  # an array that takes no weak reference: not cached
         pass
     return out
@@ -372,7 +437,8 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
                    r["interpolation"] == "nearest", dtype(iso))
     extra = KI.ExtraIn(shading.to_array().astype(dtype), levoy, lspan, tris, tspan)
     t = time.perf_counter()
-    empty, block = _empty_cells(scene, timestep, tfs, lut, t2, grads, gnames, vox)
+    empty, block = _empty_cells(scene, timestep, tfs, lut, t2, grads, gnames, vox, comp,
+                                gcomp)
     cellval, vblock = _extreme_cells(scene, timestep, next(iter(tfs)))
     if cellval.size > 1:
         block = vblock
@@ -390,6 +456,9 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
             step=step, grid=grid, minmax=_minmax, timestep=timestep, empty=empty,
             block=int(r["macrocell"]))
     view = _view(cam, img["width"], img["height"], img["supersample"])
+    if isinstance(kind, _CULLED_KINDS):  # the marches that skip empty cells per ray
+        view = view._replace(visible=visible_rect(cam, grid, empty, int(block), img["width"],
+                                                  img["height"]))
     return Prepared(kind, view, vol, chans, cells, ray, extra, int(img["width"]),
                     int(img["height"]), dtype, cam, grid, tfs, skip_build_s, skip_fraction,
                     shading.model, gnames, gradient_s, nonfinite, uniform_fraction, seg_stats)
@@ -626,17 +695,18 @@ def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
 
 
 def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t2: dict,
-                 grads: np.ndarray, gnames: list, vox: np.ndarray):
+                 grads: np.ndarray, gnames: list, vox: np.ndarray, comp: dict, gcomp: dict):
     """int32 (ncz, ncy, ncx) ``volpipe.render.macrocells.cell_runs`` of the macrocells transparent
     in every channel (> 0 where empty) and of the visible ones whose components ``vox``
-    (nz, ny, nx, nc) are all constant (``<= UNIFORM_BASE``); (1, 1, 1) zeros if off."""
+    (nz, ny, nx, nc) that matter there are constant (``<= UNIFORM_BASE``): those read by a
+    channel visible in the cell (:func:`_relevant`); (1, 1, 1) zeros if off."""
     r = scene.render
     off = np.zeros((1, 1, 1), dtype=np.int32)
     if r["mode"] != "composite" or not r["empty_space_skipping"]:
         return off, 1
     from .macrocells import FieldCells, build_gradient_max, cell_runs, empty_cells
     block = int(r["macrocell"])
-    cells = []
+    names, transparent = [], []
     for c, (name, tf) in enumerate(tfs.items()):
         has1d = bool(np.any(lut[c, :, L_SIGMA] > 0))
         has2d = bool(t2[name]) and scene.transfer[name].get("weight", 1.0) > 0
@@ -644,40 +714,74 @@ def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t
             continue  # a channel with no opacity (or weight 0) never stops a skip
         mn, mx = _minmax(timestep[name].data, block)
         gmax = build_gradient_max(grads[gnames.index(name)], block=block) if has2d else None
-        cells.append(FieldCells(mn=mn, mx=mx, opacity=lut[c, :, L_SIGMA] if has1d else None,
-                                range=tf.range, scale=tf.scale, tf2d=t2[name] if has2d else None,
-                                gmax=gmax))
-    if not cells:
+        cells = FieldCells(mn=mn, mx=mx, opacity=lut[c, :, L_SIGMA] if has1d else None,
+                           range=tf.range, scale=tf.scale, tf2d=t2[name] if has2d else None,
+                           gmax=gmax)
+        names.append(name)
+        transparent.append(empty_cells([cells]))  # this channel's transparent cells
+    if not names:
         return off, 1  # nothing is visible anywhere; the rays find that out cheaply
-    empty = empty_cells(cells)
+    empty = np.logical_and.reduce(transparent)  # = empty_cells of all the channels at once
     if empty.size <= 1:
         return off, 1
-    return cell_runs(empty, _uniform_radius(vox, block)), block
+    relevant = _relevant(scene, names, transparent, comp, gcomp, vox.shape[3])
+    return cell_runs(empty, _uniform_radius(vox, block, relevant)), block
 
 
-_UNIFORM_CACHE: dict = {}  # (id(array), shape, block) -> (weakref, radius grid)
+def _relevant(scene: Scene, names: list, transparent: list, comp: dict, gcomp: dict,
+              nc: int):
+    """bool (ncz, ncy, ncx, nc): per cell, the components that some channel visible there
+    reads (its value, its colour field, its gradient); None when that is every component
+    in every cell.
+
+    A channel transparent in a cell has zero extinction at every sample there (both LUT
+    entries of its interpolation are 0), so it adds nothing whatever its values: a cell
+    whose visible channels' components are constant is uniform, however the others vary."""
+    rel = np.zeros(transparent[0].shape + (nc,), dtype=bool)
+    for name, tr in zip(names, transparent):
+        spec = scene.transfer[name]
+        reads = {comp[name], comp[spec.get("color_field") or name]}
+        if name in gcomp:
+            reads |= {gcomp[name], gcomp[name] + 1, gcomp[name] + 2}
+        for i in reads:
+            rel[..., i] |= ~tr
+    return None if rel.all() else rel
 
 
-def _uniform_radius(vox: np.ndarray, block: int) -> np.ndarray:
-    """``volpipe.render.macrocells.uniform_radius`` of ``vox`` (nz, ny, nx, nc): a property of
-    the data alone (cells with the same constants are alike to every transfer function), so
-    it is built once per interleaved array and cached like the min/max grids."""
-    from .macrocells import build_uniform, uniform_radius
-    root = vox
-    while isinstance(root.base, np.ndarray):
-        root = root.base
-    key = (id(root), vox.shape, block)
-    hit = _UNIFORM_CACHE.get(key)
+_CONSTANT_CACHE: dict = {}  # (id(array), shape, block) -> (weakref, constant grid)
+_UNIFORM_CACHE: dict = {}  # (id(array), shape, block, relevance digest) -> (weakref, radii)
+
+
+def _cached(cache: dict, key: tuple, root: np.ndarray, build):
+    """``build()`` cached under ``key`` while ``root`` (``key[0]`` is its id) is alive."""
+    hit = cache.get(key)
     if hit is not None and hit[0]() is root:
         return hit[1]
-    rad = uniform_radius(vox, build_uniform(vox, block=block), block=block)
-    if len(_UNIFORM_CACHE) > 8:
-        _UNIFORM_CACHE.clear()
+    val = build()
+    if len(cache) > 8:
+        cache.clear()
     try:
-        _UNIFORM_CACHE[key] = (weakref.ref(root), rad)
+        cache[key] = (weakref.ref(root), val)
     except TypeError:  # pragma: no cover - arrays support weak references
         pass
-    return rad
+    return val
+
+
+def _uniform_radius(vox: np.ndarray, block: int, relevant=None) -> np.ndarray:
+    """``volpipe.render.macrocells.uniform_radius`` of ``vox`` (nz, ny, nx, nc) over the
+    ``relevant`` components (:func:`_relevant`; None: all). Which components are constant
+    per cell is a property of the data alone, built once per interleaved array; the radii
+    are cached per array and relevance (an animation's frames share them)."""
+    import hashlib
+    from .macrocells import build_constant, build_uniform, uniform_radius
+    root = _root(vox)
+    base = (id(root), vox.shape, block)
+    const = _cached(_CONSTANT_CACHE, base, root, lambda: build_constant(vox, block=block))
+    digest = None if relevant is None else hashlib.blake2b(
+        np.packbits(relevant).tobytes(), digest_size=16).digest()
+    return _cached(_UNIFORM_CACHE, base + (digest,), root, lambda: uniform_radius(
+        vox, build_uniform(vox, block=block, constant=const, relevant=relevant), block=block,
+        relevant=relevant))
 
 
 def channel_luts(scene: Scene, tfs: dict, step: float):

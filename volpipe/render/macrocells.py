@@ -46,7 +46,8 @@ _install_cache()  # cached kernels keyed by all renderer sources (see _numba_cac
 
 __all__ = ["n_cells", "build_minmax", "build_gradient_max", "range_max_table", "range_max",
            "lut_empty", "FieldCells", "empty_cells", "cell_of",
-           "steps_to_skip", "cube_exit_t", "cell_runs", "build_uniform", "uniform_radius",
+           "steps_to_skip", "cube_exit_t", "cell_runs", "build_constant", "build_uniform",
+           "uniform_radius",
            "UNIFORM_BASE", "dilate_max", "SKIP_MARGIN", "VALUE_SLACK", "INDEX_SLACK",
            "SCALE_LINEAR", "SCALE_LOG10"]
 
@@ -124,33 +125,39 @@ def _minmax_kernel(f, block, mn, mx):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _box_uniform(vox, box):
-    # every component at every point of the box equals its value at the box's first point
+def _box_constant(vox, box, c):
+    # component c at every point of the box equals its value at the box's first point
     z0, z1, y0, y1, x0, x1 = box
+    first = vox[z0, y0, x0, c]
     for k in range(z0, z1):
         for j in range(y0, y1):
             for i in range(x0, x1):
-                for c in range(vox.shape[3]):
-                    # != is true for NaN: a cell holding one is never uniform
-                    if vox[k, j, i, c] != vox[z0, y0, x0, c]:
-                        return False
+                # != is true for NaN: a cell holding one is never constant
+                if vox[k, j, i, c] != first:
+                    return False
     return True
 
 
 @njit(cache=True, nogil=True)
-def _uniform_kernel(vox, block, out):
-    for c in range(out.size):
-        cell, box = _cell_box(c, out.shape, block, vox.shape[:3])
-        out[cell] = _box_uniform(vox, box)
+def _constant_kernel(vox, block, out):
+    ncells = out.shape[0] * out.shape[1] * out.shape[2]
+    for c in range(ncells):
+        cell, box = _cell_box(c, out.shape[:3], block, vox.shape[:3])
+        for comp in range(vox.shape[3]):
+            out[cell[0], cell[1], cell[2], comp] = _box_constant(vox, box, comp)
 
 
-def build_uniform(vox, *, block: int = 8) -> np.ndarray:
-    """Cells in which every component of every point is the same (bit for bit).
+def _check_vox(vox, who):
+    v = np.asarray(vox)
+    if v.ndim != 4 or min(v.shape[:3]) < 2:
+        raise ValueError(f"{who}: expected an array (nz, ny, nx, nc) with at least 2 "
+                         f"points per axis, got shape {v.shape}")
+    return v
 
-    Inside such a cell every trilinear or nearest sample of every component (fields,
-    gradients) equals that constant up to the interpolation's rounding, so its samples
-    all classify, shade and composite alike: the composite marches take one and add
-    the cell's other full steps in closed form (``volpipe.render.kernels.composite``).
+
+def build_constant(vox, *, block: int = 8) -> np.ndarray:
+    """Per cell and component: whether the component is the same (bit for bit) at every
+    point of the cell.
 
     Parameters
     ----------
@@ -161,36 +168,80 @@ def build_uniform(vox, *, block: int = 8) -> np.ndarray:
 
     Returns
     -------
+    bool array (ncz, ncy, ncx, nc)
+        True where the cell's component is constant (never where it holds a NaN).
+
+    Raises
+    ------
+    ValueError
+        As :func:`build_uniform`.
+    """
+    block = _check_block(block)
+    v = _check_vox(vox, "build_constant")
+    out = np.empty(tuple(n_cells(n, block) for n in v.shape[:3]) + (v.shape[3],), dtype=np.bool_)
+    _constant_kernel(v, block, out)
+    return out
+
+
+def build_uniform(vox, *, block: int = 8, constant=None, relevant=None) -> np.ndarray:
+    """Cells in which every component that matters is the same (bit for bit) at every point.
+
+    Inside such a cell every trilinear or nearest sample of every such component (fields,
+    gradients) equals that constant up to the interpolation's rounding, so its samples
+    all classify, shade and composite alike: the composite marches take one and add
+    the cell's other full steps in closed form (``volpipe.render.kernels.composite``).
+
+    Parameters
+    ----------
+    vox, block
+        As :func:`build_constant`.
+    constant : bool array (ncz, ncy, ncx, nc), optional
+        :func:`build_constant` of ``vox`` (computed when not given).
+    relevant : bool array (ncz, ncy, ncx, nc), optional
+        The components that matter in each cell (default: all). A component that only a
+        channel transparent in the cell reads changes no sample there: the renderer
+        (``volpipe.render.api``) leaves it out.
+
+    Returns
+    -------
     bool array (ncz, ncy, ncx)
         True where the cell is uniform.
 
     Raises
     ------
     ValueError
-        For an array that is not (nz, ny, nx, nc) with at least 2 points per axis, or a
-        block that is not an integer >= 1.
+        For an array that is not (nz, ny, nx, nc) with at least 2 points per axis, a
+        block that is not an integer >= 1, or ``constant`` / ``relevant`` of another
+        shape than the cells × components.
     """
     block = _check_block(block)
-    v = np.asarray(vox)
-    if v.ndim != 4 or min(v.shape[:3]) < 2:
-        raise ValueError(f"build_uniform: expected an array (nz, ny, nx, nc) with at least 2 "
-                         f"points per axis, got shape {v.shape}")
-    out = np.empty(tuple(n_cells(n, block) for n in v.shape[:3]), dtype=np.bool_)
-    _uniform_kernel(v, block, out)
-    return out
+    v = _check_vox(vox, "build_uniform")
+    const = build_constant(v, block=block) if constant is None else np.asarray(constant, bool)
+    want = tuple(n_cells(n, block) for n in v.shape[:3]) + (v.shape[3],)
+    if const.shape != want:
+        raise ValueError(f"build_uniform: constant has shape {const.shape}, expected {want}")
+    if relevant is None:
+        return np.all(const, axis=3)
+    rel = np.asarray(relevant, dtype=bool)
+    if rel.shape != want:
+        raise ValueError(f"build_uniform: relevant has shape {rel.shape}, expected {want}")
+    return np.all(const | ~rel, axis=3)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _same_cells(cval, a0, a1, a2, b0, b1, b2):
-    """Cells a and b (cz, cy, cx) have the same constants ``cval`` (both uniform)."""
+def _same_cells(cval, rel, a0, a1, a2, b0, b1, b2):
+    """Cells a and b (cz, cy, cx) read the same components ``rel`` and hold the same
+    constants ``cval`` in them (both uniform)."""
     for c in range(cval.shape[3]):
-        if cval[a0, a1, a2, c] != cval[b0, b1, b2, c]:
+        if rel[a0, a1, a2, c] != rel[b0, b1, b2, c]:
+            return False
+        if rel[a0, a1, a2, c] and cval[a0, a1, a2, c] != cval[b0, b1, b2, c]:
             return False
     return True
 
 
 @njit(cache=True, nogil=True)
-def _uniform_radius_kernel(cval, uniform, cap, out):
+def _uniform_radius_kernel(cval, rel, uniform, cap, out):
     ncz, ncy, ncx = uniform.shape
     for cz in range(ncz):
         for cy in range(ncy):
@@ -207,7 +258,7 @@ def _uniform_radius_kernel(cval, uniform, cap, out):
                                 if max(abs(z - cz), abs(y - cy), abs(x - cx)) != r:
                                     continue
                                 if not uniform[z, y, x] or not _same_cells(
-                                        cval, z, y, x, cz, cy, cx):
+                                        cval, rel, z, y, x, cz, cy, cx):
                                     ok = False
                                     break
                             if not ok:
@@ -220,7 +271,8 @@ def _uniform_radius_kernel(cval, uniform, cap, out):
                 out[cz, cy, cx] = r  # cells within radius r - 1 share the constants
 
 
-def uniform_radius(vox, uniform, *, block: int = 8, cap: int = UNIFORM_CAP) -> np.ndarray:
+def uniform_radius(vox, uniform, *, block: int = 8, cap: int = UNIFORM_CAP,
+                   relevant=None) -> np.ndarray:
     """Chebyshev run lengths of uniform cells with the same constants.
 
     Parameters
@@ -233,6 +285,9 @@ def uniform_radius(vox, uniform, *, block: int = 8, cap: int = UNIFORM_CAP) -> n
         Voxels per cell edge.
     cap : int
         Largest radius grown (the work is O(cells · cap³) at worst).
+    relevant : bool array (ncz, ncy, ncx, nc), optional
+        The components that matter per cell (:func:`build_uniform`; default all): cells
+        alike read the same components and hold the same constants in them.
 
     Returns
     -------
@@ -243,7 +298,8 @@ def uniform_radius(vox, uniform, *, block: int = 8, cap: int = UNIFORM_CAP) -> n
     Raises
     ------
     ValueError
-        When ``uniform``'s shape is not the cell grid of ``vox`` with ``block``.
+        When ``uniform``'s or ``relevant``'s shape is not the cell grid of ``vox`` with
+        ``block``.
     """
     block = _check_block(block)
     u = np.ascontiguousarray(uniform, dtype=np.bool_)
@@ -253,8 +309,15 @@ def uniform_radius(vox, uniform, *, block: int = 8, cap: int = UNIFORM_CAP) -> n
     if cval.shape[:3] != u.shape:
         raise ValueError(f"uniform_radius: uniform grid shape {u.shape} does not match the "
                          f"cells {cval.shape[:3]} of vox with block {block}")
+    if relevant is None:
+        rel = np.ones(cval.shape, dtype=np.bool_)
+    else:
+        rel = np.ascontiguousarray(relevant, dtype=np.bool_)
+        if rel.shape != cval.shape:
+            raise ValueError(f"uniform_radius: relevant has shape {rel.shape}, expected "
+                             f"{cval.shape}")
     out = np.zeros(u.shape, dtype=np.int32)
-    _uniform_radius_kernel(cval, u, int(cap), out)
+    _uniform_radius_kernel(cval, rel, u, int(cap), out)
     return out
 
 

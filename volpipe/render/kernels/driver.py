@@ -15,7 +15,7 @@ from numba.extending import overload
 
 from ..shading import MODEL_NONE, P_MODEL
 from . import march_average, march_extreme, march_iso, march_segments
-from .composite import composite_ray
+from .composite import composite_ray, last_k
 from .inputs import (Average, CellsIn, ChannelsIn, CompositeMix, CompositeMulti, CompositeOne,
                      CompositeOneShaded, CompositeSegments, Extreme, ExtraIn, Isosurface, MarchVolume, RayIn)
 from .sampling import FASTMATH, borrow, chord, ft, jitter_u
@@ -176,6 +176,28 @@ def primary_ray(view, i, jc, sx, sy):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _culled_samples(view, vol, rayin, i, jc):
+    """Samples the rays of pixel (i, jc) would take over their chords (the count the march
+    reports as taken, skipped or closed form; ``composite.last_k``)."""
+    step = rayin.step
+    ss = view.ss
+    n = 0
+    for sy in range(ss):
+        for sx in range(ss):
+            ox, oy, oz, dx, dy, dz = primary_ray(view, i, jc, sx, sy)
+            t0, t1 = chord(ox, oy, oz, dx, dy, dz, vol.box_lo, vol.box_hi)
+            if not t1 > t0:
+                continue
+            h = 0.0
+            if rayin.jitter:
+                h = jitter_u(i * view.width + jc, sy * ss + sx, rayin.seed)
+            L = ft(t1 - t0, step)
+            if L > 0:
+                n += last_k(0, L, ft(1.0 - h, step), step) + 1
+    return n
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _tile(kind, i0, i1, j0, j1, view, vol_, chans_, cells_, rayin, extra_, out_rgba, out_depth):
     """Output pixels [i0, i1) × [j0, j1) (window coordinates); returns samples taken,
     skipped and composited in closed form."""
@@ -193,10 +215,19 @@ def _tile(kind, i0, i1, j0, j1, view, vol_, chans_, cells_, rayin, extra_, out_r
     nskip = 0
     nuni = 0
     out[7] = np.inf
+    vis = view.visible
     for oi in range(i0, i1):
         i = oi + view.row0
         for oj in range(j0, j1):
             jc = oj + view.col0
+            if i < vis[2] or i > vis[3] or jc < vis[0] or jc > vis[1]:
+                # no ray of this pixel meets a visible cell: nothing to composite, and its
+                # samples count as skipped, as the march would have skipped them
+                nskip += _culled_samples(view, vol, rayin, i, jc)
+                for q in range(4):
+                    out_rgba[oi, oj, q] = 0.0
+                out_depth[oi, oj] = np.inf
+                continue
             r = 0.0
             g = 0.0
             b = 0.0

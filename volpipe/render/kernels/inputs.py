@@ -90,6 +90,10 @@ class ViewIn(NamedTuple):
         Window origin: output pixel (i, j) is image pixel (row0 + i, col0 + j).
     ss : int
         Supersampling: ss × ss strata per pixel.
+    visible : int64 (4,)
+        Image columns ``[visible[0], visible[1]]`` and rows ``[visible[2], visible[3]]``
+        (inclusive, full-image pixels) outside which no ray meets a visible macrocell: the
+        driver marches no ray there (``volpipe.render.api.visible_rect``).
     """
 
     frame: np.ndarray
@@ -99,6 +103,7 @@ class ViewIn(NamedTuple):
     row0: int
     col0: int
     ss: int
+    visible: np.ndarray
 
 
 class RayIn(NamedTuple):
