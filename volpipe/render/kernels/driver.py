@@ -175,6 +175,36 @@ def primary_ray(view, i, jc, sx, sy):
             f[2] + scale * (uu * f[8] + vv * f[11]), f[3], f[4], f[5])
 
 
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def pixel_ray(view, vol, rayin, i, jc, sx, sy):
+    """One sub-sample's primary ray, its chord through the box and its jitter hash.
+
+    Parameters
+    ----------
+    view : ViewIn
+    vol : MarchVolume
+        Its box.
+    rayin : RayIn
+        Jitter switch and seed.
+    i, jc : int
+        Row and column of the pixel in the full image.
+    sx, sy : int
+        Stratum column and row within the pixel.
+
+    Returns
+    -------
+    ox, oy, oz, dx, dy, dz, t0, t1, h : float64
+        :func:`primary_ray`, ``sampling.chord`` (``t1 <= t0``: a miss) and
+        ``sampling.jitter_u`` (0 without jitter).
+    """
+    ox, oy, oz, dx, dy, dz = primary_ray(view, i, jc, sx, sy)
+    t0, t1 = chord(ox, oy, oz, dx, dy, dz, vol.box_lo, vol.box_hi)
+    h = 0.0
+    if rayin.jitter and t1 > t0:
+        h = jitter_u(i * view.width + jc, sy * view.ss + sx, rayin.seed)
+    return ox, oy, oz, dx, dy, dz, t0, t1, h
+
+
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _culled_samples(view, vol, rayin, i, jc):
     """Samples the rays of pixel (i, jc) would take over their chords (the count the march
@@ -184,13 +214,9 @@ def _culled_samples(view, vol, rayin, i, jc):
     n = 0
     for sy in range(ss):
         for sx in range(ss):
-            ox, oy, oz, dx, dy, dz = primary_ray(view, i, jc, sx, sy)
-            t0, t1 = chord(ox, oy, oz, dx, dy, dz, vol.box_lo, vol.box_hi)
+            _, _, _, _, _, _, t0, t1, h = pixel_ray(view, vol, rayin, i, jc, sx, sy)
             if not t1 > t0:
                 continue
-            h = 0.0
-            if rayin.jitter:
-                h = jitter_u(i * view.width + jc, sy * ss + sx, rayin.seed)
             L = ft(t1 - t0, step)
             if L > 0:
                 n += last_k(0, L, ft(1.0 - h, step), step) + 1
@@ -235,13 +261,10 @@ def _tile(kind, i0, i1, j0, j1, view, vol_, chans_, cells_, rayin, extra_, out_r
             dep = np.inf
             for sy in range(ss):
                 for sx in range(ss):
-                    ox, oy, oz, dx, dy, dz = primary_ray(view, i, jc, sx, sy)
-                    t0, t1 = chord(ox, oy, oz, dx, dy, dz, vol.box_lo, vol.box_hi)
+                    ox, oy, oz, dx, dy, dz, t0, t1, h = pixel_ray(view, vol, rayin, i, jc, sx,
+                                                                  sy)
                     if not t1 > t0:
                         continue  # a miss costs no call (nothing to add: depth stays inf)
-                    h = 0.0
-                    if rayin.jitter:
-                        h = jitter_u(i * view.width + jc, sy * ss + sx, rayin.seed)
                     for q in range(4):
                         out[q] = 0.0
                     out[4] = np.inf
