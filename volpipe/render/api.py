@@ -194,10 +194,7 @@ def visible_rect(cam: Camera, grid: Grid, empty: np.ndarray, block: int, width: 
     rc = cam.project(corners, width, height)
     if not np.all(np.isfinite(rc)):
         return _ALL_VISIBLE.copy()  # a corner at or behind the camera: no bound
-    if cam.projection == "perspective":
-        depth = (corners - np.asarray(cam.position)) @ np.asarray(cam.forward)
-        if not np.all(depth > 1e-9 * np.linalg.norm(hi - lo)):
-            return _ALL_VISIBLE.copy()
+    rc = np.clip(rc, -2.0 ** 52, 2.0 ** 52)  # a corner just in front projects far out
     r0, c0 = np.floor(rc.min(axis=0)) - 1
     r1, c1 = np.floor(rc.max(axis=0)) + 1
     return np.array([c0, c1, r0, r1], dtype=np.int64)
