@@ -644,23 +644,13 @@ def _gradients(timestep: Timestep, names: list[str], given=None) -> np.ndarray:
     return out
 
 
-_MINMAX_CACHE: dict = {}  # id(array) -> (weakref, block, mn, mx): built once per field and step
+_MINMAX_CACHE: dict = {}  # (id(array), block) -> (weakref, (mn, mx)): once per field and step
 
 
 def _minmax(data: np.ndarray, block: int):
     from .macrocells import build_minmax
-    key = (id(data), block)
-    hit = _MINMAX_CACHE.get(key)
-    if hit is not None and hit[0]() is data:
-        return hit[1], hit[2]
-    mn, mx = build_minmax(data, block=block)
-    if len(_MINMAX_CACHE) > 16:
-        _MINMAX_CACHE.clear()
-    try:
-        _MINMAX_CACHE[key] = (weakref.ref(data), mn, mx)
-    except TypeError:  # pragma: no cover - arrays support weak references
-        pass
-    return mn, mx
+    return _cached(_MINMAX_CACHE, (id(data), block), data,
+                   lambda: build_minmax(data, block=block), limit=16)
 
 
 MIP_LEVELS = 4  # cubes of 1, 3, 5... cells: radii 0, 1, 3, 7
@@ -722,6 +712,10 @@ def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t
     if empty.size <= 1:
         return off, 1
     relevant = _relevant(scene, names, transparent, comp, gcomp, vox.shape[3])
+    if relevant is not None and relevant[~empty].all():
+        # every visible cell reads every component (one channel, say): the radii of the data
+        # alone are the same (constants alike mean emptiness alike), cached per timestep
+        relevant = None
     return cell_runs(empty, _uniform_radius(vox, block, relevant)), block
 
 
@@ -749,13 +743,14 @@ _CONSTANT_CACHE: dict = {}  # (id(array), shape, block) -> (weakref, constant gr
 _UNIFORM_CACHE: dict = {}  # (id(array), shape, block, relevance digest) -> (weakref, radii)
 
 
-def _cached(cache: dict, key: tuple, root: np.ndarray, build):
-    """``build()`` cached under ``key`` while ``root`` (``key[0]`` is its id) is alive."""
+def _cached(cache: dict, key: tuple, root: np.ndarray, build, *, limit: int = 8):
+    """``build()`` cached under ``key`` while ``root`` (``key[0]`` is its id) is alive; the
+    cache is emptied when it holds more than ``limit`` entries."""
     hit = cache.get(key)
     if hit is not None and hit[0]() is root:
         return hit[1]
     val = build()
-    if len(cache) > 8:
+    if len(cache) > limit:
         cache.clear()
     try:
         cache[key] = (weakref.ref(root), val)
