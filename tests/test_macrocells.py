@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from volpipe.render.gradient import gradient
 from volpipe.render.macrocells import (SKIP_MARGIN, FieldCells, build_gradient_max, build_minmax,
-                                cell_of, cell_runs, cube_exit_t, dilate_max,
+                                cell_of, cell_runs, cube_exit_t, forward_max, octant_of,
                                 empty_cells, lut_empty, n_cells, range_max, range_max_table,
                                 steps_to_skip)
 from volpipe.render.transfer2d import LevoySurface, TransferFunction2D, Triangle, evaluate
@@ -233,20 +233,23 @@ def test_cube_exit_of_radius_zero_is_the_cell_exit():
 
 
 def _brute_runs(e):
+    """Per octant and cell: grow the box ahead of the ray while it holds one kind."""
     nz, ny, nx = e.shape
-    out = np.empty(e.shape, dtype=np.int64)
     cap = max(e.shape)
-    for z in range(nz):
-        for y in range(ny):
-            for x in range(nx):
-                r = 1
-                while r < cap:  # grow the cube while every cell in it is of this kind
-                    blk = e[max(z - r, 0): z + r + 1, max(y - r, 0): y + r + 1,
-                            max(x - r, 0): x + r + 1]
-                    if not np.all(blk == e[z, y, x]):
-                        break
-                    r += 1
-                out[z, y, x] = r if e[z, y, x] else -r
+    out = np.empty((8,) + e.shape, dtype=np.int64)
+    for o in range(8):
+        sz, sy, sx = (-1 if o & 4 else 1), (-1 if o & 2 else 1), (-1 if o & 1 else 1)
+        for z, y, x in np.ndindex(e.shape):
+            r = 1
+            while r < cap:
+                zs = sorted((z, min(max(z + sz * r, 0), nz - 1)))
+                ys = sorted((y, min(max(y + sy * r, 0), ny - 1)))
+                xs = sorted((x, min(max(x + sx * r, 0), nx - 1)))
+                blk = e[zs[0]:zs[1] + 1, ys[0]:ys[1] + 1, xs[0]:xs[1] + 1]
+                if not np.all(blk == e[z, y, x]):  # the box of edge r + 1 is mixed
+                    break
+                r += 1
+            out[o, z, y, x] = r if e[z, y, x] else -r
     return out
 
 
@@ -264,19 +267,52 @@ def test_cell_runs_of_uniform_grids_and_bad_input():
         cell_runs(np.ones((3, 3), bool))
 
 
-def test_dilate_max_matches_brute_force():
+def test_a_ray_stays_in_its_box_of_cells_until_the_box_exit():
+    """The promise the kernels rely on: from a point in cell c, a ray heading into octant
+    o meets only cells of c's kind before ``cube_exit_t`` with radius |runs[o, c]| − 1."""
+    rng = np.random.default_rng(7)
+    block, n = 4, 25
+    e = rng.random((6, 6, 6)) < 0.6
+    runs = cell_runs(e)
+    for _ in range(400):
+        d = rng.normal(size=3)
+        d[rng.random(3) < 0.15] = 0.0  # axis-parallel rays too
+        if not d.any():
+            continue
+        d /= np.linalg.norm(d)
+        p = rng.uniform(0, n - 1, size=3)
+        cx, cy, cz = cell_of(p[0], p[1], p[2], block, 6, 6, 6)
+        o = octant_of(d[0], d[1], d[2])
+        r = abs(int(runs[o, cz, cy, cx])) - 1
+        t = cube_exit_t(p[0], p[1], p[2], d[0], d[1], d[2], cx, cy, cz, r, block, 6, 6, 6,
+                        n, n, n)
+        for s in np.linspace(0.0, max(t, 0.0), 50):
+            q = p + s * d
+            if np.any(q < 0) or np.any(q > n - 1):
+                break  # left the grid
+            qx, qy, qz = cell_of(q[0], q[1], q[2], block, 6, 6, 6)
+            assert e[qz, qy, qx] == e[cz, cy, cx], (p, d, s)
+
+
+def test_forward_max_matches_brute_force():
     v = np.random.default_rng(5).normal(size=(6, 7, 9))
     v[2, 3, 4] = np.inf
-    d = dilate_max(v, levels=3)
-    assert d.shape == (3,) + v.shape
-    np.testing.assert_array_equal(d[0], v)
-    for lev, r in [(1, 1), (2, 3)]:
-        for z, y, x in np.ndindex(v.shape):
-            want = v[max(z - r, 0): z + r + 1, max(y - r, 0): y + r + 1,
-                     max(x - r, 0): x + r + 1].max()
-            assert d[lev, z, y, x] == want
+    d = forward_max(v, levels=4)
+    assert d.shape == (8, 4) + v.shape
+    for o in range(8):
+        s = (-1 if o & 4 else 1, -1 if o & 2 else 1, -1 if o & 1 else 1)
+        np.testing.assert_array_equal(d[o, 0], v)
+        for lev in range(1, 4):
+            e = 1 << lev
+            for c in np.ndindex(v.shape):
+                lo = [min(c[a], c[a] + s[a] * (e - 1)) for a in range(3)]
+                hi = [max(c[a], c[a] + s[a] * (e - 1)) for a in range(3)]
+                box = v[max(lo[0], 0):hi[0] + 1, max(lo[1], 0):hi[1] + 1, max(lo[2], 0):hi[2] + 1]
+                assert d[o, lev][c] == box.max(), (o, lev, c)
+    with pytest.raises(ValueError, match="3-D"):
+        forward_max(v[0])
     with pytest.raises(ValueError, match="levels"):
-        dilate_max(v, levels=0)
+        forward_max(v, levels=0)
 
 
 def test_skip_count_on_an_axis_ray():

@@ -153,8 +153,8 @@ def test_a_second_render_reuses_the_interleaved_copy_of_fields_and_gradients(cas
     scene = _scene(case, "float32")
     first = prepare(scene, ts)
     built = []
-    real = macrocells.uniform_radius
-    monkeypatch.setattr(macrocells, "uniform_radius",
+    real = macrocells.uniform_labels
+    monkeypatch.setattr(macrocells, "uniform_labels",
                         lambda *a, **k: built.append(1) or real(*a, **k))
     second = prepare(scene, ts)
     assert first.vol.nc > 2  # fields and gradients interleaved, a copy

@@ -14,7 +14,7 @@ import pytest
 import volpipe
 from volpipe import Grid, Scene, Timestep, Volume
 from volpipe.render.macrocells import (UNIFORM_BASE, build_constant, build_uniform, cell_runs,
-                                       n_cells, uniform_radius)
+                                       n_cells, uniform_labels)
 
 
 def _brute_uniform(vox, block):
@@ -41,52 +41,32 @@ def _blocky(seed, shape=(17, 13, 21), nc=2, block=4):
     return vox
 
 
+def _assert_labels(lab, uni, same):
+    """``lab`` is 0 off ``uni`` and, on it, equal exactly where ``same(c, d)``."""
+    np.testing.assert_array_equal(lab > 0, uni)
+    cells = list(zip(*np.nonzero(uni)))
+    for c in cells:
+        for d in cells:
+            assert (lab[c] == lab[d]) == same(c, d), (c, d)
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("block", [2, 4])
-def test_uniform_cells_and_radii_match_brute_force(seed, block):
+def test_uniform_cells_and_labels_match_brute_force(seed, block):
     vox = _blocky(seed, block=block)
     uni = build_uniform(vox, block=block)
     np.testing.assert_array_equal(uni, _brute_uniform(vox, block))
-    rad = uniform_radius(vox, uni, block=block, cap=3)
-    for c in np.ndindex(uni.shape):
-        if not uni[c]:
-            assert rad[c] == 0
-            continue
-        const = vox[c[0] * block, c[1] * block, c[2] * block]
-        r = 1
-        while r <= 3:  # grow while every cell of the cube is uniform with the same constants
-            ok = True
-            for d in np.ndindex(uni.shape):
-                if max(abs(a - b) for a, b in zip(d, c)) <= r:
-                    same = np.array_equal(vox[d[0] * block, d[1] * block, d[2] * block], const)
-                    ok &= bool(uni[d]) and same
-            if not ok:
-                break
-            r += 1
-        assert rad[c] == r, c
+    lab = uniform_labels(vox, uni, block=block)
+    first = vox[::block, ::block, ::block]
+    _assert_labels(lab, uni, lambda c, d: np.array_equal(first[c], first[d]))
+    assert len(np.unique(lab[uni])) > 1  # more than one set of constants
 
 
-def _brute_radius(vox, uni, rel, block, cap):
-    """Per uniform cell: grow r while every cell of the radius-r cube is uniform, reads
-    the same components and holds the same constants in them."""
-    out = np.zeros(uni.shape, np.int32)
-    first = vox[::block, ::block, ::block][:uni.shape[0], :uni.shape[1], :uni.shape[2]]
-    for c in np.ndindex(uni.shape):
-        if not uni[c]:
-            continue
-        r = 1
-        while r <= cap:
-            ok = True
-            for d in np.ndindex(uni.shape):
-                if max(abs(a - b) for a, b in zip(d, c)) <= r:
-                    same = (np.array_equal(rel[d], rel[c])
-                            and np.array_equal(first[d][rel[c]], first[c][rel[c]]))
-                    ok &= bool(uni[d]) and same
-            if not ok:
-                break
-            r += 1
-        out[c] = r
-    return out
+def test_labels_take_minus_zero_as_zero():
+    vox = np.zeros((5, 5, 9, 1), np.float32)
+    vox[:, :, 4:] = -0.0
+    lab = uniform_labels(vox, build_uniform(vox, block=4), block=4)
+    assert lab.min() > 0 and np.all(lab == lab[0, 0, 0])
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -106,10 +86,12 @@ def test_components_that_do_not_matter_in_a_cell_do_not_break_its_uniformity(see
     uni = build_uniform(vox, block=block, constant=const, relevant=rel)
     np.testing.assert_array_equal(uni, np.all(const | ~rel, axis=3))
     assert uni.sum() > build_uniform(vox, block=block).sum()
-    rad = uniform_radius(vox, uni, block=block, cap=3, relevant=rel)
-    np.testing.assert_array_equal(rad, _brute_radius(vox, uni, rel, block, 3))
+    lab = uniform_labels(vox, uni, block=block, relevant=rel)
+    first = vox[::block, ::block, ::block]
+    _assert_labels(lab, uni, lambda c, d: np.array_equal(rel[c], rel[d]) and np.array_equal(
+        first[c][rel[c]], first[d][rel[c]]))
     with pytest.raises(ValueError, match="relevant has shape"):
-        uniform_radius(vox, uni, block=block, relevant=rel[..., :2])
+        uniform_labels(vox, uni, block=block, relevant=rel[..., :2])
     with pytest.raises(ValueError, match="relevant has shape"):
         build_uniform(vox, block=block, relevant=rel[:1])
 
@@ -123,17 +105,29 @@ def test_a_nan_cell_is_never_uniform_and_bad_shapes_are_errors():
         build_uniform(np.zeros((4, 4, 4)), block=2)
 
 
-def test_cell_runs_code_uniform_cubes_below_uniform_base():
+def test_cell_runs_code_uniform_boxes_below_uniform_base():
     empty = np.zeros((3, 3, 3), bool)
     empty[0] = True
-    rad = np.zeros((3, 3, 3), np.int32)
-    rad[2] = 2  # uniform, in a cube of radius 1
-    rad[0, 0, 0] = 3  # ignored: the cell is empty
-    runs = cell_runs(empty, rad)
-    assert np.all(runs[0] >= 1)
-    assert np.all(runs[2] == UNIFORM_BASE - 2)
-    assert np.all((runs[1] < 0) & (runs[1] > UNIFORM_BASE))  # visible, next to other kinds
-    assert np.all(runs[1] == -1)
+    lab = np.zeros((3, 3, 3), np.int32)
+    lab[2] = 7  # uniform, one set of constants
+    lab[2, 2, 2] = 5  # another
+    lab[0, 0, 0] = 3  # ignored: the cell is empty
+    runs = cell_runs(empty, lab)
+    assert runs.shape == (8, 3, 3, 3)
+    assert np.all(runs[:, 0] >= 1)
+    assert np.all(runs[:, 2] <= UNIFORM_BASE - 1)
+    assert np.all((runs[:, 1] < 0) & (runs[:, 1] > UNIFORM_BASE))  # visible, not uniform
+    # heading +z, +y, +x from (2, 0, 0): the box of edge 2 would hold the other label
+    assert runs[0, 2, 0, 0] == UNIFORM_BASE - 2
+    assert runs[0, 2, 1, 1] == UNIFORM_BASE - 1
+    assert runs[7, 2, 2, 2] == UNIFORM_BASE - 1  # heading -z meets the visible layer
+    # heading +z (out of the grid), -y, -x from (2, 1, 1): the box, clipped to the grid,
+    # holds label 7 alone however large: the cap, the grid's largest dimension
+    assert runs[3, 2, 1, 1] == UNIFORM_BASE - 3
+    assert np.all(runs[4, 0] == 3)  # the empty layer heading -z, out of the grid
+    assert np.all(runs[0, 0] == 1)  # heading +z, into the visible layer
+    # heading -z from the visible layer meets the empty one at once; +z the uniform one
+    assert np.all(runs[4, 1] == -1) and np.all(runs[0, 1] == -1)
 
 
 # --------------------------------------------------------------------------- renders

@@ -168,7 +168,7 @@ def visible_rect(cam: Camera, grid: Grid, empty: np.ndarray, block: int, width: 
     ----------
     cam : Camera
     grid : Grid
-    empty : int32 array (ncz, ncy, ncx)
+    empty : int32 array (8, ncz, ncy, ncx)
         ``macrocells.cell_runs`` codes (> 0: empty); size 1: no skipping, every pixel.
     block : int
         Voxels per cell edge.
@@ -183,7 +183,7 @@ def visible_rect(cam: Camera, grid: Grid, empty: np.ndarray, block: int, width: 
     """
     if empty.size <= 1:
         return _ALL_VISIBLE.copy()
-    cz, cy, cx = np.nonzero(empty <= 0)
+    cz, cy, cx = np.nonzero(empty[0] <= 0)  # a cell's kind is the same in every octant
     if cz.size == 0:
         return _NONE_VISIBLE.copy()
     dims = np.asarray(grid.dims)  # (nx, ny, nz)
@@ -440,9 +440,9 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     if cellval.size > 1:
         block = vblock
     skip_build_s = time.perf_counter() - t
-    skip_fraction = float((empty > 0).mean()) if empty.size > 1 else 0.0
+    skip_fraction = float((empty[0] > 0).mean()) if empty.size > 1 else 0.0
     from .macrocells import UNIFORM_BASE
-    uniform_fraction = float((empty <= UNIFORM_BASE).mean()) if empty.size > 1 else 0.0
+    uniform_fraction = float((empty[0] <= UNIFORM_BASE).mean()) if empty.size > 1 else 0.0
     cells = KI.CellsIn(empty, cellval, int(block))
     kind = _kind(scene, tfs, shading.enabled, t2, comp, gcomp, ch_diffnorm | crange)
     seg_stats = {}
@@ -653,17 +653,17 @@ def _minmax(data: np.ndarray, block: int):
                    lambda: build_minmax(data, block=block), limit=16)
 
 
-MIP_LEVELS = 4  # cubes of 1, 3, 5... cells: radii 0, 1, 3, 7
+MIP_LEVELS = 4  # boxes of edge 1, 2, 4, 8 cells ahead of the ray
 
 
 def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
-    """MIP/MinIP skip grids (2 L, ncz, ncy, ncx): per-cell max (or −min) widened so that no
-    interpolated sample of the cell can exceed it, its maxima over cubes of cells
-    (``volpipe.render.macrocells.dilate_max``, levels 0 … L−1) and its minima over the same
-    cubes (levels L … 2L−1: a cube no cell of which can be skipped yet needs no look-up);
-    (1, 1, 1, 1) when off."""
+    """MIP/MinIP skip grids (8, 2 L, ncz, ncy, ncx), per octant of ray directions: per-cell
+    max (or −min) widened so that no interpolated sample of the cell can exceed it, its
+    maxima over boxes of cells ahead of the ray (``volpipe.render.macrocells.forward_max``,
+    levels 0 … L−1) and its minima over the same boxes (levels L … 2L−1: a box no cell of
+    which can be skipped yet needs no look-up); (1, 1, 1, 1, 1) when off."""
     r = scene.render
-    off = np.zeros((1, 1, 1, 1))
+    off = np.zeros((1, 1, 1, 1, 1))
     if r["mode"] not in ("mip", "minip") or not r["empty_space_skipping"]:
         return off, 1
     block = int(r["macrocell"])
@@ -676,19 +676,19 @@ def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
         e = 1e-5 * np.maximum(np.abs(mn), np.abs(mx)) + 1.2e-38
         v = mx + e if r["mode"] == "mip" else -(mn - e)
     v = np.where(np.isnan(v), np.inf, v)  # cells with NaN are never skipped
-    from .macrocells import dilate_max
-    return np.concatenate([dilate_max(v, levels=MIP_LEVELS),
-                           -dilate_max(-v, levels=MIP_LEVELS)]), block
+    from .macrocells import forward_max
+    return np.concatenate([forward_max(v, levels=MIP_LEVELS),
+                           -forward_max(-v, levels=MIP_LEVELS)], axis=1), block
 
 
 def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t2: dict,
                  grads: np.ndarray, gnames: list, vox: np.ndarray, comp: dict, gcomp: dict):
-    """int32 (ncz, ncy, ncx) ``volpipe.render.macrocells.cell_runs`` of the macrocells transparent
-    in every channel (> 0 where empty) and of the visible ones whose components ``vox``
-    (nz, ny, nx, nc) that matter there are constant (``<= UNIFORM_BASE``): those read by a
-    channel visible in the cell (:func:`_relevant`); (1, 1, 1) zeros if off."""
+    """int32 (8, ncz, ncy, ncx) ``volpipe.render.macrocells.cell_runs`` of the macrocells
+    transparent in every channel (> 0 where empty) and of the visible ones whose components
+    ``vox`` (nz, ny, nx, nc) that matter there are constant (``<= UNIFORM_BASE``): those
+    read by a channel visible in the cell (:func:`_relevant`); (1, 1, 1, 1) zeros if off."""
     r = scene.render
-    off = np.zeros((1, 1, 1), dtype=np.int32)
+    off = np.zeros((1, 1, 1, 1), dtype=np.int32)
     if r["mode"] != "composite" or not r["empty_space_skipping"]:
         return off, 1
     from .macrocells import FieldCells, build_gradient_max, cell_runs, empty_cells
@@ -713,10 +713,10 @@ def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t
         return off, 1
     relevant = _relevant(scene, names, transparent, comp, gcomp, vox.shape[3])
     if relevant is not None and relevant[~empty].all():
-        # every visible cell reads every component (one channel, say): the radii of the data
-        # alone are the same (constants alike mean emptiness alike), cached per timestep
+        # every visible cell reads every component (one channel, say): the labels of the
+        # data alone are the same, cached per timestep
         relevant = None
-    return cell_runs(empty, _uniform_radius(vox, block, relevant)), block
+    return cell_runs(empty, _uniform_labels(vox, block, relevant)), block
 
 
 def _relevant(scene: Scene, names: list, transparent: list, comp: dict, gcomp: dict,
@@ -740,7 +740,7 @@ def _relevant(scene: Scene, names: list, transparent: list, comp: dict, gcomp: d
 
 
 _CONSTANT_CACHE: dict = {}  # (id(array), shape, block) -> (weakref, constant grid)
-_UNIFORM_CACHE: dict = {}  # (id(array), shape, block, relevance digest) -> (weakref, radii)
+_UNIFORM_CACHE: dict = {}  # (id(array), shape, block, relevance digest) -> (weakref, labels)
 
 
 def _cached(cache: dict, key: tuple, root: np.ndarray, build, *, limit: int = 8):
@@ -759,19 +759,19 @@ def _cached(cache: dict, key: tuple, root: np.ndarray, build, *, limit: int = 8)
     return val
 
 
-def _uniform_radius(vox: np.ndarray, block: int, relevant=None) -> np.ndarray:
-    """``volpipe.render.macrocells.uniform_radius`` of ``vox`` (nz, ny, nx, nc) over the
+def _uniform_labels(vox: np.ndarray, block: int, relevant=None) -> np.ndarray:
+    """``volpipe.render.macrocells.uniform_labels`` of ``vox`` (nz, ny, nx, nc) over the
     ``relevant`` components (:func:`_relevant`; None: all). Which components are constant
-    per cell is a property of the data alone, built once per interleaved array; the radii
+    per cell is a property of the data alone, built once per interleaved array; the labels
     are cached per array and relevance (an animation's frames share them)."""
     import hashlib
-    from .macrocells import build_constant, build_uniform, uniform_radius
+    from .macrocells import build_constant, build_uniform, uniform_labels
     root = _root(vox)
     base = (id(root), vox.shape, block)
     const = _cached(_CONSTANT_CACHE, base, root, lambda: build_constant(vox, block=block))
     digest = None if relevant is None else hashlib.blake2b(
         np.packbits(relevant).tobytes(), digest_size=16).digest()
-    return _cached(_UNIFORM_CACHE, base + (digest,), root, lambda: uniform_radius(
+    return _cached(_UNIFORM_CACHE, base + (digest,), root, lambda: uniform_labels(
         vox, build_uniform(vox, block=block, constant=const, relevant=relevant), block=block,
         relevant=relevant))
 

@@ -21,8 +21,8 @@ wedges and triangles). The ``|∇f|`` bound holds because the renderer samples t
 gradient *vector* trilinearly and ``|Σ w_k g_k| ≤ max_k |g_k|``.
 
 Skipping (:func:`cube_exit_t`, :func:`steps_to_skip`; whole
-cubes of empty cells through :func:`cell_runs`, of cells that cannot beat a MIP
-extreme through :func:`dilate_max`): a ray at sample ``k``
+boxes of empty cells through :func:`cell_runs`, of cells that cannot beat a MIP
+extreme through :func:`forward_max`, both the boxes ahead of a ray): a ray at sample ``k``
 (``t_k = t0 + k·Δs``) in an empty cell jumps to sample ``k + steps_to_skip(...)``,
 an integer number of steps, so the samples it does take are exactly the ones it
 takes without skipping, and the image does not change. The skip stops ``1e-3``
@@ -47,8 +47,8 @@ _install_cache()  # cached kernels keyed by all renderer sources (see _numba_cac
 __all__ = ["n_cells", "build_minmax", "build_gradient_max", "range_max_table", "range_max",
            "lut_empty", "FieldCells", "empty_cells", "cell_of",
            "steps_to_skip", "cube_exit_t", "cell_runs", "build_constant", "build_uniform",
-           "uniform_radius",
-           "UNIFORM_BASE", "dilate_max", "SKIP_MARGIN", "VALUE_SLACK", "INDEX_SLACK",
+           "uniform_labels", "octant_of",
+           "UNIFORM_BASE", "forward_max", "SKIP_MARGIN", "VALUE_SLACK", "INDEX_SLACK",
            "SCALE_LINEAR", "SCALE_LOG10"]
 
 SKIP_MARGIN = 1e-3  # index units kept between a skipped sample and the cell's exit plane
@@ -56,9 +56,8 @@ VALUE_SLACK = 1e-5  # relative widening of a cell's value / |grad| range before 
 INDEX_SLACK = 1e-3  # LUT entries added on each side of the mapped range
 SCALE_LINEAR, SCALE_LOG10 = 0, 1
 # cell_runs codes at or below UNIFORM_BASE: a visible cell in which every component is
-# constant, heading a cube of such cells with the same constants (radius UNIFORM_BASE - code - 1)
+# constant, heading a box of such cells with the same constants (edge UNIFORM_BASE - code)
 UNIFORM_BASE = -(1 << 24)
-UNIFORM_CAP = 4  # largest radius of a uniform cube: the build's work is O(cells · (2 cap + 1)³)
 
 
 def n_cells(n: int, block: int) -> int:
@@ -228,52 +227,9 @@ def build_uniform(vox, *, block: int = 8, constant=None, relevant=None) -> np.nd
     return np.all(const | ~rel, axis=3)
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _same_cells(cval, rel, a0, a1, a2, b0, b1, b2):
-    """Cells a and b (cz, cy, cx) read the same components ``rel`` and hold the same
-    constants ``cval`` in them (both uniform)."""
-    for c in range(cval.shape[3]):
-        if rel[a0, a1, a2, c] != rel[b0, b1, b2, c]:
-            return False
-        if rel[a0, a1, a2, c] and cval[a0, a1, a2, c] != cval[b0, b1, b2, c]:
-            return False
-    return True
-
-
-@njit(cache=True, nogil=True)
-def _uniform_radius_kernel(cval, rel, uniform, cap, out):
-    ncz, ncy, ncx = uniform.shape
-    for cz in range(ncz):
-        for cy in range(ncy):
-            for cx in range(ncx):
-                if not uniform[cz, cy, cx]:
-                    out[cz, cy, cx] = 0
-                    continue
-                r = 1  # grow while the shell at Chebyshev radius r is uniform and the same
-                while r <= cap:
-                    ok = True
-                    for z in range(max(cz - r, 0), min(cz + r, ncz - 1) + 1):
-                        for y in range(max(cy - r, 0), min(cy + r, ncy - 1) + 1):
-                            for x in range(max(cx - r, 0), min(cx + r, ncx - 1) + 1):
-                                if max(abs(z - cz), abs(y - cy), abs(x - cx)) != r:
-                                    continue
-                                if not uniform[z, y, x] or not _same_cells(
-                                        cval, rel, z, y, x, cz, cy, cx):
-                                    ok = False
-                                    break
-                            if not ok:
-                                break
-                        if not ok:
-                            break
-                    if not ok:
-                        break
-                    r += 1
-                out[cz, cy, cx] = r  # cells within radius r - 1 share the constants
-
-
-def uniform_radius(vox, uniform, *, block: int = 8, cap: int = UNIFORM_CAP,
-                   relevant=None) -> np.ndarray:
-    """Chebyshev run lengths of uniform cells with the same constants.
+def uniform_labels(vox, uniform, *, block: int = 8, relevant=None) -> np.ndarray:
+    """Labels of uniform cells: equal labels read the same components and hold the same
+    constants in them.
 
     Parameters
     ----------
@@ -283,17 +239,15 @@ def uniform_radius(vox, uniform, *, block: int = 8, cap: int = UNIFORM_CAP,
         :func:`build_uniform` of ``vox``.
     block : int
         Voxels per cell edge.
-    cap : int
-        Largest radius grown (the work is O(cells · cap³) at worst).
     relevant : bool array (ncz, ncy, ncx, nc), optional
-        The components that matter per cell (:func:`build_uniform`; default all): cells
-        alike read the same components and hold the same constants in them.
+        The components that matter per cell (:func:`build_uniform`; default all).
 
     Returns
     -------
     int32 array (ncz, ncy, ncx)
-        ``r >= 1`` where uniform: every cell within Chebyshev radius ``r - 1`` (in the
-        grid) is uniform with the same constants; 0 elsewhere.
+        0 where not uniform; ``1, 2, …`` where uniform, the same for two cells exactly
+        when they read the same components and hold the same values (bit for bit, with
+        −0 taken as +0) in them. A cell's constants are its values at its first point.
 
     Raises
     ------
@@ -303,21 +257,27 @@ def uniform_radius(vox, uniform, *, block: int = 8, cap: int = UNIFORM_CAP,
     """
     block = _check_block(block)
     u = np.ascontiguousarray(uniform, dtype=np.bool_)
-    # each cell's constants: the values at its first point (compact, for the compares)
-    cval = np.ascontiguousarray(np.asarray(vox)[::block, ::block, ::block][:u.shape[0], :u.shape[1],
-                                                                          :u.shape[2]])
+    # each cell's constants: the values at its first point
+    cval = np.asarray(vox)[::block, ::block, ::block][:u.shape[0], :u.shape[1], :u.shape[2]]
     if cval.shape[:3] != u.shape:
-        raise ValueError(f"uniform_radius: uniform grid shape {u.shape} does not match the "
+        raise ValueError(f"uniform_labels: uniform grid shape {u.shape} does not match the "
                          f"cells {cval.shape[:3]} of vox with block {block}")
     if relevant is None:
         rel = np.ones(cval.shape, dtype=np.bool_)
     else:
-        rel = np.ascontiguousarray(relevant, dtype=np.bool_)
+        rel = np.asarray(relevant, dtype=np.bool_)
         if rel.shape != cval.shape:
-            raise ValueError(f"uniform_radius: relevant has shape {rel.shape}, expected "
+            raise ValueError(f"uniform_labels: relevant has shape {rel.shape}, expected "
                              f"{cval.shape}")
     out = np.zeros(u.shape, dtype=np.int32)
-    _uniform_radius_kernel(cval, rel, u, int(cap), out)
+    if not u.any():
+        return out
+    # the key of a cell: which components matter, and their values' bits (others 0)
+    val = np.where(rel[u], cval[u], np.zeros((), cval.dtype)) + cval.dtype.type(0.0)
+    bits = np.ascontiguousarray(val).view(np.dtype(f"u{val.dtype.itemsize}"))
+    key = np.concatenate([bits.astype(np.uint64), rel[u].astype(np.uint64)], axis=1)
+    _, inverse = np.unique(key, axis=0, return_inverse=True)
+    out[u] = inverse.reshape(-1) + 1
     return out
 
 
@@ -778,7 +738,9 @@ def cube_exit_t(ix, iy, iz, dix, diy, diz, cx, cy, cz, r, block, ncx, ncy, ncz, 
 
     The cube is the cells within Chebyshev radius ``r`` of cell (cx, cy, cz), clipped to
     the grid (``r = 0``: the cell itself); its faces are moved SKIP_MARGIN index units
-    inwards. The last cell along an axis ends at the last grid point.
+    inwards. The last cell along an axis ends at the last grid point. Only the faces the
+    ray heads for count, so this is also the exit of the box ``c + (a, b, e) · s``,
+    ``0 <= a, b, e <= r``, ahead of a ray of signs ``s`` (:func:`cell_runs`).
 
     Parameters
     ----------
@@ -811,67 +773,8 @@ def cube_exit_t(ix, iy, iz, dix, diy, diz, cx, cy, cz, r, block, ncx, ncy, ncz, 
     return min(tx, min(ty, tz))
 
 
-def _cube_max(v: np.ndarray, r: int) -> np.ndarray:
-    """Maximum over the cube of Chebyshev radius ``r`` around each cell, clipped to the
-    grid (separable: a running maximum along each axis in turn)."""
-    out = v
-    for axis in range(3):
-        n = out.shape[axis]
-        acc = out.copy()
-        for s in range(1, min(r, n - 1) + 1):
-            lo = [slice(None)] * 3
-            hi = [slice(None)] * 3
-            lo[axis], hi[axis] = slice(0, n - s), slice(s, n)
-            # cell i sees i ± s: max with the neighbour s above and s below
-            np.maximum(acc[tuple(lo)], out[tuple(hi)], out=acc[tuple(lo)])
-            np.maximum(acc[tuple(hi)], out[tuple(lo)], out=acc[tuple(hi)])
-        out = acc
-    return out
-
-
-@njit(cache=True, nogil=True)
-def _chessboard_kernel(d):
-    # two raster passes over the 26-neighbourhood (the 13 neighbours before, then after,
-    # each cell): exact for the chessboard metric
-    nz, ny, nx = d.shape
-    for sweep in range(2):
-        for a in range(nz):
-            z = a if sweep == 0 else nz - 1 - a
-            for b in range(ny):
-                y = b if sweep == 0 else ny - 1 - b
-                for c in range(nx):
-                    x = c if sweep == 0 else nx - 1 - c
-                    best = d[z, y, x]
-                    if best == 0:
-                        continue
-                    for dz in range(-1, 2):
-                        for dy in range(-1, 2):
-                            for dx in range(-1, 2):
-                                # the neighbours already visited in this pass
-                                o = (dz * 3 + dy) * 3 + dx
-                                if (o >= 0) if sweep == 0 else (o <= 0):
-                                    continue
-                                zz = z + dz
-                                yy = y + dy
-                                xx = x + dx
-                                if 0 <= zz < nz and 0 <= yy < ny and 0 <= xx < nx:
-                                    if d[zz, yy, xx] + 1 < best:
-                                        best = d[zz, yy, xx] + 1
-                    d[z, y, x] = best
-
-
-def _chessboard_distance(sel: np.ndarray) -> np.ndarray:
-    """Chessboard distance of each cell of ``sel`` to the nearest cell outside it (0 for
-    cells outside; cells beyond the grid count as neither), as scipy's
-    ``distance_transform_cdt(sel, metric="chessboard")``; needs one cell outside."""
-    big = np.int64(sum(sel.shape) + 1)
-    d = np.where(sel, big, 0).astype(np.int64)
-    _chessboard_kernel(d)
-    return d
-
-
-def dilate_max(cellval, *, levels: int = 4) -> np.ndarray:
-    """Maxima of a cell grid over growing cubes, for skipping many cells at once.
+def forward_max(cellval, *, levels: int = 4) -> np.ndarray:
+    """Maxima of a cell grid over growing boxes ahead of a ray, per octant of directions.
 
     Parameters
     ----------
@@ -882,9 +785,13 @@ def dilate_max(cellval, *, levels: int = 4) -> np.ndarray:
 
     Returns
     -------
-    float64 array (L, ncz, ncy, ncx)
-        Level ``l`` is the maximum over the cells within Chebyshev radius ``2^l - 1``
-        (clipped to the grid); level 0 is ``cellval`` itself.
+    float64 array (8, L, ncz, ncy, ncx)
+        ``[o, l, c]``: the maximum over the box of cells ``c + (a, b, e) · s``,
+        ``0 <= a, b, e < 2^l`` (clipped to the grid), ``s`` the signs of octant ``o``
+        (:func:`octant_of`); level 0 is ``cellval`` itself. A ray heading into the octant
+        leaves that box at :func:`cube_exit_t` with radius ``2^l − 1``. Built by doubling,
+        one axis at a time: the box of edge 2h is the maximum of the box of edge h and
+        the one h cells ahead.
 
     Raises
     ------
@@ -893,40 +800,107 @@ def dilate_max(cellval, *, levels: int = 4) -> np.ndarray:
     """
     v = np.asarray(cellval, dtype=np.float64)
     if v.ndim != 3:
-        raise ValueError(f"dilate_max: expected a 3-D cell grid, got shape {v.shape}")
+        raise ValueError(f"forward_max: expected a 3-D cell grid, got shape {v.shape}")
     if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
-        raise ValueError(f"dilate_max: levels must be an integer >= 1, got {levels!r}")
-    out = np.empty((int(levels),) + v.shape)
-    out[0] = v
-    for lev in range(1, int(levels)):
-        out[lev] = _cube_max(v, 2 ** lev - 1)
+        raise ValueError(f"forward_max: levels must be an integer >= 1, got {levels!r}")
+    out = np.empty((8, int(levels)) + v.shape)
+    for o in range(8):
+        signs = (-1 if o & 4 else 1, -1 if o & 2 else 1, -1 if o & 1 else 1)  # z, y, x
+        cur = v.copy()
+        out[o, 0] = cur
+        for lev in range(1, int(levels)):
+            h = 1 << (lev - 1)
+            for axis, sgn in enumerate(signs):
+                n = cur.shape[axis]
+                if h >= n:
+                    continue  # the box ahead already reaches the grid's end
+                near = [slice(None)] * 3
+                far = [slice(None)] * 3
+                if sgn > 0:  # cell i takes i + h
+                    near[axis], far[axis] = slice(0, n - h), slice(h, n)
+                else:  # cell i takes i - h
+                    near[axis], far[axis] = slice(h, n), slice(0, n - h)
+                np.maximum(cur[tuple(near)], cur[tuple(far)], out=cur[tuple(near)])
+            out[o, lev] = cur
     return out
 
 
-def cell_runs(empty, uniform=None) -> np.ndarray:
-    """Signed Chebyshev run lengths of an emptiness grid, for skipping whole cubes.
+@njit(cache=True, nogil=True)
+def _forward_runs_kernel(label, sz, sy, sx, cap, out):
+    # out[c] = the largest r (<= cap) such that the box of cells c + (a, b, e) · s,
+    # 0 <= a, b, e < r, clipped to the grid, holds one label: a largest-square dynamic
+    # programme, from the far end of the octant back (the box of r + 1 at c is c and the
+    # boxes of r at its 7 forward neighbours; a neighbour outside the grid asks nothing)
+    ncz, ncy, ncx = label.shape
+    for a in range(ncz):
+        z = ncz - 1 - a if sz > 0 else a
+        for b in range(ncy):
+            y = ncy - 1 - b if sy > 0 else b
+            for c in range(ncx):
+                x = ncx - 1 - c if sx > 0 else c
+                lab = label[z, y, x]
+                r = cap
+                for o in range(1, 8):
+                    zz = z + sz * ((o >> 2) & 1)
+                    yy = y + sy * ((o >> 1) & 1)
+                    xx = x + sx * (o & 1)
+                    if 0 <= zz < ncz and 0 <= yy < ncy and 0 <= xx < ncx:
+                        rn = out[zz, yy, xx] + 1 if label[zz, yy, xx] == lab else 1
+                        if rn < r:
+                            r = rn
+                out[z, y, x] = r
 
-    ``runs[c] = r >= 1`` for an empty cell: every cell within Chebyshev radius
-    ``r - 1`` of ``c`` (in the grid) is empty, so a ray may jump to the exit of that
-    cube (:func:`cube_exit_t`); ``runs[c] = -r`` (``-2^24 < -r <= -1``) for a visible
-    cell: every cell within radius ``r - 1`` is visible and not uniform, so the ray
-    needs no look-up before leaving that cube; ``runs[c] = UNIFORM_BASE - r`` for a
-    visible cell of ``uniform`` (:func:`uniform_radius`: its radius-``(r - 1)`` cube holds
-    the same constants), whose samples the ray composites in closed form. ``r`` is the
-    chessboard distance to the nearest cell of another kind (cells outside the grid
-    count as none), capped at the grid's largest dimension.
+
+@njit(cache=True, inline="always")
+def octant_of(dx, dy, dz):
+    """The :func:`cell_runs` octant of a ray direction; a device function too.
+
+    Parameters
+    ----------
+    dx, dy, dz : float
+        Ray direction (any units).
+
+    Returns
+    -------
+    int
+        Bit 0 set for ``dx < 0``, bit 1 for ``dy < 0``, bit 2 for ``dz < 0`` (a zero
+        component counts as positive: the ray never leaves its cell along that axis).
+    """
+    return (1 if dx < 0 else 0) | (2 if dy < 0 else 0) | (4 if dz < 0 else 0)
+
+
+
+def cell_runs(empty, uniform=None) -> np.ndarray:
+    """Signed run lengths of an emptiness grid ahead of a ray, per octant of directions.
+
+    A ray in cell ``c`` heading into octant ``o`` (:func:`octant_of`) stays, until it
+    leaves it, in the box of cells ``c + (a, b, e) · s`` with ``0 <= a, b, e < r``, where
+    ``s`` is the octant's sign per axis and ``r = |runs[o, c]|`` (the box clipped to the
+    grid; :func:`cube_exit_t` with radius ``r - 1`` gives its exit, since a ray heading
+    into the octant meets only the faces on its side). The box holds one kind of cell:
+
+    * ``runs = r >= 1``: every cell in it is empty, so the ray may jump to its exit;
+    * ``runs = -r`` (``-2^24 < -r <= -1``): every cell is visible and not uniform, so the
+      ray needs no look-up before its exit;
+    * ``runs = UNIFORM_BASE - r``: every cell is uniform with the same constants
+      (``uniform``'s labels), whose samples the ray composites in closed form.
+
+    ``r`` is the largest such box's edge, capped at the grid's largest dimension. A box
+    ahead of the ray is larger than one centred on its cell, and a ray leaving a kind of
+    cells behind meets a long box at once instead of a cube that grows by a cell a step.
 
     Parameters
     ----------
     empty : bool array (ncz, ncy, ncx)
         :func:`empty_cells`.
     uniform : int array (ncz, ncy, ncx), optional
-        :func:`uniform_radius` (> 0 where uniform); ignored where ``empty``.
+        :func:`uniform_labels` (> 0 where uniform, equal where the constants are);
+        ignored where ``empty``.
 
     Returns
     -------
-    int32 array (ncz, ncy, ncx)
-        The codes above.
+    int32 array (8, ncz, ncy, ncx)
+        The codes above, per octant.
 
     Raises
     ------
@@ -940,17 +914,14 @@ def cell_runs(empty, uniform=None) -> np.ndarray:
     if ur.shape != e.shape:
         raise ValueError(f"cell_runs: uniform grid shape {ur.shape}, expected {e.shape}")
     u = (ur > 0) & ~e
+    label = np.where(e, -1, np.where(u, ur, 0)).astype(np.int64)
     cap = max(e.shape)
-    out = np.empty(e.shape, dtype=np.int32)
-    out[u] = UNIFORM_BASE - ur[u]
-    for sel, sign in ((e, 1), (~e & ~u, -1)):
-        if not sel.any():
-            continue
-        if sel.all():
-            out[sel] = sign * cap
-            continue
-        d = _chessboard_distance(sel)
-        out[sel] = sign * np.minimum(d[sel], cap)
+    out = np.empty((8,) + e.shape, dtype=np.int32)
+    run = np.empty(e.shape, dtype=np.int64)
+    for o in range(8):
+        _forward_runs_kernel(label, -1 if o & 4 else 1, -1 if o & 2 else 1,
+                             -1 if o & 1 else 1, cap, run)
+        out[o] = np.where(e, run, np.where(u, UNIFORM_BASE - run, -run))
     return out
 
 

@@ -74,7 +74,7 @@ def segment_kind(scene: Scene, tfs: dict, lut: np.ndarray, t2: dict, diff_colour
     minmax : callable (data, block) -> (mn, mx)
         The cached macrocell min/max builder.
     timestep : Timestep
-    empty : int32 array (ncz, ncy, ncx), optional
+    empty : int32 array (8, ncz, ncy, ncx), optional
         ``cell_runs`` of the empty cells (> 0 empty) when skipping is on.
     block : int
         Macrocell edge (voxels); unused, the adaptive levels take ``render.macrocell``.
@@ -135,8 +135,8 @@ def segment_kind(scene: Scene, tfs: dict, lut: np.ndarray, t2: dict, diff_colour
                                norm=tf.normalisation(n), **cm)
             var = v if var is None else np.maximum(var, v)
         emp = None
-        if empty is not None and empty.size > 1 and empty.shape == var.shape:
-            emp = empty > 0
+        if empty is not None and empty.size > 1 and empty.shape[1:] == var.shape:
+            emp = empty[0] > 0
         levels = step_levels(var, step_vox=r["step"], block=lblock, max_change=ad["max_change"],
                              max_step_vox=ad["max_step"], empty=emp)
         lv = np.where(levels < 0, -1 - levels.astype(np.int64), levels)

@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
-from ..macrocells import UNIFORM_BASE, cell_of, cube_exit_t, steps_to_skip
+from ..macrocells import UNIFORM_BASE, cell_of, cube_exit_t, octant_of, steps_to_skip
 from .classify import L_ASTEP, L_SIGMA, lerp
 from .sampling import FASTMATH, ft
 
@@ -181,7 +181,7 @@ def skip_empty(empty, block, vol, k, u, L, j, step, gex, gey, gez, gdx, gdy, gdz
     Parameters
     ----------
     empty : int32 array (ncz, ncy, ncx)
-        ``CellsIn.empty``: ``cell_runs`` codes.
+        ``CellsIn.empty[o]``: the ``cell_runs`` codes of the ray's octant ``o``.
     block : int
         Voxels per cell edge.
     vol : MarchVolume
@@ -420,20 +420,23 @@ def composite_sample(T, A, cr, cg, cb, alpha, sig, r, g, b, depth_u, u, et):
     return T, A, cr, cg, cb, depth_u, et < 1.0 and A >= et
 
 
-def run_segment(kind, payload, *args):  # pragma: no cover - resolved by the overload
+def run_segment(kind, payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j,
+                step, et, k, u, lim, T, A, cr, cg, cb,
+                depth_u):  # pragma: no cover - resolved by the overload
     """The kind's tight sample loop, from one macrocell look-up to the next.
 
-    Resolved at compile time to ``march_composite.run_plain`` / ``run_shaded`` or
-    ``march_mix.run_mix`` / ``run_multi``.
+    Resolved at compile time to ``march_composite.run_one`` or ``march_mix.run_mix`` /
+    ``run_multi``, and inlined: one call site in :func:`composite_ray`, so the loop is
+    compiled once per kind and costs no call (a call with this many arguments, per run
+    of samples, cost 8–26 % of the composite kinds' time).
 
     Parameters
     ----------
     kind : CompositeOne, CompositeOneShaded, CompositeMix or CompositeMulti
     payload : tuple
         What the loop reads besides the volume (the march module's docstring).
-    args : tuple
-        ``vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et, k, u,
-        lim, T, A, cr, cg, cb, depth_u``, as ``march_composite.run_plain``.
+    vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et, k, u, lim, T, A, cr, cg, cb, depth_u
+        As :func:`.march_composite.run_one`.
 
     Returns
     -------
@@ -443,8 +446,9 @@ def run_segment(kind, payload, *args):  # pragma: no cover - resolved by the ove
     raise NotImplementedError
 
 
-@overload(run_segment)
-def _run_segment_overload(kind, payload, *args):
+@overload(run_segment, inline="always")
+def _run_segment_overload(kind, payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz,
+                          L, j, step, et, k, u, lim, T, A, cr, cg, cb, depth_u):
     """The kind's tight sample loop (from one macrocell look-up to the next):
     ``(k, u, T, A, cr, cg, cb, depth_u, samples, terminated)``, see
     :func:`.march_composite.run_one`."""
@@ -455,7 +459,12 @@ def _run_segment_overload(kind, payload, *args):
           CompositeMix: march_mix.run_mix, CompositeMulti: march_mix.run_multi}.get(cls)
     if fn is None:
         return None
-    return lambda kind, payload, *args: fn(payload, *args)
+
+    def impl(kind, payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step,
+             et, k, u, lim, T, A, cr, cg, cb, depth_u):
+        return fn(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step,
+                  et, k, u, lim, T, A, cr, cg, cb, depth_u)
+    return impl
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -472,8 +481,8 @@ def composite_ray(kind, vol, payload, empty, block, rayin, ox, oy, oz, dx, dy, d
     vol : MarchVolume
     payload : tuple
         What the kind's sample loop reads besides the volume.
-    empty : int32 array (ncz, ncy, ncx)
-        ``CellsIn.empty`` (size 1: no skipping).
+    empty : int32 array (8, ncz, ncy, ncx)
+        ``CellsIn.empty``: ``cell_runs`` codes per octant (size 1: no skipping).
     block : int
         Voxels per cell edge.
     rayin : RayIn
@@ -492,6 +501,7 @@ def composite_ray(kind, vol, payload, empty, block, rayin, ox, oy, oz, dx, dy, d
     gex, gey, gez, gdx, gdy, gdz, L, j = ray_frame(vol, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h)
     step = rayin.step
     skipping = empty.size > 1
+    runs = empty[octant_of(gdx, gdy, gdz) if skipping else 0]  # the boxes ahead of this ray
     recheck = -ft(np.inf, step)
     T = 1.0
     A = 0.0
@@ -505,45 +515,48 @@ def composite_ray(kind, vol, payload, empty, block, rayin, ox, oy, oz, dx, dy, d
     k = np.int64(0)  # not a literal 0: the sample loop is compiled for one signature
     u = step - step
     one = ft(1.0, step)
+    kn = k
+    T0 = A0 = c0r = c0g = c0b = 0.0
     while u < L:
+        run = False  # samples k … kn-1 lie in a cube of uniform cells: take the first only
         if skipping and u >= recheck:
-            kn, un, recheck, sk, uniform = skip_empty(empty, block, vol, k, u, L, j, step, gex,
+            kn, un, recheck, sk, uniform = skip_empty(runs, block, vol, k, u, L, j, step, gex,
                                                       gey, gez, gdx, gdy, gdz)
             if sk > 0:
                 nskip += sk
                 k = kn
                 u = un
                 continue  # look the landing sample's cell up too
-            if uniform and (k > 0 or j == one):
-                # samples k … kn-1 lie in a cube of uniform cells: the first is taken, the
-                # others added in closed form
-                T0, A0, c0r, c0g, c0b = T, A, cr, cg, cb
-                k1, u1, T, A, cr, cg, cb, depth_u, ns, done = run_segment(
-                    kind, payload, vol, rayin.nearest, ft(dx, step), ft(dy, step),
-                    ft(dz, step), gex, gey, gez, gdx, gdy, gdz, L, j, step, rayin.et, k, u,
-                    u_at(k + 1, j, step), T, A, cr, cg, cb, depth_u)
-                nsamp += ns
-                if done:
-                    break
-                T, A, cr, cg, cb, n, ih = uniform_tail(T0, A0, c0r, c0g, c0b, T, A, cr, cg,
-                                                       cb, kn - k1, rayin.et)
-                nuni += n
-                if ih > 0 and depth_u < 0:
-                    depth_u = u_at(k1 + ih - 1, j, step)
-                k = k1 + n
-                u = u_at(k, j, step)
-                if rayin.et < one and A >= rayin.et:
-                    break  # early termination inside the run
-                continue
-            if uniform:  # the jittered first segment is shorter: take it alone, look again
-                recheck = u_at(k + 1, j, step)
+            if uniform:
+                if k > 0 or j == one:
+                    run = True
+                else:  # the jittered first segment is shorter: take it alone, look again
+                    recheck = u_at(k + 1, j, step)
+        # one call site of the kind's loop: it is inlined, and compiled once
         lim = recheck if skipping and recheck < L else L
-        k, u, T, A, cr, cg, cb, depth_u, ns, done = run_segment(
+        if run:
+            T0, A0, c0r, c0g, c0b = T, A, cr, cg, cb
+            lim = u_at(k + 1, j, step)
+        k1, u1, T, A, cr, cg, cb, depth_u, ns, done = run_segment(
             kind, payload, vol, rayin.nearest, ft(dx, step), ft(dy, step), ft(dz, step),
             gex, gey, gez, gdx, gdy, gdz, L, j, step, rayin.et, k, u, lim, T, A, cr, cg, cb,
             depth_u)
         nsamp += ns
         if done:
             break
+        if not run:
+            k = k1
+            u = u1
+            continue
+        # the others in closed form
+        T, A, cr, cg, cb, n, ih = uniform_tail(T0, A0, c0r, c0g, c0b, T, A, cr, cg, cb,
+                                               kn - k1, rayin.et)
+        nuni += n
+        if ih > 0 and depth_u < 0:
+            depth_u = u_at(k1 + ih - 1, j, step)
+        k = k1 + n
+        u = u_at(k, j, step)
+        if rayin.et < one and A >= rayin.et:
+            break  # early termination inside the run
     write_out(out, cr, cg, cb, A, t0, depth_u, nskip, nuni)
     return nsamp

@@ -177,12 +177,13 @@ class CellsIn(NamedTuple):
 
     Attributes
     ----------
-    empty : int32 (ncz, ncy, ncx)
-        Composite: ``cell_runs`` of the cells transparent in every channel; (1, 1, 1)
-        disables.
-    cellval : float64 (2 L, ncz, ncy, ncx)
-        MIP / MinIP: per-cell max (or −min) widened, its maxima (levels l < L) and minima
-        (levels L + l) over cubes of radius ``2^l − 1``; (1, 1, 1, 1) disables.
+    empty : int32 (8, ncz, ncy, ncx)
+        Composite: ``cell_runs`` (per octant of ray directions) of the cells transparent
+        in every channel; (1, 1, 1, 1) disables.
+    cellval : float64 (8, 2 L, ncz, ncy, ncx)
+        MIP / MinIP, per octant of ray directions: per-cell max (or −min) widened, its
+        maxima (levels l < L) and minima (levels L + l) over the boxes of edge ``2^l``
+        ahead of the ray (``macrocells.forward_max``); (1, 1, 1, 1, 1) disables.
     block : int
         Voxels per cell edge.
     """

@@ -17,13 +17,13 @@ import math
 import numpy as np
 from numba import njit
 
-from ..macrocells import cell_of, cube_exit_t, steps_to_skip
+from ..macrocells import cell_of, cube_exit_t, octant_of, steps_to_skip
 from .classify import L_A, L_B, L_G, L_R, lut_at, lut_pos, range_color
 from .composite import ray_frame, last_k, overlap, u_at
 from .sampling import FASTMATH, ft, sample
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def _run(vol, c, nearest, is_max, finite, tie, gex, gey, gez, gdx, gdy, gdz, j, step, k, u, lim,
          stop_k, best, best_u):
     """Samples k, k+1, … at u, … until u >= lim or k reaches ``stop_k`` (at least one);
@@ -51,13 +51,12 @@ def _run(vol, c, nearest, is_max, finite, tie, gex, gey, gez, gdx, gdy, gdz, j, 
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _seed_range(cells, gex, gey, gez, gdx, gdy, gdz, L, j, step):
+def _seed_range(cellval, block, gex, gey, gez, gdx, gdy, gdz, L, j, step):
     """Sample indices [lo, hi] spanning about one macrocell around the cell of largest
     ``cellval`` among those met at one-cell intervals along the chord; (-1, -2) if the
-    chord is shorter than half a cell (a heuristic: any seed keeps MIP exact)."""
-    cellval = cells.cellval
+    chord is shorter than half a cell (a heuristic: any seed keeps MIP exact); ``cellval``
+    is the ray's octant of ``CellsIn.cellval``."""
     ncz, ncy, ncx = cellval.shape[1], cellval.shape[2], cellval.shape[3]
-    block = cells.block
     speed = math.sqrt(np.float64(gdx) ** 2 + np.float64(gdy) ** 2 + np.float64(gdz) ** 2)
     if not speed > 0:
         return -1, -2
@@ -125,9 +124,9 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     c = chans.comp[0]
     nearest = rayin.nearest
     finite = vol.finite
-    cellval = cells.cellval
-    skipping = cellval.size > 1
-    nlev = cellval.shape[0] // 2  # maxima over cubes, then minima (``CellsIn``)
+    skipping = cells.cellval.size > 1
+    cellval = cells.cellval[octant_of(gdx, gdy, gdz) if skipping else 0]  # boxes ahead
+    nlev = cellval.shape[0] // 2  # maxima over boxes, then minima (``CellsIn``)
     ncz, ncy, ncx = cellval.shape[1], cellval.shape[2], cellval.shape[3]
     inf = ft(np.inf, step)
     best = -inf if is_max else inf
@@ -136,75 +135,86 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     nskip = 0
     seed_lo = -1  # sample indices taken before the march (none)
     seed_hi = -2
+    seeding = False  # the next run is the seed's
+    k = np.int64(0)  # not a literal 0: the march's loop is compiled for one signature
+    u = step - step
+    seed_lim = u
     if skipping:
         hint = np.float64(out[7])
         if hint < np.inf:
             seed_lo, seed_hi = _seed_near(hint - t0, cells, gdx, gdy, gdz, L, j, step)
         if seed_lo < 0:
-            seed_lo, seed_hi = _seed_range(cells, gex, gey, gez, gdx, gdy, gdz, L, j, step)
+            seed_lo, seed_hi = _seed_range(cellval, cells.block, gex, gey, gez, gdx, gdy, gdz,
+                                           L, j, step)
         if seed_lo >= 0:
-            u = u_at(seed_lo, j, step)
-            lim = u_at(seed_hi + 1, j, step)
-            if lim > L:
-                lim = L
-            if u < L:
-                # the seed's samples go through the march's own loop with the same argument
-                # types (no literal False or -1: a second specialisation of the loop may
-                # round a sample differently under fast-math contraction)
-                no_tie = seed_lo < 0
-                kk, u, best, best_u, ns = _run(vol, c, nearest, is_max, finite, no_tie, gex, gey,
-                                               gez, gdx, gdy, gdz, j, step, seed_lo, u, lim,
-                                               seed_lo - seed_lo - 1, best, best_u)
-                nsamp += ns
-                seed_hi = kk - 1
-            else:
+            seed_lim = u_at(seed_hi + 1, j, step)
+            if seed_lim > L:
+                seed_lim = L
+            seeding = u_at(seed_lo, j, step) < L
+            if not seeding:
                 seed_lo, seed_hi = -1, -2
     recheck = -inf
-    k = np.int64(0)  # not a literal 0: the march's loop is compiled for one signature
-    u = step - step
-    while u < L:
-        if skipping and u >= recheck:
-            gx = gex + u * gdx
-            gy = gey + u * gdy
-            gz = gez + u * gdz
-            cx, cy, cz = cell_of(gx, gy, gz, cells.block, ncx, ncy, ncz)
-            # the largest cube (radius 2^L - 1) whose extreme cannot beat the one so far
-            thr = np.float64(best if is_max else -best)
-            skip = cellval[0, cz, cy, cx] < thr
-            rad = 0
-            if skip:
-                for lev in range(1, nlev):
-                    if not cellval[lev, cz, cy, cx] < thr:
-                        break
-                    rad = (1 << lev) - 1
-            else:  # the largest cube none of whose cells can be skipped yet: march it whole
-                for lev in range(1, nlev):
-                    if not cellval[nlev + lev, cz, cy, cx] >= thr:
-                        break
-                    rad = (1 << lev) - 1
-            dist = cube_exit_t(gx, gy, gz, gdx, gdy, gdz, cx, cy, cz, rad, cells.block,
-                               ncx, ncy, ncz, vol.nx, vol.ny, vol.nz)
-            if not skip:
-                recheck = u + ft(dist, step)  # working precision: one specialisation of _run
-            else:
-                kn = k + steps_to_skip(dist, step)
-                un = u_at(kn, j, step)
-                if not un < L:
-                    kn = last_k(k, L, j, step)
-                    un = u_at(kn, j, step)
-                if kn > k:
-                    nskip += kn - k - overlap(k, kn - 1, seed_lo, seed_hi)
-                    k = kn
-                    u = un
-                    continue
-        if k >= seed_lo and k <= seed_hi:  # taken already by the seed
-            k = seed_hi + 1
+    while seeding or u < L:
+        if seeding:
+            # the seed's samples first, through the march's own loop (the one call site
+            # below, inlined: the same code gives the same samples); it stops at seed_lim
+            k0, u0 = k, u
+            k = np.int64(seed_lo)
             u = u_at(k, j, step)
-            continue
-        lim = recheck if skipping and recheck < L else L
-        k, u, best, best_u, ns = _run(vol, c, nearest, is_max, finite, k < seed_lo, gex, gey, gez,
-                                      gdx, gdy, gdz, j, step, k, u, lim, seed_lo, best, best_u)
+            lim = seed_lim
+            stop_k = seed_lo - seed_lo - 1
+            tie = False
+        else:
+            if skipping and u >= recheck:
+                gx = gex + u * gdx
+                gy = gey + u * gdy
+                gz = gez + u * gdz
+                cx, cy, cz = cell_of(gx, gy, gz, cells.block, ncx, ncy, ncz)
+                # the largest box ahead (edge 2^l) whose extreme cannot beat the one so far
+                thr = np.float64(best if is_max else -best)
+                skip = cellval[0, cz, cy, cx] < thr
+                rad = 0
+                if skip:
+                    for lev in range(1, nlev):
+                        if not cellval[lev, cz, cy, cx] < thr:
+                            break
+                        rad = (1 << lev) - 1
+                else:  # the largest box none of whose cells can be skipped yet: march it whole
+                    for lev in range(1, nlev):
+                        if not cellval[nlev + lev, cz, cy, cx] >= thr:
+                            break
+                        rad = (1 << lev) - 1
+                dist = cube_exit_t(gx, gy, gz, gdx, gdy, gdz, cx, cy, cz, rad, cells.block,
+                                   ncx, ncy, ncz, vol.nx, vol.ny, vol.nz)
+                if not skip:
+                    recheck = u + ft(dist, step)  # working precision: one type for _run
+                else:
+                    kn = k + steps_to_skip(dist, step)
+                    un = u_at(kn, j, step)
+                    if not un < L:
+                        kn = last_k(k, L, j, step)
+                        un = u_at(kn, j, step)
+                    if kn > k:
+                        nskip += kn - k - overlap(k, kn - 1, seed_lo, seed_hi)
+                        k = kn
+                        u = un
+                        continue
+            if k >= seed_lo and k <= seed_hi:  # taken already by the seed
+                k = seed_hi + 1
+                u = u_at(k, j, step)
+                continue
+            lim = recheck if skipping and recheck < L else L
+            stop_k = seed_lo
+            tie = k < seed_lo
+        kk, uu, best, best_u, ns = _run(vol, c, nearest, is_max, finite, tie, gex, gey, gez,
+                                        gdx, gdy, gdz, j, step, k, u, lim, stop_k, best, best_u)
         nsamp += ns
+        if seeding:
+            seeding = False
+            seed_hi = kk - 1
+            k, u = k0, u0  # the march starts from the chord's entry
+        else:
+            k, u = kk, uu
     out[5] = nskip
     if not math.isfinite(best):
         out[7] = np.inf

@@ -33,7 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..macrocells import cell_of, cube_exit_t
+from ..macrocells import cell_of, cube_exit_t, octant_of
 from ..shading import MODEL_NONE, P_MODEL
 from .lighting import lighting_terms
 from .classify import L_B, L_G, L_R, L_SIGMA, lerp3, lut_index, lut_pos, range_color
@@ -53,7 +53,7 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
         Its tables and levels.
     vol, chans, cells, rayin, extra
         The borrowed named inputs (:mod:`.inputs`): every channel, ``cells.empty``
-        (``cell_runs``; size 1: no skipping) and ``extra.shade`` (2-D primitives are
+        (``cell_runs`` per octant; size 1: no skipping) and ``extra.shade`` (2-D primitives are
         refused before).
     ox, oy, oz, dx, dy, dz, t0, t1, h : float64
         Origin, unit direction, chord and jitter hash (:func:`.composite.ray_frame`).
@@ -92,9 +92,9 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     shaded = shade[P_MODEL] != MODEL_NONE
     n = lut.shape[1]
     nk = comp.shape[0]
-    empty = cells.empty
     block = cells.block
-    skipping = empty.size > 1 and not adaptive
+    skipping = cells.empty.size > 1 and not adaptive
+    empty = cells.empty[octant_of(gdx, gdy, gdz) if skipping else 0]  # boxes ahead of the ray
     ncz, ncy, ncx = levels.shape[0], levels.shape[1], levels.shape[2]
     T, A, cr, cg, cb = 1.0, 0.0, 0.0, 0.0, 0.0  # float64 accumulators (composite.py)
     depth_u = -ft(1.0, step)

@@ -212,7 +212,9 @@ def stencil(vol, gx, gy, gz):
     x0, fx = _axis(gx, vol.nx)
     y0, fy = _axis(gy, vol.ny)
     z0, fz = _axis(gz, vol.nz)
-    return ((z0 * vol.ny + y0) * vol.nx + x0) * vol.nc, fx, fy, fz
+    nc = vol.nc
+    sy = vol.nx * nc  # loop-invariant strides: three independent products, not a chain
+    return z0 * (vol.ny * sy) + y0 * sy + x0 * nc, fx, fy, fz
 
 
 @njit(cache=True, inline="always")
