@@ -426,9 +426,11 @@ def run_segment(kind, payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy
     """The kind's tight sample loop, from one macrocell look-up to the next.
 
     Resolved at compile time to ``march_composite.run_one`` or ``march_mix.run_mix`` /
-    ``run_multi``, and inlined: one call site in :func:`composite_ray`, so the loop is
-    compiled once per kind and costs no call (a call with this many arguments, per run
-    of samples, cost 8–26 % of the composite kinds' time).
+    ``run_multi``; this wrapper is inlined, the loop is called from the one call site in
+    :func:`composite_ray`. Inlining the loop too (Numba's ``inline="always"``) was
+    measured: the mixed kinds' kernel 28 % faster and the one-field one 7 %, but the first
+    render's compilation 16.6 → 63.7 s for ``configs/scenes/water_asteroid.yaml`` and
+    15.1 → 37.3 s for a shaded scene, against the ≤ 20 s goal.
 
     Parameters
     ----------
@@ -532,7 +534,7 @@ def composite_ray(kind, vol, payload, empty, block, rayin, ox, oy, oz, dx, dy, d
                     run = True
                 else:  # the jittered first segment is shorter: take it alone, look again
                     recheck = u_at(k + 1, j, step)
-        # one call site of the kind's loop: it is inlined, and compiled once
+        # one call site of the kind's loop, for a uniform run or up to the next look-up
         lim = recheck if skipping and recheck < L else L
         if run:
             T0, A0, c0r, c0g, c0b = T, A, cr, cg, cb
