@@ -426,11 +426,11 @@ def run_segment(kind, payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy
     """The kind's tight sample loop, from one macrocell look-up to the next.
 
     Resolved at compile time to ``march_composite.run_one`` or ``march_mix.run_mix`` /
-    ``run_multi``; this wrapper is inlined, the loop is called from the one call site in
-    :func:`composite_ray`. Inlining the loop too (Numba's ``inline="always"``) was
-    measured: the mixed kinds' kernel 28 % faster and the one-field one 7 %, but the first
-    render's compilation 16.6 → 63.7 s for ``configs/scenes/water_asteroid.yaml`` and
-    15.1 → 37.3 s for a shaded scene, against the ≤ 20 s goal.
+    ``run_multi``, which LLVM inlines (``forceinline``) at the one call site in
+    :func:`composite_ray`. Inlining in Numba's IR instead (``inline="always"``) gives the
+    same kernel but compiled the first render of ``configs/scenes/water_asteroid.yaml`` in
+    63.7 s instead of 17 s; a call per run of samples costs the mixed kinds 28 % of their
+    time and the one-field kind 7 %.
 
     Parameters
     ----------
@@ -469,7 +469,7 @@ def _run_segment_overload(kind, payload, vol, nearest, dx, dy, dz, gex, gey, gez
     return impl
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, forceinline=True, error_model="numpy", fastmath=FASTMATH)
 def composite_ray(kind, vol, payload, empty, block, rayin, ox, oy, oz, dx, dy, dz, t0, t1, h, out):
     """March one ray of a composite kind over its chord ``[t0, t1]``.
 

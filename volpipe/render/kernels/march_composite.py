@@ -147,7 +147,7 @@ def _lit_colour(shade, r, g, b, gxv, gyv, gzv, dx, dy, dz):
     return impl
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, forceinline=True, error_model="numpy", fastmath=FASTMATH)
 def run_one(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
             k, u, lim, T, A, cr, cg, cb, depth_u):
     """Samples k, k+1, … of a one-field composite scene until u >= lim (at least one) or

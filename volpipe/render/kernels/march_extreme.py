@@ -23,7 +23,7 @@ from .composite import ray_frame, last_k, overlap, u_at
 from .sampling import FASTMATH, ft, sample
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, forceinline=True, error_model="numpy", fastmath=FASTMATH)
 def _run(vol, c, nearest, is_max, finite, tie, gex, gey, gez, gdx, gdy, gdz, j, step, k, u, lim,
          stop_k, best, best_u):
     """Samples k, k+1, … at u, … until u >= lim or k reaches ``stop_k`` (at least one);

@@ -184,7 +184,7 @@ def media_loop(payload, general, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, g
             return k, u, T, A, cr, cg, cb, depth_u, ns, False
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, forceinline=True, error_model="numpy", fastmath=FASTMATH)
 def run_mix(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
             k, u, lim, T, A, cr, cg, cb, depth_u):
     """:func:`media_loop` for ``CompositeMix``.
@@ -203,7 +203,7 @@ def run_mix(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, 
                       j, step, et, k, u, lim, T, A, cr, cg, cb, depth_u)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, forceinline=True, error_model="numpy", fastmath=FASTMATH)
 def run_multi(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, j, step, et,
               k, u, lim, T, A, cr, cg, cb, depth_u):
     """:func:`media_loop` for ``CompositeMulti``, whose every channel colours by its
