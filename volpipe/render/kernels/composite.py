@@ -171,12 +171,12 @@ def skip_empty(empty, block, vol, k, u, L, j, step, gex, gey, gez, gdx, gdy, gdz
     """Empty-space skipping at sample k (``volpipe.render.macrocells``).
 
     A sample in a cell whose value range is transparent in every channel jumps a whole
-    number of steps to the first sample not guaranteed inside the cube of empty cells
-    around it (``cell_runs``), never past the last sample. In a visible cell, the next
-    look-up waits until the ray may have left the cube of visible cells. In a cube of
-    uniform cells (``<= UNIFORM_BASE``: every component constant, the same in the whole
-    cube) the samples ``k … k'-1`` guaranteed inside it are the same sample: the caller
-    takes the first and adds the others in closed form (:func:`uniform_tail`).
+    number of steps to the first sample not guaranteed inside the box of empty cells
+    ahead of the ray (``cell_runs``), never past the last sample. In a visible cell, the
+    next look-up waits until the ray may have left the box of visible cells. In a box of
+    uniform cells (``<= UNIFORM_BASE``: every component that matters constant, the same
+    in the whole box) the samples ``k … k'-1`` guaranteed inside it are the same sample:
+    the caller takes the first and adds the others in closed form (:func:`uniform_tail`).
 
     Parameters
     ----------
