@@ -169,6 +169,22 @@ def test_a_second_render_reuses_the_interleaved_copy_of_fields_and_gradients(cas
     np.testing.assert_array_equal(ref, other["v02"].data)
 
 
+def test_mip_skip_grids_are_built_once_per_field_and_mode(ts):
+    """A second MIP render of the same timestep reuses its box maxima; MinIP and a new
+    timestep get their own."""
+    from volpipe.render.api import prepare, run_kernel
+    from volpipe.synth import generate
+    scene = _scene("mip", "float32")
+    first, second = prepare(scene, ts), prepare(scene, ts)
+    assert first.cells.cellval.shape[0] == 8 and first.cells.cellval is second.cells.cellval
+    np.testing.assert_array_equal(run_kernel(first).rgba, run_kernel(second).rgba)
+    minip = prepare(_scene("mip", "float32", mode="minip"), ts)
+    assert minip.cells.cellval is not first.cells.cellval
+    assert not np.array_equal(minip.cells.cellval, first.cells.cellval)  # −min, not max
+    other = generate("yA31", 30000, resolution=24, fields=["v02", "v03", "tev"])
+    assert prepare(scene, other).cells.cellval is not first.cells.cellval
+
+
 @pytest.mark.parametrize("case", ["one_jitter_ss", "shaded", "mixed", "mip", "iso"])
 @pytest.mark.parametrize("precision", ["float32", "float64"])
 def test_a_window_equals_the_same_pixels_of_the_whole_render(case, precision, ts):

@@ -667,18 +667,30 @@ def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
     if r["mode"] not in ("mip", "minip") or not r["empty_space_skipping"]:
         return off, 1
     block = int(r["macrocell"])
-    mn, mx = _minmax(timestep[name].data, block)
+    data = timestep[name].data
+    mn, mx = _minmax(data, block)
     if mn.size <= 1:
         return off, 1
+    # a property of the data, block and mode: built once per field, like its min/max (an
+    # orbit or the explorer renders one timestep many times; 28 MB at 300³, so few are kept)
+    return _cached(_EXTREME_CACHE, (id(data), block, r["mode"]), data,
+                   lambda: _extreme_grids(mn, mx, r["mode"]), limit=4), block
+
+
+_EXTREME_CACHE: dict = {}  # (id(array), block, mode) -> (weakref, MIP/MinIP skip grids)
+
+
+def _extreme_grids(mn: np.ndarray, mx: np.ndarray, mode: str) -> np.ndarray:
+    """:func:`_extreme_cells`' grids from a field's per-cell min and max (ncz, ncy, ncx)."""
     # float32 trilinear rounding can leave [mn, mx] by a few ulps: widen by 1e-5 relative
     # (VALUE_SLACK of volpipe.render.macrocells) plus float32's smallest normal
     with np.errstate(invalid="ignore"):
         e = 1e-5 * np.maximum(np.abs(mn), np.abs(mx)) + 1.2e-38
-        v = mx + e if r["mode"] == "mip" else -(mn - e)
+        v = mx + e if mode == "mip" else -(mn - e)
     v = np.where(np.isnan(v), np.inf, v)  # cells with NaN are never skipped
     from .macrocells import forward_max
     return np.concatenate([forward_max(v, levels=MIP_LEVELS),
-                           -forward_max(-v, levels=MIP_LEVELS)], axis=1), block
+                           -forward_max(-v, levels=MIP_LEVELS)], axis=1)
 
 
 def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t2: dict,
