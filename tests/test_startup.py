@@ -68,9 +68,12 @@ def test_every_command_parses_its_help(capsys):
 
 # What a cache hit no longer loads in a command-line process (volpipe/startup.py): Numba's
 # registry refresh, with the implementation modules it imports, and SciPy's BLAS.
+# Nor the array implementations (no kernel allocates: kernels/driver.py's scratch comes from
+# the caller), so no environment of a cached function names them.
 NOT_ON_A_CACHE_HIT = ("numba.np.arraymath", "numba.np.linalg", "numba.np.npyimpl",
                       "numba.np.random.generator_methods", "numba.np.polynomial",
-                      "numba.typed.typeddict", "numba.cpython.listobj", "numba.misc.gdb_hook")
+                      "numba.typed.typeddict", "numba.cpython.listobj", "numba.misc.gdb_hook",
+                      "numba.np.arrayobj", "numba.cpython.unicode")
 
 
 def _cli_render_code(vti, out, *extra) -> str:
@@ -94,11 +97,10 @@ def test_render_path_imports_no_figure_or_colour_science(tiny_vti, tmp_path):
     assert out.is_file()
     assert "numba" in mods and "volpipe.render.api" in mods  # it did render
     assert sorted(set(NOT_ON_RENDER_PATH) & mods) == []
-    # none of SciPy's heavy parts (Numba imports the bare package): the macrocell grids are
-    # volpipe's own, and the command line skips Numba's BLAS probe (volpipe/startup.py),
-    # also when this render compiled (a cold cache)
-    heavy = ("scipy.linalg", "scipy.ndimage", "scipy.sparse", "scipy.special")
-    assert sorted(m for m in mods if m.startswith(heavy)) == []
+    # no SciPy at all: the macrocell grids are volpipe's own, and the command line skips
+    # Numba's SciPy version check and its BLAS probe (volpipe/startup.py), also when this
+    # render compiled (a cold cache)
+    assert sorted(m for m in mods if m == "scipy" or m.startswith("scipy.")) == []
 
 
 def test_cache_hit_skips_numbas_registries_with_the_same_pixels(tiny_vti, tmp_path):
@@ -122,7 +124,20 @@ def test_cache_hit_skips_numbas_registries_with_the_same_pixels(tiny_vti, tmp_pa
     np.testing.assert_array_equal(cli, lib)
     assert set(NOT_ON_A_CACHE_HIT) <= lib_mods  # Numba's usual first load has them
     assert sorted(set(NOT_ON_A_CACHE_HIT) & cli_mods) == []
-    assert not [m for m in cli_mods if m.startswith("scipy.linalg")]
+    assert not [m for m in cli_mods if m.startswith("scipy")]
+    assert "scipy" in lib_mods  # a library process imports Numba as Numba does
+
+
+def test_a_second_cli_render_of_a_config_imports_no_jsonschema(tiny_vti, tmp_path):
+    # The scene passed its schema in the first process (volpipe/validated.py): the second
+    # process trusts the memo and never imports jsonschema; a changed scene is validated.
+    env = {"VOLPIPE_CACHE_DIR": str(tmp_path / "cache")}
+    first = _modules_after(_cli_render_code(tiny_vti, tmp_path / "a.png"), env=env)
+    second = _modules_after(_cli_render_code(tiny_vti, tmp_path / "b.png"), env=env)
+    changed = _modules_after(_cli_render_code(tiny_vti, tmp_path / "c.png", "--set",
+                                              "render.step=0.25"), env=env)
+    assert "jsonschema" in first and "jsonschema" not in second and "jsonschema" in changed
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
 
 
 def test_commands_that_render_nothing_import_no_numba(tiny_vti):

@@ -25,6 +25,7 @@ import math
 from importlib import resources
 from typing import Any, Mapping
 
+from . import validated
 from .errors import KeyPathError
 
 __all__ = ["load_schema", "resolve", "format_path", "error_message", "json_default", "validate",
@@ -208,8 +209,12 @@ def error_message(err, root: Mapping | None = None, *, source: str | None = None
         missing = [r for r in err.validator_value if not isinstance(inst, dict) or r not in inst]
         return f"{where}{key}: missing required key(s) {missing}"
     if v == "oneOf" and err.context:
-        # The error of the alternative whose type matches the value says most.
-        specific = [e for e in err.context if e.validator != "type"]
+        # The error of an alternative whose type matches the value says most: drop every
+        # alternative with a type error (its other errors are beside the point).
+        wrong = {e.relative_schema_path[0] for e in err.context
+                 if e.validator == "type" and len(e.relative_schema_path) == 2}
+        specific = [e for e in err.context if e.validator != "type"
+                    and (not e.relative_schema_path or e.relative_schema_path[0] not in wrong)]
         if specific:
             return error_message(_deepest(specific), root, source=source, at=at)
         forms = [resolve(alt, root or {}).get("description") or resolve(alt, root or {}).get("type")
@@ -312,6 +317,12 @@ def validate(tree: Any, schema: Mapping, *, source: str | None = None, at: str =
         On the most specific error (the deepest in the tree), with ``(and N more
         error(s))`` when there are others.
 
+    Notes
+    -----
+    A plain JSON tree that passed the same schema before, in any process of this user, is
+    not validated again (:mod:`volpipe.validated`: no ``jsonschema`` import); the NaN
+    check of ``finite`` runs every time.
+
     Examples
     --------
     >>> validate({"step": 1}, {"properties": {"step": {"type": "number"}}})
@@ -320,16 +331,20 @@ def validate(tree: Any, schema: Mapping, *, source: str | None = None, at: str =
     ...
     ValueError: step: got 'x' (string), expected type number
     """
-    import jsonschema
     where = f"{source}: " if source else ""
     if finite:
         bad = _first_nonfinite(tree, tuple(at.split(".")) if at else ())
         if bad:
             raise error(f"{where}{bad[0]}: got {bad[1]!r}, expected a finite number")
+    memo = validated.key(tree, schema)
+    if validated.known(memo):  # this very tree passed this very schema before
+        return
+    import jsonschema
     errors = list(jsonschema.Draft202012Validator(schema).iter_errors(tree))
     if errors:
         more = f" (and {len(errors) - 1} more error(s))" if len(errors) > 1 else ""
         raise error(error_message(_deepest(errors), schema, source=source, at=at) + more)
+    validated.remember(memo)
 
 
 def fill_defaults(tree: Any, schema: Mapping, root: Mapping | None = None) -> Any:

@@ -20,6 +20,15 @@ them; library users, who may run their own Numba code beside volpipe's, are unto
   volpipe kernel calls (they use no ``np.dot``, ``@`` or ``np.linalg``). The refresh runs
   with that import failing, so Numba reports ``np.dot`` inside jitted code as
   unavailable, in this process only; a later real import of SciPy's BLAS works.
+- **The scan for Numba extensions.** Before its first compile or cache load Numba reads
+  the metadata of every installed distribution for ``numba_extensions`` entry points
+  (``numba.core.entrypoints.init_all``): 0.01 s per process measured. volpipe's kernels
+  use no extension types, so the scan is marked done.
+- **SciPy's version check.** ``import numba`` imports SciPy, when it is installed, only
+  to refuse versions before 1.0 (``numba/__init__.py``, ``_ensure_critical_deps``):
+  0.015 s per process measured. :func:`numba_import` runs Numba's import with
+  ``import scipy`` failing, which that check takes as "no SciPy"; volpipe's install pins
+  a SciPy far above 1.0 (``pyproject.toml``), and a later real import of SciPy works.
 
 :func:`lean_process` only marks the process (Numba is not imported by it, so commands that
 render nothing do not pay for Numba); :func:`apply` installs both when the renderer's
@@ -70,18 +79,30 @@ def is_lean() -> bool:
 
 
 @contextmanager
-def _blas_probe_skipped():
-    """Within the block, importing ``scipy.linalg.cython_blas`` fails at once
-    (``ImportError``) unless it is loaded already; afterwards it imports as usual."""
-    if _PROBE in sys.modules:
+def _import_fails(name: str):
+    """Within the block, importing module ``name`` fails at once (``ImportError``) unless
+    it is loaded already; afterwards it imports as usual."""
+    if name in sys.modules:
         yield
         return
-    sys.modules[_PROBE] = None  # import fails with ImportError (Python's import system)
+    sys.modules[name] = None  # import fails with ImportError (Python's import system)
     try:
         yield
     finally:
-        if sys.modules.get(_PROBE, 0) is None:
-            del sys.modules[_PROBE]
+        if sys.modules.get(name, 0) is None:
+            del sys.modules[name]
+
+
+@contextmanager
+def numba_import():
+    """Import Numba within this block (``volpipe/render/_numba_cache.py`` does): in a
+    process marked by :func:`lean_process`, without the SciPy version check of the module
+    docstring; elsewhere, or when Numba is loaded already, as usual."""
+    if not _requested or "numba" in sys.modules:
+        yield
+        return
+    with _import_fails("scipy"):
+        yield
 
 
 def apply() -> bool:
@@ -115,11 +136,17 @@ def apply() -> bool:
     def load_additional_registries(self):
         if "numba.np.arraymath" in sys.modules:  # probed already (or by a library user)
             return full_registries(self)
-        with _blas_probe_skipped():
+        with _import_fails(_PROBE):
             return full_registries(self)
 
     cache_cls.load_overload = load_overload
     CPUContext.load_additional_registries = load_additional_registries
+    try:
+        from numba.core import entrypoints
+        if hasattr(entrypoints, "_already_initialized"):
+            entrypoints._already_initialized = True  # no scan for extensions (docstring)
+    except ImportError:
+        pass
     _applied = True
     return True
 

@@ -14,7 +14,10 @@ import functools
 import hashlib
 from pathlib import Path
 
-from numba.core import caching
+from ..startup import numba_import
+
+with numba_import():  # the first import of Numba on the render path (volpipe/startup.py)
+    from numba.core import caching
 
 ROOT = Path(__file__).resolve().parent
 
@@ -37,17 +40,34 @@ def renderer_stamp() -> bytes:
     return h.digest()
 
 
+@functools.lru_cache(maxsize=None)
+def _in_renderer(py_file: str) -> bool:
+    """Whether source file ``py_file`` lies under ``volpipe/render/`` (asked once per file:
+    the renderer decorates 90 functions from 20 files)."""
+    try:
+        return Path(py_file).resolve().is_relative_to(ROOT)
+    except (OSError, ValueError):
+        return False
+
+
+_WRITABLE: set = set()  # cache directories found writable in this process
+
+
 class _RendererStampMixin:
     def get_source_stamp(self):
         return renderer_stamp()
 
+    def ensure_cache_path(self):
+        # Numba checks by creating a temporary file, for every decorated function; once per
+        # directory and process is enough (0.02 s of each process's import measured).
+        path = self.get_cache_path()
+        if path not in _WRITABLE:
+            super().ensure_cache_path()
+            _WRITABLE.add(path)
+
     @classmethod
     def from_function(cls, py_func, py_file):
-        try:
-            inside = Path(py_file).resolve().is_relative_to(ROOT)
-        except (OSError, ValueError):
-            inside = False
-        return super().from_function(py_func, py_file) if inside else None
+        return super().from_function(py_func, py_file) if _in_renderer(py_file) else None
 
 
 class RendererUserLocator(_RendererStampMixin, caching.UserProvidedCacheLocator):

@@ -17,7 +17,9 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-import numba
+
+from . import _numba_cache  # noqa: F401  first: it imports Numba as volpipe/startup.py says
+import numba  # noqa: E402
 
 from .camera import Camera
 from ..scene import Scene, SceneError
@@ -25,7 +27,7 @@ from .transfer import LUT_SIZE, SIGMA_MAX, TransferFunction
 from ..volume import Grid, Timestep, Volume
 from .kernels import inputs as KI
 from .kernels.classify import L_ASTEP, L_SIGMA, LUT_COLUMNS
-from .kernels.driver import render_bands
+from .kernels.driver import render_bands, scratch_shape
 
 __all__ = ["render", "RenderResult", "RenderCancelled", "prepare", "channel_luts"]
 
@@ -981,7 +983,8 @@ def run_kernel(prep: Prepared, *, window=None) -> KernelRun:
         # real render below is the ray casting alone.
         t = time.perf_counter()
         render_bands(*args, np.zeros((1, 1, 4), ft), np.zeros((1, 1), ft),
-                     np.zeros((1, 3), np.int64), 0, 1)
+                     np.zeros((1, 3), np.int64), np.zeros(scratch_shape(1, prep.vol.nc), ft),
+                     0, 1)
         compile_s = time.perf_counter() - t
         _WARM.add(sig)
     rgba = np.zeros((h, w, 4), dtype=ft)
@@ -989,8 +992,10 @@ def run_kernel(prep: Prepared, *, window=None) -> KernelRun:
     nthreads = max(1, _kernel_threads())
     nb = 4 * nthreads  # interleaved bands of tiles (the parallel grain)
     counts = np.zeros((nb, 3), dtype=np.int64)
+    scratch = np.zeros(scratch_shape(nthreads, prep.vol.nc), dtype=ft)
     t = time.perf_counter()
-    _run_threads(nthreads, lambda i: render_bands(*args, rgba, depth, counts, i, nthreads))
+    _run_threads(nthreads, lambda i: render_bands(*args, rgba, depth, counts, scratch, i,
+                                                  nthreads))
     render_s = time.perf_counter() - t
     ns, nk, nu = (int(x) for x in counts.sum(axis=0))
     return KernelRun(rgba, depth, ns, nk, nu, render_s, compile_s)

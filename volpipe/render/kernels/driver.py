@@ -224,19 +224,20 @@ def _culled_samples(view, vol, rayin, i, jc):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _tile(kind, i0, i1, j0, j1, view, vol_, chans_, cells_, rayin, extra_, out_rgba, out_depth):
+def _tile(kind, i0, i1, j0, j1, view, vol_, chans_, cells_, rayin, extra_, out_rgba, out_depth,
+          scratch):
     """Output pixels [i0, i1) × [j0, j1) (window coordinates); returns samples taken,
-    skipped and composited in closed form."""
+    skipped and composited in closed form. ``scratch`` is the calling thread's row of
+    :func:`render_bands`' scratch."""
     vol, chans, cells, extra = _borrowed(vol_, chans_, cells_, extra_)
     step = rayin.step
     ss = view.ss
     inv_n = ft(1.0 / (ss * ss), step)
-    vals_ = np.empty(2 * max(vol.nc, 1), dtype=out_rgba.dtype)  # front and back samples
     # the march's outputs (r, g, b, a, depth, skipped, closed form) and, in out[7], what one
-    # ray hands the next (the MIP march: where its extreme was, to seed the next ray)
-    out_ = np.empty(8, dtype=out_rgba.dtype)
-    vals = borrow(vals_)
-    out = borrow(out_)
+    # ray hands the next (the MIP march: where its extreme was, to seed the next ray); then
+    # the front and back samples of every channel
+    out = borrow(scratch[:8])
+    vals = borrow(scratch[8:8 + 2 * max(vol.nc, 1)])
     nsamp = 0
     nskip = 0
     nuni = 0
@@ -288,9 +289,30 @@ def _tile(kind, i0, i1, j0, j1, view, vol_, chans_, cells_, rayin, extra_, out_r
     return nsamp, nskip, nuni
 
 
+def scratch_shape(threads: int, nc: int) -> tuple[int, int]:
+    """Shape of :func:`render_bands`' ``scratch``.
+
+    Parameters
+    ----------
+    threads : int
+        Calls of :func:`render_bands` running at once (its ``stride``).
+    nc : int
+        Channels of the volume (``MarchVolume.nc``).
+
+    Returns
+    -------
+    tuple of int
+        ``(threads, n)``: ``n`` is ``8 + 2 * max(nc, 1)`` rounded up to a multiple of 16,
+        plus 16, so that no two threads' rows share a 64-byte cache line (the march
+        writes its outputs there for every ray).
+    """
+    n = 8 + 2 * max(int(nc), 1)
+    return int(threads), -(-n // 16) * 16 + 16
+
+
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
 def render_bands(kind, view, vol, chans, cells, rayin, extra, out_rgba, out_depth, out_counts,
-                 first, stride):
+                 scratch, first, stride):
     """Render bands ``first, first + stride, …`` of the window ``out_rgba.shape[:2]``.
 
     The tiles (16 × 16 pixels) are dealt out interleaved, tile t to band t % nb, so that
@@ -311,6 +333,11 @@ def render_bands(kind, view, vol, chans, cells, rayin, extra, out_rgba, out_dept
     out_counts : int64 (nb, 3)
         Per band: samples taken, skipped (empty space) and composited in closed form
         (uniform cells); ``nb`` (>= 1) is the number of bands.
+    scratch : working float (stride, >= 8 + 2 * max(vol.nc, 1))
+        Per calling thread (row ``first``): the march's outputs and one sample per channel
+        at a segment's two ends (:func:`scratch_shape`). Allocated by the caller: an
+        allocation in jitted code (``np.empty``) makes every process that loads this kernel
+        from the cache import ``numba.np.arrayobj`` (0.09 s measured).
     first, stride : int
         The bands this call renders.
     """
@@ -329,7 +356,7 @@ def render_bands(kind, view, vol, chans, cells, rayin, extra, out_rgba, out_dept
             tx = tile - ty * ntx
             ns, nk, nu = _tile(kind, ty * TILE, min(h, ty * TILE + TILE), tx * TILE,
                            min(w, tx * TILE + TILE), view, vol, chans, cells, rayin, extra,
-                           out_rgba, out_depth)
+                           out_rgba, out_depth, scratch[first])
             nsamp += ns
             nskip += nk
             nuni += nu
