@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import pytest
 
+from volpipe import configkit
 from volpipe.scene import Scene, SceneError
 from volpipe.workflow.keyframes import KeyframeError, apply_overrides, scene_at, set_path
 
@@ -122,3 +123,22 @@ def test_gradient_fields_one_rule(tmp_path, mode, shading, levoy, want):
     (tmp_path / "s.yaml").write_text(yaml.safe_dump(d))
     cfg = {"scenes": {"s": {"file": str(tmp_path / "s.yaml")}}}
     assert plan.gradient_fields(cfg, "s") == want
+
+
+def test_one_of_names_the_alternative_of_the_values_type():
+    # An alternative whose type is wrong says nothing about the value: a string is told
+    # what the string form wants; a value of neither type is told both forms.
+    sch = {"properties": {"m": {"oneOf": [
+        {"description": "an integer edge from 1 to 256", "type": "integer", "minimum": 1,
+         "maximum": 256},
+        {"description": "'auto'", "type": "string", "const": "auto"}]}}}
+    for value, want in (("x", "m: got 'x', expected 'auto'"),
+                        (0, "m: got 0, expected a number >= 1 and <= 256"),
+                        (3.5, "m: got 3.5, expected one of the forms "
+                              "['an integer edge from 1 to 256', \"'auto'\"]"),
+                        (True, "m: got True, expected one of the forms")):
+        with pytest.raises(ValueError) as exc:
+            configkit.validate({"m": value}, sch)
+        assert str(exc.value).startswith(want), (value, str(exc.value))
+    configkit.validate({"m": "auto"}, sch)
+    configkit.validate({"m": 8}, sch)

@@ -65,8 +65,11 @@ def _scene(grid: Grid, *, camera=None, a=0.1, rng=(0.0, 1.0), opacity=None, unit
     if unit is not None:
         tf["opacity_unit"] = unit
     tf.update(tf_extra or {})
+    # macrocells of 8: one cell over these small grids, so no skipping and no uniform cell
+    # composited in closed form: every sample is taken, as the counts below expect (closed
+    # forms have their own tests, tests/test_uniform_cells.py)
     render = {"mode": mode, "step": step, "precision": precision, "early_termination": et,
-              "interpolation": interpolation, "jitter": jitter}
+              "interpolation": interpolation, "jitter": jitter, "macrocell": 8}
     render.update(render_extra or {})
     d = {"fields": ["f"], "camera": camera or _down_z(grid),
          "image": {"width": width, "height": height, "supersample": supersample},

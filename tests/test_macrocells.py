@@ -400,3 +400,35 @@ def test_skipping_does_not_change_a_shaded_three_field_image(synth_step, precisi
     assert on.stats["samples_skipped"] > 0.2 * off.stats["samples"]
     assert on.stats["samples"] + on.stats["samples_skipped"] == off.stats["samples"]
     assert off.stats["samples_skipped"] == 0
+
+
+def test_auto_macrocell_edge_follows_the_cell_count():
+    from volpipe.render.macrocells import AUTO_MAX_CELLS, block_for
+    assert AUTO_MAX_CELLS == 40 ** 3
+    assert block_for("auto", (128, 128, 128)) == 4
+    assert block_for("auto", (161, 161, 161)) == 4  # 40 cells of edge 4 per axis
+    assert block_for("auto", (162, 161, 161)) == 8  # 41 · 40 · 40 cells
+    assert block_for("auto", (300, 300, 300)) == 8
+    assert block_for("auto", (2, 1100, 1100)) == 8  # a slab: the count decides, not an axis
+    assert block_for("auto", (2, 500, 500)) == 4
+    assert block_for(6, (128, 128, 128)) == 6 and block_for(16, (300, 300, 300)) == 16
+
+
+def test_auto_macrocell_renders_as_its_edge_does():
+    from volpipe import Scene
+    from volpipe.render.api import prepare, render
+    from volpipe.synth import generate
+    ts = generate("yA31", 24095, resolution=24, fields=["v02"])
+    base = {"name": "auto", "fields": ["v02"],
+            "camera": {"azimuth": 30, "elevation": 20, "distance": 3.0},
+            "image": {"width": 24, "height": 24},
+            "render": {"precision": "float64", "step": 0.5, "jitter": False},
+            "transfer": {"v02": {"range": [0, 1], "colormap": "viridis",
+                                 "opacity": [[0.0, 0.0], [0.4, 0.0], [0.6, 0.5], [1.0, 0.9]]}}}
+    auto = Scene(base)
+    four = Scene({**base, "render": {**base["render"], "macrocell": 4}})
+    eight = Scene({**base, "render": {**base["render"], "macrocell": 8}})
+    assert prepare(auto, ts).cells.block == 4
+    a, f, e = (render(s, ts).rgba for s in (auto, four, eight))
+    np.testing.assert_array_equal(a, f)
+    np.testing.assert_allclose(a, e, rtol=0, atol=1e-12)  # skipping never changes the image

@@ -18,7 +18,7 @@ def test_defaults_filled_and_round_trip():
     assert d["render"] == {"mode": "composite", "step": 0.5, "interpolation": "trilinear",
                            "precision": "float32", "early_termination": 0.99, "jitter": False,
                            "seed": 0, "isovalue": None, "empty_space_skipping": True,
-                           "macrocell": 8, "max_samples": 1e11, "integration": "post",
+                           "macrocell": "auto", "max_samples": 1e11, "integration": "post",
                            "step_mode": "fixed",
                            "adaptive": {"max_change": 0.01, "max_step": 4}}
     assert d["image"]["width"] == 512 and d["camera"]["distance"] == 3.5

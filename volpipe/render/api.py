@@ -28,6 +28,7 @@ from ..volume import Grid, Timestep, Volume
 from .kernels import inputs as KI
 from .kernels.classify import L_ASTEP, L_SIGMA, LUT_COLUMNS
 from .kernels.driver import render_bands, scratch_shape
+from .macrocells import block_for
 
 __all__ = ["render", "RenderResult", "RenderCancelled", "prepare", "channel_luts"]
 
@@ -453,7 +454,7 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
         kind, seg_stats = segment_kind(
             scene, tfs, lut, t2, ch_diffnorm | crange | (chans.ccomp != chans.comp), dtype=dtype,
             step=step, grid=grid, minmax=_minmax, timestep=timestep, empty=empty,
-            block=int(r["macrocell"]))
+            block=block_for(r["macrocell"], grid.shape))
     view = _view(cam, img["width"], img["height"], img["supersample"])
     if isinstance(kind, _CULLED_KINDS):  # the marches that skip empty cells per ray
         view = view._replace(visible=visible_rect(cam, grid, empty, int(block), img["width"],
@@ -668,8 +669,8 @@ def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
     off = np.zeros((1, 1, 1, 1, 1))
     if r["mode"] not in ("mip", "minip") or not r["empty_space_skipping"]:
         return off, 1
-    block = int(r["macrocell"])
     data = timestep[name].data
+    block = block_for(r["macrocell"], data.shape)
     mn, mx = _minmax(data, block)
     if mn.size <= 1:
         return off, 1
@@ -706,7 +707,7 @@ def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t
     if r["mode"] != "composite" or not r["empty_space_skipping"]:
         return off, 1
     from .macrocells import FieldCells, build_gradient_max, cell_runs, empty_cells
-    block = int(r["macrocell"])
+    block = block_for(r["macrocell"], vox.shape)
     names, transparent = [], []
     for c, (name, tf) in enumerate(tfs.items()):
         has1d = bool(np.any(lut[c, :, L_SIGMA] > 0))

@@ -47,7 +47,7 @@ _install_cache()  # cached kernels keyed by all renderer sources (see _numba_cac
 __all__ = ["n_cells", "build_minmax", "build_gradient_max", "range_max_table", "range_max",
            "lut_empty", "FieldCells", "empty_cells", "cell_of",
            "steps_to_skip", "cube_exit_t", "cell_runs", "build_constant", "build_uniform",
-           "uniform_labels", "octant_of",
+           "uniform_labels", "octant_of", "block_for", "AUTO_MAX_CELLS",
            "UNIFORM_BASE", "forward_max", "SKIP_MARGIN", "VALUE_SLACK", "INDEX_SLACK",
            "SCALE_LINEAR", "SCALE_LOG10"]
 
@@ -76,6 +76,39 @@ def n_cells(n: int, block: int) -> int:
         ``max(1, ceil((n − 1) / block))``.
     """
     return max(1, -(-(n - 1) // block))
+
+
+#: ``render.macrocell: auto`` takes edge 4 while its grid has at most this many cells, else 8.
+#: Finer cells skip closer to what is visible, but the grids that depend on the transfer
+#: function are built per render, in time that grows with the cell count. Measured with
+#: ``bench/bench_render.py``'s classes (docs/renderer.md, Speed): edge 4 was 10-19 % faster
+#: on the dense and three-field scenes of a 128³ volume (32³ cells), and no faster at 200³
+#: (50³ cells) or 300³ (75³).
+AUTO_MAX_CELLS = 40 ** 3
+
+
+def block_for(setting, shape) -> int:
+    """The macrocell edge of a ``render.macrocell`` setting on a grid.
+
+    Parameters
+    ----------
+    setting : int or 'auto'
+        The scene's ``render.macrocell``.
+    shape : tuple of int
+        Grid points (nz, ny, nx).
+
+    Returns
+    -------
+    int
+        ``setting`` itself, or for ``'auto'`` 4 when the grid has at most
+        :data:`AUTO_MAX_CELLS` cells of edge 4, else 8.
+    """
+    if setting == "auto":
+        cells = 1
+        for n in shape[:3]:
+            cells *= n_cells(int(n), 4)
+        return 4 if cells <= AUTO_MAX_CELLS else 8
+    return int(setting)
 
 
 # --------------------------------------------------------------------------- building
@@ -276,8 +309,15 @@ def uniform_labels(vox, uniform, *, block: int = 8, relevant=None) -> np.ndarray
     val = np.where(rel[u], cval[u], np.zeros((), cval.dtype)) + cval.dtype.type(0.0)
     bits = np.ascontiguousarray(val).view(np.dtype(f"u{val.dtype.itemsize}"))
     key = np.concatenate([bits.astype(np.uint64), rel[u].astype(np.uint64)], axis=1)
-    _, inverse = np.unique(key, axis=0, return_inverse=True)
-    out[u] = inverse.reshape(-1) + 1
+    # equal rows, by a lexicographic sort of the columns (np.unique(axis=0) sorts the rows
+    # as opaque bytes: 37 ms for the 32³ cells of a 128³ volume with block 4, this 2 ms)
+    order = np.lexsort(key.T[::-1])
+    srt = key[order]
+    first = np.ones(len(srt), dtype=np.bool_)
+    first[1:] = np.any(srt[1:] != srt[:-1], axis=1)
+    lab = np.empty(len(srt), dtype=np.int32)
+    lab[order] = np.cumsum(first, dtype=np.int32)
+    out[u] = lab
     return out
 
 

@@ -11,6 +11,7 @@ import numpy as np
 from ..scene import Scene, SceneError
 from .kernels import inputs as KI
 from .kernels.classify import L_B, L_R, L_SIGMA
+from .macrocells import block_for
 from .preintegration import TABLE_SIZE, build_table
 
 __all__ = ["uses_segments", "segment_kind", "chord_length_sum"]
@@ -119,7 +120,7 @@ def segment_kind(scene: Scene, tfs: dict, lut: np.ndarray, t2: dict, diff_colour
         from .adaptive import cell_variation, step_levels
         t = time.perf_counter()
         ad = r["adaptive"]
-        lblock = int(r["macrocell"])
+        lblock = block_for(r["macrocell"], grid.shape)
         var = None
         for c, (name, tf) in enumerate(tfs.items()):
             mn, mx = minmax(timestep[name].data, lblock)
