@@ -38,16 +38,35 @@ def _run(vol, c, nearest, is_max, finite, tie, gex, gey, gez, gdx, gdy, gdz, j, 
     while True:
         ns += 1
         v = sample(vol, c, gex + u * gdx, gey + u * gdy, gez + u * gdz, nearest)
-        if finite or math.isfinite(v):
-            if (v > best) if is_max else (v < best):
-                best = v
-                best_u = u
-            elif tie and v == best and u < best_u:
-                best_u = u
+        # without branches on the sample (a rising field makes "better" unpredictable):
+        # selects, and & | that do not short-circuit
+        ok = finite | math.isfinite(v)
+        better = ok & ((v > best) if is_max else (v < best))
+        first = better | (tie & ok & (v == best) & (u < best_u))
+        best_u = u if first else best_u
+        best = v if better else best
         k += 1
         u = u_at(k, j, step)
         if not u < lim or k == stop_k:
             return k, u, best, best_u, ns
+
+
+@njit(cache=True, forceinline=True, error_model="numpy", fastmath=FASTMATH)
+def _run_as(vol, c, nearest, is_max, finite, tie, gex, gey, gez, gdx, gdy, gdz, j, step, k, u,
+            lim, stop_k, best, best_u):
+    """:func:`_run` with ``is_max`` and ``finite`` as constants in each of four inlined
+    copies, so that LLVM drops their tests from the loop (it does not unswitch it itself)."""
+    if is_max:
+        if finite:
+            return _run(vol, c, nearest, True, True, tie, gex, gey, gez, gdx, gdy, gdz, j, step,
+                        k, u, lim, stop_k, best, best_u)
+        return _run(vol, c, nearest, True, False, tie, gex, gey, gez, gdx, gdy, gdz, j, step,
+                    k, u, lim, stop_k, best, best_u)
+    if finite:
+        return _run(vol, c, nearest, False, True, tie, gex, gey, gez, gdx, gdy, gdz, j, step,
+                    k, u, lim, stop_k, best, best_u)
+    return _run(vol, c, nearest, False, False, tie, gex, gey, gez, gdx, gdy, gdz, j, step,
+                k, u, lim, stop_k, best, best_u)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -206,8 +225,9 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
             lim = recheck if skipping and recheck < L else L
             stop_k = seed_lo
             tie = k < seed_lo
-        kk, uu, best, best_u, ns = _run(vol, c, nearest, is_max, finite, tie, gex, gey, gez,
-                                        gdx, gdy, gdz, j, step, k, u, lim, stop_k, best, best_u)
+        kk, uu, best, best_u, ns = _run_as(vol, c, nearest, is_max, finite, tie, gex, gey,
+                                           gez, gdx, gdy, gdz, j, step, k, u, lim, stop_k, best,
+                                           best_u)
         nsamp += ns
         if seeding:
             seeding = False
