@@ -108,3 +108,20 @@ def test_bench_runs_end_to_end(tmp_path, capsys):
         assert vp["mean_alpha"] > 1e-3, key
         assert fp["mean_alpha"] == pytest.approx(vp["mean_alpha"], rel=0.25), key
         assert fp["mean_abs_diff"] < 0.25 * vp["mean_alpha"], (key, fp["mean_abs_diff"])
+
+
+def test_startup_bench_reads_the_timings_of_a_real_render(tmp_path, capsys):
+    # bench/bench_startup.py runs `volpipe render --timings` processes and splits their
+    # total; on this tree and a 12³ timestep its split must add up
+    from volpipe.synth import write_run
+    (vti,) = write_run(tmp_path, run="yA31", resolution=12, timesteps=[20000],
+                       fields=["v02", "v03"], progress=False)
+    bench = _load("bench_startup")
+    t = bench.one(BENCH.parent, "configs/scenes/water_asteroid.yaml", str(vti),
+                  str(tmp_path / "x.png"))
+    assert (tmp_path / "x.png").is_file()
+    assert t["total"] > t["render"] > 0 and t["write"] > 0
+    assert t["outside"] == pytest.approx(t["total"] - t["render"] - t["write"])
+    assert bench.main(["--input", str(vti), "--rounds", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "1 rounds" in out and "outside" in out

@@ -97,7 +97,14 @@ def _import_fails(name: str):
 def numba_import():
     """Import Numba within this block (``volpipe/render/_numba_cache.py`` does): in a
     process marked by :func:`lean_process`, without the SciPy version check of the module
-    docstring; elsewhere, or when Numba is loaded already, as usual."""
+    docstring; elsewhere, or when Numba is loaded already, as usual.
+
+    Yields
+    ------
+    None
+        While the block runs, ``import scipy`` fails in a lean process (unless SciPy is
+        loaded already); afterwards it imports as usual.
+    """
     if not _requested or "numba" in sys.modules:
         yield
         return

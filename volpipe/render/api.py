@@ -18,7 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import _numba_cache  # noqa: F401  first: it imports Numba as volpipe/startup.py says
+# first: the renderer's cache set-up imports Numba the way volpipe/startup.py says
+from ._numba_cache import install as _install_cache
 import numba  # noqa: E402
 
 from .camera import Camera
@@ -31,6 +32,8 @@ from .kernels.driver import render_bands, scratch_shape
 from .macrocells import block_for
 
 __all__ = ["render", "RenderResult", "RenderCancelled", "prepare", "channel_luts"]
+
+_install_cache()  # cached kernels keyed by all renderer sources (see _numba_cache)
 
 _WARM: set = set()  # kernel signatures already compiled/loaded in this process
 
