@@ -235,3 +235,36 @@ def test_a_constant_medium_transmits_the_closed_form(step):
     r = volpipe.render(s, ts)
     assert r.stats["samples_closed_form"] > 0
     assert r.rgba[0, 0, 3] == pytest.approx(1.0 - (1.0 - a) ** 20.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_constant_cells_from_the_fields_min_max_claim_only_constant_cells(seed):
+    # volpipe.render.api._constant_cells derives the constant grid of field components from
+    # their min/max grids: equal to build_constant's on finite data, and never claiming a
+    # cell build_constant would not (infinities, NaN, float64 values that round together)
+    from volpipe.render.api import _constant_cells, _interleave
+    for block in (2, 4):
+        vox = _blocky(seed, block=block)
+        fields = [np.ascontiguousarray(vox[..., c]) for c in range(vox.shape[3])]
+        got = _constant_cells(_interleave(fields), block, fields)
+        np.testing.assert_array_equal(got, build_constant(vox, block=block))
+    rng = np.random.default_rng(seed)
+    f = rng.random((13, 13, 13))  # cells of 4: points 0-4, 4-8 and 8-12 per axis
+    f[:5, :5, :5] = np.inf  # a cell of equal infinities: constant, but not claimed
+    f[8:, 8:, 8:] = np.where(rng.random((5, 5, 5)) < 0.5, -0.0, 0.0)  # −0 equals +0
+    f[:5, 8:, 8:] = 0.25 + rng.integers(0, 2, size=(5, 5, 5)) * 1e-12  # one float32 value
+    f[8:, :5, :5] = 0.5  # constant, finite: claimed
+    f[6, 6, 6] = np.nan
+    fields = [f, np.ones((13, 13, 13), np.float32)]
+    vox = _interleave(fields)
+    got = _constant_cells(vox, 4, fields)
+    want = build_constant(vox, block=4)
+    assert not (got & ~want).any()  # claims nothing that is not constant
+    assert want[0, 0, 0, 0] and not got[0, 0, 0, 0]  # the infinite cell
+    assert want[0, 2, 2, 0] and not got[0, 2, 2, 0]  # float64 values one float32 apart
+    assert want[2, 2, 2, 0] and got[2, 2, 2, 0]  # −0 and +0
+    assert want[2, 0, 0, 0] and got[2, 0, 0, 0]  # 0.5
+    assert not want[1, 1, 1, 0] and not got[1, 1, 1, 0]  # NaN
+    assert got[..., 1].all()
+    # with a gradient among the components it scans the voxels (build_constant itself)
+    np.testing.assert_array_equal(_constant_cells(vox, 4, [f, None]), want)
