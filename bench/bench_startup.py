@@ -33,8 +33,12 @@ _LINE = re.compile(r"render (?P<render>[\d.]+) s\s+write (?P<write>[\d.]+) s\s+"
 
 def one(tree: Path, scene: str, vti: str, out: str) -> dict:
     """One timed process in ``tree``; its ``--timings`` seconds."""
+    # with bytecode, as an installed volpipe runs (PYTHONDONTWRITEBYTECODE would make every
+    # process compile volpipe's modules from source: ~0.1 s more)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     p = subprocess.run([sys.executable, "-m", "volpipe.cli", "render", scene, vti, "--out", out,
-                        "--timings"], cwd=tree, capture_output=True, text=True, timeout=900)
+                        "--timings"], cwd=tree, capture_output=True, text=True, timeout=900,
+                       env=env)
     m = _LINE.search(p.stderr)
     if p.returncode != 0 or not m:
         raise SystemExit(f"{tree}: volpipe render failed ({p.returncode}):\n{p.stderr[-2000:]}")

@@ -14,7 +14,6 @@ from numba import njit
 from numba.extending import overload
 
 from ..shading import MODEL_NONE, P_MODEL
-from . import march_average, march_extreme, march_iso, march_segments
 from .composite import composite_ray, last_k
 from .inputs import (Average, CellsIn, ChannelsIn, CompositeMix, CompositeMulti, CompositeOne,
                      CompositeOneShaded, CompositeSegments, Extreme, ExtraIn, Isosurface, MarchVolume, RayIn)
@@ -59,6 +58,9 @@ def march(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1,
 @overload(march, inline="always")
 def _march_overload(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h,
                     out, vals):
+    # the marches' modules when a kind first compiles, not at import: a cache hit then
+    # defines none of the ~30 jitted functions of the marches it does not use
+    from . import march_average, march_extreme, march_iso, march_segments
     cls = getattr(kind, "instance_class", None)
     if cls is CompositeMix or cls is CompositeMulti:
         def impl(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h, out,
