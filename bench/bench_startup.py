@@ -26,7 +26,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
 _LINE = re.compile(r"render (?P<render>[\d.]+) s\s+write (?P<write>[\d.]+) s\s+"
                    r"total (?P<total>[\d.]+) s")
 
