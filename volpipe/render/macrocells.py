@@ -762,13 +762,15 @@ def _cell1(p, block, nc):
 @njit(cache=True, inline="always")
 def _axis_exit(p, d, c, r, block, nc, n):
     # parameter distance along one axis to the (margin-shrunk) exit plane of the run of
-    # cells c - r … c + r (clipped to the grid)
+    # cells c - r … c + r (clipped to the grid). Times the reciprocal, which LLVM hoists
+    # out of a ray's loop: its extra rounding (a few ulps of a distance of at most the
+    # grid) lies far inside SKIP_MARGIN
     if d > 0.0:
         hi = (c + r + 1) * block if c + r < nc - 1 else n - 1
-        return (hi - SKIP_MARGIN - p) / d
+        return (hi - SKIP_MARGIN - p) * (1.0 / d)
     if d < 0.0:
         lo = (c - r) * block if c > r else 0
-        return (lo + SKIP_MARGIN - p) / d
+        return (lo + SKIP_MARGIN - p) * (1.0 / d)
     return math.inf
 
 

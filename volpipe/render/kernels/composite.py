@@ -96,7 +96,48 @@ def u_at(k, j, step):
     return (j + ft(k - 1, step)) * step
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def u_after(k, j, step):
+    """Sample parameter ``u_{k+1}`` of a sample index ``k >= 0``.
+
+    :func:`u_at` without its ``k = 0`` case, which ``k + 1`` never is: the same value (the
+    same rounding), and no select in a sample loop.
+
+    Parameters
+    ----------
+    k : int
+        Sample index (>= 0).
+    j, step : float
+        Jitter offset and step (working precision; world units).
+
+    Returns
+    -------
+    float
+        ``(j + k) Δs`` (world units along the chord), in the working precision.
+    """
+    return (j + ft(k, step)) * step
+
+
+@njit(cache=True, inline="always")
+def first_full(j, step):
+    """The first sample index whose segment can be a full step.
+
+    Sample 0's segment is the jittered ``j Δs``, a full step only when ``j = 1`` (no jitter).
+
+    Parameters
+    ----------
+    j, step : float
+        Jitter offset and step (working precision).
+
+    Returns
+    -------
+    int
+        0 when ``j = 1``, else 1.
+    """
+    return 0 if j == ft(1.0, step) else 1
+
+
+@njit(cache=True, forceinline=True)
 def last_k(k, L, j, step):
     """The last sample index ``K >= k`` with ``u_K < L``.
 
@@ -113,7 +154,9 @@ def last_k(k, L, j, step):
         ``K``, found from a float64 estimate and corrected with :func:`u_at` itself, so
         it agrees with the march's own parameters.
     """
-    kl = int(np.float64(L) / np.float64(step) - np.float64(j)) + 1
+    # an estimate by the reciprocal, which LLVM hoists out of a ray's loop (a division
+    # per run cost more than the run's first sample); the loops below make it exact
+    kl = int(np.float64(L) * (1.0 / np.float64(step)) - np.float64(j)) + 1
     if kl < k:
         kl = k
     while kl > k and not u_at(kl, j, step) < L:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .composite import ray_frame, u_at
+from .composite import ray_frame, u_after
 from .march_extreme import project
 from .sampling import FASTMATH, sample
 
@@ -44,7 +44,7 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     k = 0
     u = step - step
     while u < L:
-        u_next = u_at(k + 1, j, step)
+        u_next = u_after(k, j, step)
         seg = np.float64(min(u_next, L) - u)
         v = sample(vol, c, gex + u * gdx, gey + u * gdy, gez + u * gdz, rayin.nearest)
         if math.isfinite(v):

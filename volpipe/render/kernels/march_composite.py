@@ -18,7 +18,7 @@ from numba.extending import overload
 from ..shading import N_PARAMS
 from .lighting import lighting_terms
 from .classify import L_B, L_G, L_R, lerp, lut_index, lut_pos
-from .composite import composite_sample, last_k, step_alpha, u_at
+from .composite import composite_sample, first_full, last_k, step_alpha, u_after
 from .sampling import FASTMATH, ft, sample, sample4
 
 
@@ -190,17 +190,20 @@ def run_one(payload, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, gdy, gdz, L, 
     lut, lo, inv, uselog, shade_arr = payload
     shade = as_params(shade_arr)
     n = lut.shape[0]
-    one = ft(1.0, step)
     k0 = k
     kl = last_k(k0, lim, j, step)
+    # full steps: samples kf … ke of this run (k < kl: u_k+1 <= u_kl < lim <= L; only the
+    # run's last sample can be the chord's last), tested per sample without floats
+    kf = first_full(j, step)
+    ke = kl if u_after(kl, j, step) < L else kl - 1
     for k in range(k0, kl + 1):
-        u_next = u_at(k + 1, j, step)
+        u_next = u_after(k, j, step)
         v, gxv, gyv, gzv = value_and_gradient(shade, vol, gex + u * gdx, gey + u * gdy,
                                               gez + u * gdz, nearest)
         p = lut_pos(v, lo, inv, uselog, n)
         if p >= 0:
             li, lf = lut_index(p, n, step)
-            alpha = step_alpha(lut, li, lf, (k > 0 or j == one) and u_next < L, u, u_next, L)
+            alpha = step_alpha(lut, li, lf, (k >= kf) & (k <= ke), u, u_next, L)
             if lights(shade, alpha):
                 r, g, b = lit_colour(shade, lerp(lut, li, lf, L_R), lerp(lut, li, lf, L_G),
                                      lerp(lut, li, lf, L_B), gxv, gyv, gzv, dx, dy, dz)

@@ -19,20 +19,20 @@ from numba import njit
 
 from ..macrocells import cell_of, cube_exit_t, octant_of, steps_to_skip
 from .classify import L_A, L_B, L_G, L_R, lut_at, lut_pos, range_color
-from .composite import ray_frame, last_k, overlap, u_at
+from .composite import ray_frame, last_k, overlap, u_after, u_at
 from .sampling import FASTMATH, ft, sample
 
 
 @njit(cache=True, forceinline=True, error_model="numpy", fastmath=FASTMATH)
-def _run(vol, c, nearest, is_max, finite, tie, gex, gey, gez, gdx, gdy, gdz, j, step, k, u, lim,
+def _run(vol, c, nearest, is_max, finite, gex, gey, gez, gdx, gdy, gdz, j, step, k, u, lim,
          stop_k, best, best_u):
     """Samples k, k+1, … at u, … until u >= lim or k reaches ``stop_k`` (at least one);
     returns k, u, best, best_u, samples taken.
 
     ``finite``: the field has no NaN/Inf voxel, so no sample needs the test (a NaN never
-    compares true anyway; only an infinite sample must be kept out). ``tie``: these
-    samples precede the seed's, so one equal to the extreme found by the seed is the
-    first along the ray and takes its place.
+    compares true anyway; only an infinite sample must be kept out). A sample equal to
+    the extreme so far takes its place when it lies before it (``u < best_u``): only a
+    sample before the seed's can, so ties keep the first sample along the ray.
     """
     ns = 0
     while True:
@@ -42,30 +42,30 @@ def _run(vol, c, nearest, is_max, finite, tie, gex, gey, gez, gdx, gdy, gdz, j, 
         # selects, and & | that do not short-circuit
         ok = finite | math.isfinite(v)
         better = ok & ((v > best) if is_max else (v < best))
-        first = better | (tie & ok & (v == best) & (u < best_u))
+        first = better | (ok & (v == best) & (u < best_u))
         best_u = u if first else best_u
         best = v if better else best
+        u = u_after(k, j, step)
         k += 1
-        u = u_at(k, j, step)
         if not u < lim or k == stop_k:
             return k, u, best, best_u, ns
 
 
 @njit(cache=True, forceinline=True, error_model="numpy", fastmath=FASTMATH)
-def _run_as(vol, c, nearest, is_max, finite, tie, gex, gey, gez, gdx, gdy, gdz, j, step, k, u,
+def _run_as(vol, c, nearest, is_max, finite, gex, gey, gez, gdx, gdy, gdz, j, step, k, u,
             lim, stop_k, best, best_u):
     """:func:`_run` with ``is_max`` and ``finite`` as constants in each of four inlined
     copies, so that LLVM drops their tests from the loop (it does not unswitch it itself)."""
     if is_max:
         if finite:
-            return _run(vol, c, nearest, True, True, tie, gex, gey, gez, gdx, gdy, gdz, j, step,
+            return _run(vol, c, nearest, True, True, gex, gey, gez, gdx, gdy, gdz, j, step,
                         k, u, lim, stop_k, best, best_u)
-        return _run(vol, c, nearest, True, False, tie, gex, gey, gez, gdx, gdy, gdz, j, step,
+        return _run(vol, c, nearest, True, False, gex, gey, gez, gdx, gdy, gdz, j, step,
                     k, u, lim, stop_k, best, best_u)
     if finite:
-        return _run(vol, c, nearest, False, True, tie, gex, gey, gez, gdx, gdy, gdz, j, step,
+        return _run(vol, c, nearest, False, True, gex, gey, gez, gdx, gdy, gdz, j, step,
                     k, u, lim, stop_k, best, best_u)
-    return _run(vol, c, nearest, False, False, tie, gex, gey, gez, gdx, gdy, gdz, j, step,
+    return _run(vol, c, nearest, False, False, gex, gey, gez, gdx, gdy, gdz, j, step,
                 k, u, lim, stop_k, best, best_u)
 
 
@@ -182,7 +182,6 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
             u = u_at(k, j, step)
             lim = seed_lim
             stop_k = seed_lo - seed_lo - 1
-            tie = False
         else:
             if skipping and u >= recheck:
                 gx = gex + u * gdx
@@ -224,8 +223,7 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
                 continue
             lim = recheck if skipping and recheck < L else L
             stop_k = seed_lo
-            tie = k < seed_lo
-        kk, uu, best, best_u, ns = _run_as(vol, c, nearest, is_max, finite, tie, gex, gey,
+        kk, uu, best, best_u, ns = _run_as(vol, c, nearest, is_max, finite, gex, gey,
                                            gez, gdx, gdy, gdz, j, step, k, u, lim, stop_k, best,
                                            best_u)
         nsamp += ns

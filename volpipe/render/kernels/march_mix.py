@@ -28,7 +28,7 @@ from .lighting import lighting_terms
 from ..transfer import SIGMA_MAX
 from .tf2d import tf2d_eval_rows
 from .classify import L_ASTEP, L_B, L_G, L_R, L_SIGMA, lerp3, lut_index, lut_pos, range_color
-from .composite import composite_sample, partial_alpha, u_at
+from .composite import composite_sample, first_full, partial_alpha, u_after
 from .sampling import FASTMATH, ft, nearest_offset, stencil, trilerp
 
 
@@ -86,11 +86,12 @@ def media_loop(payload, general, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, g
     sy = vol.nx * nc
     sz = vol.nx * vol.ny * nc
     one = ft(1.0, step)
+    kf = first_full(j, step)
     zero = step - step
     n = lut.shape[1]
     ns = 0
     while True:
-        u_next = u_at(k + 1, j, step)
+        u_next = u_after(k, j, step)
         ns += 1
         # every component from one stencil (sampling.sample_all, written out: an inlined
         # function with a loop, taking arrays, counts their references at every sample)
@@ -105,7 +106,7 @@ def media_loop(payload, general, vol, nearest, dx, dy, dz, gex, gey, gez, gdx, g
             b, fx, fy, fz = stencil(vol, gx, gy, gz)
             for c in range(nc):
                 vals[c] = trilerp(data, b + c, nc, sy, sz, fx, fy, fz)
-        full = (k > 0 or j == one) and u_next < L
+        full = (k >= kf) & (u_next < L)
         # classification of every channel, written out here rather than called: an inlined
         # function taking the arrays would count a reference per array per sample
         sig = zero
