@@ -685,6 +685,33 @@ def test_property_empty_space_skipping_does_not_change_the_image(seed, lo, step,
 
 # --------------------------------------------------------------------------- MIP seed and ties
 @pytest.mark.parametrize("mode, sign", [("mip", 1.0), ("minip", -1.0)])
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_mip_plateau_in_closed_form(mode, sign, precision):
+    """A plateau of value 2 (z = 4 … 12) over a ramp below 1, seen down −z through voxel
+    centres (x, y fractions 0: every sample exact). The uniform boxes' samples are their
+    first: far fewer are taken, and the extreme and its depth, the plateau's first sample
+    from the top, are exactly those without skipping."""
+    n = 17
+    z = np.arange(n, dtype=np.float32)[:, None, None]
+    d = np.broadcast_to(0.05 * z / n, (n, n, n)).copy()  # varies: no uniform cell
+    d[4:13] = 2.0
+    ts = _ts(sign * d)
+    rng = (-2.0, 0.0) if sign < 0 else (0.0, 2.0)
+    kw = dict(mode=mode, rng=rng, opacity=[[rng[0], 1.0], [rng[1], 1.0]], precision=precision,
+              render_extra={"macrocell": 2}, camera=_down_z(ts.grid, x=8.0, y=8.0))
+    on = volpipe.render(_scene(ts.grid, **kw), ts)
+    off = volpipe.render(_scene(ts.grid, **kw).with_overrides(
+        {"render.empty_space_skipping": False}), ts)
+    assert np.array_equal(on.rgba, off.rgba) and np.array_equal(on.depth, off.depth)
+    assert on.depth[0, 0] == pytest.approx(100.0 + 16 - 12)  # camera 100 above z = 16
+    assert on.rgba[0, 0, 3] == pytest.approx(1.0)
+    st = on.stats
+    assert st["samples"] + st["samples_skipped"] + st["samples_closed_form"] == off.stats["samples"]
+    # cells of 2 inside z = 4 … 12 (cells 2 … 5) are uniform: 8 voxels, 16 steps, one taken
+    assert st["samples_closed_form"] >= 12 and st["samples"] < off.stats["samples"] - 12
+
+
+@pytest.mark.parametrize("mode, sign", [("mip", 1.0), ("minip", -1.0)])
 def test_mip_seed_keeps_the_first_of_equal_extremes(mode, sign):
     """The seed samples the most promising macrocell first: here the back one, whose
     voxel maximum 5 lies off the ray, so its samples reach only the plateau value 1

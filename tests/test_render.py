@@ -355,19 +355,51 @@ def test_empty_space_skipping_does_not_change_the_image(jitter):
     assert np.array_equal(np.isfinite(on.depth), np.isfinite(off.depth))
 
 
-@pytest.mark.parametrize("mode", ["mip", "minip"])
-def test_extreme_cell_skipping_does_not_change_mip_minip(mode):
-    """Cells whose max (min) cannot beat the ray's extreme so far are jumped over."""
-    from volpipe.synth import generate
-    ts = generate("yA31", 24095, resolution=40, fields=["tev"])
-    s = Scene.from_dict({
+def _tev_extreme_scene(mode):
+    return Scene.from_dict({
         "fields": ["tev"], "image": {"width": 24, "height": 20},
         "camera": {"azimuth": 30, "elevation": 25, "distance": 2.0},
         "render": {"precision": "float32", "step": 0.5, "mode": mode, "macrocell": 4},
         "transfer": {"tev": {"range": [0.02, 0.3], "colormap": "inferno",
                              "opacity": [[0.02, 0.2], [0.3, 1.0]]}}})
+
+
+@pytest.mark.parametrize("mode", ["mip", "minip"])
+def test_extreme_cell_skipping_does_not_change_mip_minip(mode):
+    """Cells whose max (min) cannot beat the ray's extreme so far are jumped over: exact.
+    The synthetic tev has plateaus (uniform cells, composited in closed form, tested
+    below); a ripple far below float32's resolution of the image's LUT keeps every cell
+    varying here, so skipping alone is tested, bit for bit."""
+    from volpipe.synth import generate
+    ts = generate("yA31", 24095, resolution=40, fields=["tev"])
+    v = ts["tev"]
+    ripple = np.random.default_rng(0).random(v.data.shape, dtype=np.float32) * np.float32(1e-6)
+    ts = Timestep({"tev": Volume(v.data + ripple, v.grid, name="tev")})
+    s = _tev_extreme_scene(mode)
     on = volpipe.render(s, ts)
     off = volpipe.render(s.with_overrides({"render.empty_space_skipping": False}), ts)
     assert on.stats["samples_skipped"] > 0.05 * off.stats["samples"]  # measured: 9% / 30%
+    assert on.stats["samples_closed_form"] == 0
     assert on.stats["samples"] + on.stats["samples_skipped"] == off.stats["samples"]
     assert np.array_equal(on.rgba, off.rgba) and np.array_equal(on.depth, off.depth)
+
+
+@pytest.mark.parametrize("mode", ["mip", "minip"])
+def test_mip_minip_take_one_sample_per_uniform_box(mode):
+    """On the synthetic tev's plateaus a uniform box's samples are its first one: the
+    others differ from it by the rounding of a constant stencil alone, so the extreme is
+    the one without skipping within that rounding. Its depth may move along a plateau
+    (which of its equal samples rounds highest is chance): most pixels keep theirs, and
+    tests/test_extremes.py pins a plateau's depth where the samples are exact."""
+    from volpipe.synth import generate
+    ts = generate("yA31", 24095, resolution=40, fields=["tev"])
+    s = _tev_extreme_scene(mode)
+    on = volpipe.render(s, ts)
+    off = volpipe.render(s.with_overrides({"render.empty_space_skipping": False}), ts)
+    st = on.stats
+    assert st["samples_closed_form"] > 0.03 * off.stats["samples"]  # measured: 5.1% / 6.3%
+    assert st["samples"] + st["samples_skipped"] + st["samples_closed_form"] == off.stats["samples"]
+    assert np.abs(on.rgba - off.rgba).max() <= 1e-6
+    assert np.array_equal(np.isfinite(on.depth), np.isfinite(off.depth))
+    hit = np.isfinite(off.depth)
+    assert hit.mean() > 0.5 and (on.depth[hit] == off.depth[hit]).mean() > 0.5

@@ -79,8 +79,13 @@ def test_kind_and_float32_within_the_stated_bound_of_float64(case, ts):
     bound = F32_BOUND_LEVOY if case == "levoy" else F32_BOUND[kind]
     err = np.abs(r32.rgba.astype(np.float64) - r64.rgba).max()
     assert err <= bound, f"{case}: float32 differs from float64 by {err:.2e} > {bound:.0e}"
-    # the same samples are taken and skipped, and the same pixels hit
-    assert r32.stats["samples"] == pytest.approx(r64.stats["samples"], rel=1e-3)
+    # the same samples are taken and skipped, and the same pixels hit. A MIP ray's seed
+    # follows the previous ray's extreme, whose place on a plateau rounding decides, and a
+    # seed moves samples of a uniform box between taken and closed form: their sum holds
+    s32, s64 = r32.stats, r64.stats
+    assert s32["samples"] + s32["samples_closed_form"] == pytest.approx(
+        s64["samples"] + s64["samples_closed_form"], rel=1e-3)
+    assert s32["samples"] == pytest.approx(s64["samples"], rel=1e-2 if kind == "Extreme" else 1e-3)
     assert np.array_equal(np.isfinite(r32.depth), np.isfinite(r64.depth))
 
 

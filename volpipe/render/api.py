@@ -450,9 +450,9 @@ def prepare(scene: Scene, timestep: Timestep, *, camera: Camera | None = None,
     t = time.perf_counter()
     empty, block = _empty_cells(scene, timestep, tfs, lut, t2, grads, gnames, vox, comp,
                                 gcomp)
-    cellval, vblock = _extreme_cells(scene, timestep, next(iter(tfs)))
+    cellval, flat, vblock = _extreme_cells(scene, timestep, next(iter(tfs)))
     if cellval.size > 1:
-        block = vblock
+        empty, block = flat, vblock  # the field's uniform boxes (march_extreme)
     skip_build_s = time.perf_counter() - t
     skip_fraction = float((empty[0] > 0).mean()) if empty.size > 1 else 0.0
     from .macrocells import UNIFORM_BASE
@@ -675,23 +675,30 @@ def _extreme_cells(scene: Scene, timestep: Timestep, name: str):
     max (or −min) widened so that no interpolated sample of the cell can exceed it, its
     maxima over boxes of cells ahead of the ray (``volpipe.render.macrocells.forward_max``,
     levels 0 … L−1) and its minima over the same boxes (levels L … 2L−1: a box no cell of
-    which can be skipped yet needs no look-up); (1, 1, 1, 1, 1) when off."""
+    which can be skipped yet needs no look-up), (1, 1, 1, 1, 1) when off; the int32
+    (8, ncz, ncy, ncx) ``cell_runs`` of the cells where the field is one finite constant
+    (:func:`volpipe.render.macrocells.constant_labels`), (1, 1, 1, 1) when off; the block."""
     r = scene.render
-    off = np.zeros((1, 1, 1, 1, 1))
+    off = np.zeros((1, 1, 1, 1, 1)), np.zeros((1, 1, 1, 1), dtype=np.int32)
     if r["mode"] not in ("mip", "minip") or not r["empty_space_skipping"]:
-        return off, 1
+        return off + (1,)
     data = timestep[name].data
     block = block_for(r["macrocell"], data.shape)
     mn, mx = _minmax(data, block)
     if mn.size <= 1:
-        return off, 1
+        return off + (1,)
+    from .macrocells import cell_runs, constant_labels
     # a property of the data, block and mode: built once per field, like its min/max (an
     # orbit or the explorer renders one timestep many times; 28 MB at 300³, so few are kept)
-    return _cached(_EXTREME_CACHE, (id(data), block, r["mode"]), data,
-                   lambda: _extreme_grids(mn, mx, r["mode"]), limit=4), block
+    grids = _cached(_EXTREME_CACHE, (id(data), block, r["mode"]), data,
+                    lambda: _extreme_grids(mn, mx, r["mode"]), limit=4)
+    flat = _cached(_FLAT_CACHE, (id(data), block), data, lambda: cell_runs(
+        np.zeros(mn.shape, dtype=bool), constant_labels(mn, mx)), limit=4)
+    return grids, flat, block
 
 
 _EXTREME_CACHE: dict = {}  # (id(array), block, mode) -> (weakref, MIP/MinIP skip grids)
+_FLAT_CACHE: dict = {}  # (id(array), block) -> (weakref, cell_runs of the uniform cells)
 
 
 def _extreme_grids(mn: np.ndarray, mx: np.ndarray, mode: str) -> np.ndarray:

@@ -911,6 +911,32 @@ def octant_of(dx, dy, dz):
     return (1 if dx < 0 else 0) | (2 if dy < 0 else 0) | (4 if dz < 0 else 0)
 
 
+def constant_labels(mn, mx) -> np.ndarray:
+    """Labels of the cells where one field is a single finite constant.
+
+    Parameters
+    ----------
+    mn, mx : float array (ncz, ncy, ncx)
+        The field's per-cell minimum and maximum (:func:`build_minmax`: over every point a
+        sample in the cell reads; a cell with NaN or ±inf has ``mn < mx``).
+
+    Returns
+    -------
+    int32 array (ncz, ncy, ncx)
+        0 where the field varies (or is infinite), else a label > 0, equal in two cells
+        exactly when their constants are: the ``uniform`` of :func:`cell_runs` for one field.
+    """
+    mn = np.asarray(mn)
+    mx = np.asarray(mx)
+    if mn.shape != mx.shape:
+        raise ValueError(f"constant_labels: min grid {mn.shape} and max grid {mx.shape} differ")
+    const = (mn == mx) & np.isfinite(mn)
+    labels = np.zeros(mn.shape, dtype=np.int32)
+    if const.any():
+        _, inv = np.unique(mn[const], return_inverse=True)
+        labels[const] = inv.reshape(-1).astype(np.int32) + 1
+    return labels
+
 
 def cell_runs(empty, uniform=None) -> np.ndarray:
     """Signed run lengths of an emptiness grid ahead of a ray, per octant of directions.

@@ -9,6 +9,14 @@ one found so far, and without a look-up through every cube none of whose cells c
 skipped yet (a cell there that later could be is sampled: exact, a little more work). Exact: the march still visits every cell that could hold a sample
 at least as extreme as the seed, and ties keep the first sample along the ray. The
 seed goes through the same loop, so the same arithmetic gives the same samples.
+
+Uniform boxes (cells where the field is one constant, ``macrocells.cell_runs``): as in the
+composite march, the samples of a box are its first one. That sample is taken and the
+others, which would differ from it by rounding alone (a constant stencil interpolates to
+its constant within a few ulps), are not: they are counted in closed form. So a plateau at
+the ray's extreme costs one sample a box, and the extreme found differs from the one
+without skipping by at most that rounding (its depth: the first sample of the plateau's box,
+or of a cell at its edge whose rounding lies above the constant).
 """
 from __future__ import annotations
 
@@ -17,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..macrocells import cell_of, cube_exit_t, octant_of, steps_to_skip
+from ..macrocells import UNIFORM_BASE, cell_of, cube_exit_t, octant_of, steps_to_skip
 from .classify import L_A, L_B, L_G, L_R, lut_at, lut_pos, range_color
 from .composite import ray_frame, last_k, overlap, u_after, u_at
 from .sampling import FASTMATH, ft, sample
@@ -123,13 +131,14 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
         ``is_max``: MIP or MinIP.
     vol, chans, cells, rayin, extra : NamedTuple
         Borrowed named inputs; reads the first channel, ``cells.cellval`` (size 1: no
-        skipping) and ``cells.block``.
+        skipping), ``cells.empty`` (the ``cell_runs`` codes of the field's uniform cells;
+        size 1: none) and ``cells.block``.
     ox, oy, oz, dx, dy, dz, t0, t1, h : float64
         The ray (:func:`.composite.ray_frame`).
     out : working float array (8,)
         ``out[0:4]``: the extreme's colour and opacity (premultiplied, :func:`project`);
         ``out[4]``: its depth (ray parameter of its first sample, world units); ``out[5]``:
-        samples skipped. ``out[7]`` holds the previous ray's extreme (ray parameter, inf for
+        samples skipped, ``out[6]`` samples of uniform boxes not taken. ``out[7]`` holds the previous ray's extreme (ray parameter, inf for
         none) on entry and this ray's on return.
 
     Returns
@@ -144,7 +153,12 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     nearest = rayin.nearest
     finite = vol.finite
     skipping = cells.cellval.size > 1
-    cellval = cells.cellval[octant_of(gdx, gdy, gdz) if skipping else 0]  # boxes ahead
+    octant = octant_of(gdx, gdy, gdz) if skipping else 0
+    cellval = cells.cellval[octant]  # boxes ahead
+    # uniform boxes (``cell_runs`` codes <= UNIFORM_BASE; size 1: none): a box's samples are
+    # its first, as the composite march's, so one is taken and the others are not
+    uni = skipping and cells.empty.size > 1
+    runs = cells.empty[octant if uni else 0]
     nlev = cellval.shape[0] // 2  # maxima over boxes, then minima (``CellsIn``)
     ncz, ncy, ncx = cellval.shape[1], cellval.shape[2], cellval.shape[3]
     inf = ft(np.inf, step)
@@ -152,6 +166,8 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     best_u = inf
     nsamp = 0
     nskip = 0
+    nuni = 0
+    jump = np.int64(-1)  # after this run's one sample, go on at sample ``jump`` (a uniform box)
     seed_lo = -1  # sample indices taken before the march (none)
     seed_hi = -2
     seeding = False  # the next run is the seed's
@@ -191,20 +207,40 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
                 # the largest box ahead (edge 2^l) whose extreme cannot beat the one so far
                 thr = np.float64(best if is_max else -best)
                 skip = cellval[0, cz, cy, cx] < thr
+                code = runs[cz, cy, cx] if uni else -1
+                flat = not skip and code <= UNIFORM_BASE
                 rad = 0
                 if skip:
                     for lev in range(1, nlev):
                         if not cellval[lev, cz, cy, cx] < thr:
                             break
                         rad = (1 << lev) - 1
+                elif flat:  # the box of uniform cells ahead
+                    rad = UNIFORM_BASE - code - 1
                 else:  # the largest box none of whose cells can be skipped yet: march it whole
                     for lev in range(1, nlev):
                         if not cellval[nlev + lev, cz, cy, cx] >= thr:
                             break
                         rad = (1 << lev) - 1
+                    if uni and -code - 1 < rad:
+                        rad = -code - 1  # and look again where a uniform box may begin
                 dist = cube_exit_t(gx, gy, gz, gdx, gdy, gdz, cx, cy, cz, rad, cells.block,
                                    ncx, ncy, ncz, vol.nx, vol.ny, vol.nz)
-                if not skip:
+                if flat:
+                    # samples k … kn-1 lie in the box (every remaining one if it reaches
+                    # past the chord's end): take k, the others are k's value
+                    kn = k + steps_to_skip(dist, step)
+                    if not u_at(kn, j, step) < L:
+                        kn = last_k(k, L, j, step) + 1
+                    recheck = u_at(kn, j, step)
+                    if kn > k + 1:
+                        if k >= seed_lo and k <= seed_hi:  # k was the seed's
+                            nuni += kn - k - overlap(k, kn - 1, seed_lo, seed_hi)
+                            k = kn
+                            u = recheck
+                            continue
+                        jump = kn
+                elif not skip:
                     recheck = u + ft(dist, step)  # working precision: one type for _run
                 else:
                     kn = k + steps_to_skip(dist, step)
@@ -223,6 +259,8 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
                 continue
             lim = recheck if skipping and recheck < L else L
             stop_k = seed_lo
+            if jump >= 0:
+                lim = u_after(k, j, step)  # the box's first sample alone
         kk, uu, best, best_u, ns = _run_as(vol, c, nearest, is_max, finite, gex, gey,
                                            gez, gdx, gdy, gdz, j, step, k, u, lim, stop_k, best,
                                            best_u)
@@ -231,9 +269,15 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
             seeding = False
             seed_hi = kk - 1
             k, u = k0, u0  # the march starts from the chord's entry
+        elif jump >= 0:
+            nuni += jump - kk - overlap(kk, jump - 1, seed_lo, seed_hi)
+            k = jump
+            u = u_at(k, j, step)
+            jump = -1
         else:
             k, u = kk, uu
     out[5] = nskip
+    out[6] = nuni
     if not math.isfinite(best):
         out[7] = np.inf
         return nsamp
