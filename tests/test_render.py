@@ -403,3 +403,26 @@ def test_mip_minip_take_one_sample_per_uniform_box(mode):
     assert np.array_equal(np.isfinite(on.depth), np.isfinite(off.depth))
     hit = np.isfinite(off.depth)
     assert hit.mean() > 0.5 and (on.depth[hit] == off.depth[hit]).mean() > 0.5
+
+
+def test_skip_grids_are_reused_for_one_scene_and_rebuilt_for_another():
+    """The composite skip grids are cached per interleaved array, transfer entries and LUT
+    extinctions: a second render of a scene reuses them, and a changed opacity (same
+    timestep) gets its own, the same as built afresh."""
+    from volpipe.render import api
+    from volpipe.synth import generate
+    ts = generate("yA31", 24095, resolution=24, fields=["v02"])
+    base = {"fields": ["v02"], "image": {"width": 16, "height": 12},
+            "camera": {"azimuth": 30, "elevation": 25, "distance": 2.0},
+            "render": {"step": 0.5, "macrocell": 4}}
+    a = Scene.from_dict({**base, "transfer": {"v02": {
+        "range": [0, 1], "colormap": "viridis", "opacity": [[0.0, 0.0], [0.5, 0.0], [1.0, 0.3]]}}})
+    b = a.with_overrides({"transfer.v02.opacity": [[0.0, 0.0], [0.1, 0.2], [1.0, 0.3]]})
+    pa = api.prepare(a, ts)
+    assert api.prepare(a, ts).cells.empty is pa.cells.empty
+    pb = api.prepare(b, ts)
+    assert pb.cells.empty is not pa.cells.empty
+    assert not np.array_equal(pb.cells.empty, pa.cells.empty)
+    api._EMPTY_CACHE.clear()
+    np.testing.assert_array_equal(api.prepare(b, ts).cells.empty, pb.cells.empty)
+    np.testing.assert_array_equal(volpipe.render(b, ts).rgba, api.run_kernel(pb).rgba)

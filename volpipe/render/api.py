@@ -719,7 +719,35 @@ def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t
     """int32 (8, ncz, ncy, ncx) ``volpipe.render.macrocells.cell_runs`` of the macrocells
     transparent in every channel (> 0 where empty) and of the visible ones whose components
     ``vox`` (nz, ny, nx, nc) that matter there are constant (``<= UNIFORM_BASE``): those
-    read by a channel visible in the cell (:func:`_relevant`); (1, 1, 1, 1) zeros if off."""
+    read by a channel visible in the cell (:func:`_relevant`); (1, 1, 1, 1) zeros if off.
+
+    Cached per interleaved array, block, transfer entries and LUT extinctions: a camera
+    path over one timestep (an orbit, the explorer's drag) builds them once (3 ms a render
+    at 128³ with cells of 4). Scenes with 2-D transfer functions build them every time."""
+    r = scene.render
+    def build():
+        return _build_empty_cells(scene, timestep, tfs, lut, t2, grads, gnames, vox, comp,
+                                  gcomp)
+
+    if r["mode"] != "composite" or not r["empty_space_skipping"] or any(t2.values()):
+        return build()
+    import hashlib
+    root = _root(vox)
+    h = hashlib.blake2b(digest_size=16)
+    h.update(repr((vox.shape, block_for(r["macrocell"], vox.shape), sorted(comp.items()),
+                   sorted(gcomp.items()), [(n, scene.transfer[n]) for n in tfs],
+                   [id(timestep[n].data) for n in tfs])).encode())
+    h.update(np.ascontiguousarray(lut[:, :, L_SIGMA]).tobytes())
+    return _cached(_EMPTY_CACHE, (id(root), h.digest()), root, build, limit=4)
+
+
+_EMPTY_CACHE: dict = {}  # (id(array), scene digest) -> (weakref, (cell_runs codes, block))
+
+
+def _build_empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t2: dict,
+                       grads: np.ndarray, gnames: list, vox: np.ndarray, comp: dict,
+                       gcomp: dict):
+    """:func:`_empty_cells` built."""
     r = scene.render
     off = np.zeros((1, 1, 1, 1), dtype=np.int32)
     if r["mode"] != "composite" or not r["empty_space_skipping"]:
