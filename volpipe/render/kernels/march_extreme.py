@@ -138,8 +138,9 @@ def ray(kind, vol, chans, cells, rayin, extra, ox, oy, oz, dx, dy, dz, t0, t1, h
     out : working float array (8,)
         ``out[0:4]``: the extreme's colour and opacity (premultiplied, :func:`project`);
         ``out[4]``: its depth (ray parameter of its first sample, world units); ``out[5]``:
-        samples skipped, ``out[6]`` samples of uniform boxes not taken. ``out[7]`` holds the previous ray's extreme (ray parameter, inf for
-        none) on entry and this ray's on return.
+        samples skipped, ``out[6]`` samples of uniform boxes not taken. ``out[7]`` holds
+        the previous ray's extreme (ray parameter, inf for none) on entry and this ray's on
+        return.
 
     Returns
     -------
