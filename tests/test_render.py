@@ -368,8 +368,8 @@ def _tev_extreme_scene(mode):
 def test_extreme_cell_skipping_does_not_change_mip_minip(mode):
     """Cells whose max (min) cannot beat the ray's extreme so far are jumped over: exact.
     The synthetic tev has plateaus (uniform cells, composited in closed form, tested
-    below); a ripple far below float32's resolution of the image's LUT keeps every cell
-    varying here, so skipping alone is tested, bit for bit."""
+    below); a ripple of at most 1e-6 keeps every cell varying here, so skipping alone is
+    tested, bit for bit."""
     from volpipe.synth import generate
     ts = generate("yA31", 24095, resolution=40, fields=["tev"])
     v = ts["tev"]
