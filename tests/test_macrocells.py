@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 
 from volpipe.render.gradient import gradient
 from volpipe.render.macrocells import (SKIP_MARGIN, FieldCells, build_gradient_max, build_minmax,
-                                cell_of, cell_runs, cube_exit_t, forward_max, octant_of,
+                                cell_of, cell_runs, constant_labels, cube_exit_t, forward_max,
+                                octant_of,
                                 empty_cells, lut_empty, n_cells, range_max, range_max_table,
                                 steps_to_skip)
 from volpipe.render.transfer2d import LevoySurface, TransferFunction2D, Triangle, evaluate
@@ -432,3 +433,17 @@ def test_auto_macrocell_renders_as_its_edge_does():
     a, f, e = (render(s, ts).rgba for s in (auto, four, eight))
     np.testing.assert_array_equal(a, f)
     np.testing.assert_allclose(a, e, rtol=0, atol=1e-12)  # skipping never changes the image
+
+
+def test_constant_labels_mark_finite_constant_cells_by_value():
+    """One label per constant (cells of equal constants share it); varying, NaN and
+    infinite cells get 0."""
+    mn = np.array([[[1.0, 2.0, 1.0, 0.0, -np.inf, np.inf, 3.0]]])
+    mx = np.array([[[1.0, 2.0, 1.0, 0.5, np.inf, np.inf, 3.0]]])
+    lab = constant_labels(mn, mx)
+    assert lab.dtype == np.int32 and lab.shape == mn.shape
+    v = lab[0, 0]
+    assert v[0] == v[2] > 0 and v[1] > 0 and v[6] > 0 and len({v[0], v[1], v[6]}) == 3
+    assert v[3] == v[4] == v[5] == 0
+    with pytest.raises(ValueError, match="differ"):
+        constant_labels(mn, mx[..., :3])

@@ -725,17 +725,21 @@ def _empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t
     path over one timestep (an orbit, the explorer's drag) builds them once (3 ms a render
     at 128³ with cells of 4). Scenes with 2-D transfer functions build them every time."""
     r = scene.render
+    if r["mode"] != "composite" or not r["empty_space_skipping"]:
+        return np.zeros((1, 1, 1, 1), dtype=np.int32), 1
+    block = block_for(r["macrocell"], vox.shape)
+
     def build():
         return _build_empty_cells(scene, timestep, tfs, lut, t2, grads, gnames, vox, comp,
-                                  gcomp)
+                                  gcomp, block)
 
-    if r["mode"] != "composite" or not r["empty_space_skipping"] or any(t2.values()):
+    if any(t2.values()):
         return build()
     import hashlib
     root = _root(vox)
     h = hashlib.blake2b(digest_size=16)
-    h.update(repr((vox.shape, block_for(r["macrocell"], vox.shape), sorted(comp.items()),
-                   sorted(gcomp.items()), [(n, scene.transfer[n]) for n in tfs],
+    h.update(repr((vox.shape, block, sorted(comp.items()), sorted(gcomp.items()),
+                   [(n, scene.transfer[n]) for n in tfs],
                    [id(timestep[n].data) for n in tfs])).encode())
     h.update(np.ascontiguousarray(lut[:, :, L_SIGMA]).tobytes())
     return _cached(_EMPTY_CACHE, (id(root), h.digest()), root, build, limit=4)
@@ -746,14 +750,11 @@ _EMPTY_CACHE: dict = {}  # (id(array), scene digest) -> (weakref, (cell_runs cod
 
 def _build_empty_cells(scene: Scene, timestep: Timestep, tfs: dict, lut: np.ndarray, t2: dict,
                        grads: np.ndarray, gnames: list, vox: np.ndarray, comp: dict,
-                       gcomp: dict):
-    """:func:`_empty_cells` built."""
-    r = scene.render
+                       gcomp: dict, block: int):
+    """:func:`_empty_cells` built, for a composite scene with skipping on and cells of
+    ``block`` voxels."""
     off = np.zeros((1, 1, 1, 1), dtype=np.int32)
-    if r["mode"] != "composite" or not r["empty_space_skipping"]:
-        return off, 1
     from .macrocells import FieldCells, build_gradient_max, cell_runs, empty_cells
-    block = block_for(r["macrocell"], vox.shape)
     names, transparent = [], []
     for c, (name, tf) in enumerate(tfs.items()):
         has1d = bool(np.any(lut[c, :, L_SIGMA] > 0))
